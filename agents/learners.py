@@ -1,0 +1,330 @@
+"""Learners: tables of inputs x choices, and rules that pick a choice and learn from reinforcement.
+
+Every rule is written once over numpy arrays of any leading shape, so the scalar engine (one row
+of one robot) and the batched engine (one row per seed) run the very same arithmetic. A rule sees
+only what its robot sees: its input row, its own choice and the task-based reinforcement.
+Randomness arrives as uniforms in [0, 1), one block per decision; rules never draw their own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+#: Bounds this close are the same bound: an all-success choice has upper bound exactly 1 in exact
+#: arithmetic, and must tie with an untried choice rather than win or lose by rounding.
+TIE_TOLERANCE = 1e-9
+
+Formula = Literal["wilson", "printed"]
+
+
+def interval_upper_bound(
+    successes: FloatArray, tries: FloatArray, *, z: float, formula: Formula = "wilson"
+) -> FloatArray:
+    """Kaelbling's interval-estimation bound ub(x, n) of the paper's Figure 1.
+
+    `wilson` divides by 1 + z^2/n (the Wilson score bound Kaelbling's method uses); `printed`
+    divides by 1 + z^2/(2n), as the paper prints it. With n = 0 the bound is 1, its limit.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = successes / tries
+        z2_over_n = (z * z) / tries
+        spread = (z / np.sqrt(tries)) * np.sqrt(p * (1.0 - p) + z2_over_n / 4.0)
+        denominator = 1.0 + (z2_over_n if formula == "wilson" else z2_over_n / 2.0)
+        bound = (p + z2_over_n / 2.0 + spread) / denominator
+    return np.where(tries > 0, bound, 1.0)
+
+
+def select_best(
+    scores: FloatArray, tie_uniform: FloatArray | float, preference: FloatArray | None = None
+) -> IntArray:
+    """Index of the best score along the last axis; ties broken uniformly by `tie_uniform`.
+
+    Scores within TIE_TOLERANCE of the best tie. `preference`, when given, narrows the ties to
+    those with the largest preference before the random draw.
+    """
+    best = np.max(scores, axis=-1, keepdims=True)
+    tied = scores >= best - TIE_TOLERANCE
+    if preference is not None:
+        preferred = np.where(tied, preference, -np.inf)
+        tied &= preferred >= np.max(preferred, axis=-1, keepdims=True)
+    count = np.sum(tied, axis=-1)
+    pick = np.minimum(np.floor(np.asarray(tie_uniform) * count).astype(np.int64), count - 1)
+    running = np.cumsum(tied, axis=-1)
+    chosen: IntArray = np.argmax(running > pick[..., None], axis=-1).astype(np.int64)
+    return chosen
+
+
+@dataclass
+class TableState:
+    """A learner's counters, for one robot (rows, choices) or a batch (seeds, rows, choices).
+
+    successes, tries: float64, shape (..., rows, choices); float so that fading counters
+    (ie-forget) share the representation. current, strikes: int64, shape (..., rows): the choice
+    a row is sweeping and its failures in a row (used by the sweep learner only).
+    """
+
+    successes: FloatArray
+    tries: FloatArray
+    current: IntArray
+    strikes: IntArray
+
+    @classmethod
+    def zeros(cls, *leading: int, rows: int, choices: int) -> TableState:
+        return cls(
+            successes=np.zeros((*leading, rows, choices), dtype=np.float64),
+            tries=np.zeros((*leading, rows, choices), dtype=np.float64),
+            current=np.zeros((*leading, rows), dtype=np.int64),
+            strikes=np.zeros((*leading, rows), dtype=np.int64),
+        )
+
+    @property
+    def choices(self) -> int:
+        return int(self.tries.shape[-1])
+
+
+Index = tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How one learner picks a choice in a row and learns from reinforcement.
+
+    `index` selects rows: (row,) for one robot, (seed_indices, rows) for a batch. `noise` has
+    shape (..., noise_width(choices)); its last column breaks ties.
+    """
+
+    name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+
+    def noise_width(self, choices: int) -> int:
+        return 1
+
+    def scores(self, successes: FloatArray, tries: FloatArray, noise: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
+    def preference(self, successes: FloatArray, tries: FloatArray) -> FloatArray | None:
+        return None
+
+    def choose(self, state: TableState, index: Index, noise: FloatArray) -> IntArray:
+        successes, tries = state.successes[index], state.tries[index]
+        return select_best(
+            self.scores(successes, tries, noise), noise[..., -1], self.preference(successes, tries)
+        )
+
+    def decay(self) -> float:
+        """Factor applied to a row's counters before each update (1: remember everything)."""
+        return 1.0
+
+    def update(
+        self, state: TableState, index: Index, choice: IntArray, reinforcement: FloatArray
+    ) -> None:
+        decay = self.decay()
+        if decay != 1.0:
+            state.successes[index] *= decay
+            state.tries[index] *= decay
+        state.successes[(*index, choice)] += reinforcement
+        state.tries[(*index, choice)] += 1.0
+
+
+@dataclass(frozen=True)
+class IntervalEstimation(Rule):
+    name: ClassVar[str] = "ie"
+    summary: ClassVar[str] = "Kaelbling's interval estimation, the paper's Figure 1"
+    z: float = 1.96
+    formula: Formula = "wilson"
+
+    def scores(self, successes: FloatArray, tries: FloatArray, noise: FloatArray) -> FloatArray:
+        return interval_upper_bound(successes, tries, z=self.z, formula=self.formula)
+
+
+@dataclass(frozen=True)
+class WinStayIntervalEstimation(IntervalEstimation):
+    """IE whose ties go to the choice that has succeeded most.
+
+    Under the Wilson bound a choice that always succeeded ties with every untried one (both have
+    bound 1), so plain IE keeps wandering away from what works until each alternative has failed
+    once. Preferring proven successes among the ties stops that search as soon as one works.
+    """
+
+    name: ClassVar[str] = "ie-stay"
+    summary: ClassVar[str] = "IE, ties go to the most successful choice (ours: win-stay)"
+
+    def preference(self, successes: FloatArray, tries: FloatArray) -> FloatArray | None:
+        return successes
+
+
+@dataclass(frozen=True)
+class ForgettingIntervalEstimation(WinStayIntervalEstimation):
+    """Win-stay IE whose counters fade, so an entrenched habit yields quickly to a changed task."""
+
+    name: ClassVar[str] = "ie-forget"
+    summary: ClassVar[str] = "win-stay IE with fading counters, for fast relearning (ours)"
+    forgetting: float = 0.8
+
+    def decay(self) -> float:
+        return self.forgetting
+
+
+@dataclass(frozen=True)
+class UCB1(Rule):
+    name: ClassVar[str] = "ucb1"
+    summary: ClassVar[str] = "UCB1 (Auer et al. 2002): mean + sqrt(c ln N / n)"
+    exploration: float = 2.0
+
+    def scores(self, successes: FloatArray, tries: FloatArray, noise: FloatArray) -> FloatArray:
+        total = np.sum(tries, axis=-1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bonus = np.sqrt(self.exploration * np.log(np.maximum(total, 1.0)) / tries)
+            score = successes / tries + bonus
+        return np.where(tries > 0, score, np.inf)
+
+
+@dataclass(frozen=True)
+class ThompsonSampling(Rule):
+    name: ClassVar[str] = "thompson"
+    summary: ClassVar[str] = "Thompson sampling from Beta(1 + x, 1 + n - x) posteriors"
+
+    def noise_width(self, choices: int) -> int:
+        return choices + 1
+
+    def scores(self, successes: FloatArray, tries: FloatArray, noise: FloatArray) -> FloatArray:
+        # Inverse-CDF sampling keeps the draw a pure function of the passed-in uniform.
+        from scipy.special import betaincinv
+
+        width = successes.shape[-1]
+        samples: FloatArray = betaincinv(
+            1.0 + successes, 1.0 + tries - successes, noise[..., :width]
+        )
+        return samples
+
+
+@dataclass(frozen=True)
+class Sweep(Rule):
+    """Ours: enumerate each row's choices in a fixed cyclic order, an odometer across robots.
+
+    A row keeps its choice while it succeeds and moves to the next one after `patience` failures
+    in a row. Robots further up the chain are more patient (the last follower 1, the one before
+    it A, ..., the leader A^(R-1)), so while the leader holds one (action, word) the followers
+    run through all their actions for that word: the joint space is searched without repeats.
+
+    Choices come in blocks of `block` (the leader's actions for one word); a fresh row r starts
+    in block r, so different cues start on different words and do not fight over one follower
+    row. A choice that has succeeded is proven: it takes `patience * choices` failures to leave,
+    so another row's search cannot shake it loose, yet a changed task is still relearned.
+    """
+
+    name: ClassVar[str] = "sweep"
+    summary: ClassVar[str] = "cyclic enumeration, patience grows up the chain (ours: odometer)"
+    patience: int = 1
+    block: int = 0
+
+    def choose(self, state: TableState, index: Index, noise: FloatArray) -> IntArray:
+        choices = state.choices
+        block = self.block or choices
+        fresh = np.sum(state.tries[index], axis=-1) == 0
+        row = np.asarray(index[-1])
+        first_block = (row % (choices // block)) * block
+        offset = np.minimum((noise[..., -1] * block).astype(np.int64), block - 1)
+        return np.where(fresh, first_block + offset, state.current[index]).astype(np.int64)
+
+    def update(
+        self, state: TableState, index: Index, choice: IntArray, reinforcement: FloatArray
+    ) -> None:
+        super().update(state, index, choice, reinforcement)
+        strikes = np.where(reinforcement > 0, 0, state.strikes[index] + 1)
+        proven = state.successes[(*index, choice)] > 0
+        patience = np.where(proven, self.patience * state.choices, self.patience)
+        shift = strikes >= patience
+        state.current[index] = np.where(shift, (choice + 1) % state.choices, choice)
+        state.strikes[index] = np.where(shift, 0, strikes)
+
+
+RULES: dict[str, type[Rule]] = {
+    rule.name: rule
+    for rule in (
+        IntervalEstimation,
+        WinStayIntervalEstimation,
+        ForgettingIntervalEstimation,
+        UCB1,
+        ThompsonSampling,
+        Sweep,
+    )
+}
+
+
+def make_rule(
+    name: str,
+    *,
+    z: float = 1.96,
+    formula: Formula = "wilson",
+    forgetting: float = 0.8,
+    exploration: float = 2.0,
+    patience: int = 1,
+    block: int = 0,
+) -> Rule:
+    """The rule called `name`, with the parameters that apply to it."""
+    if name == "ie":
+        return IntervalEstimation(z=z, formula=formula)
+    if name == "ie-stay":
+        return WinStayIntervalEstimation(z=z, formula=formula)
+    if name == "ie-forget":
+        return ForgettingIntervalEstimation(z=z, formula=formula, forgetting=forgetting)
+    if name == "ucb1":
+        return UCB1(exploration=exploration)
+    if name == "thompson":
+        return ThompsonSampling()
+    if name == "sweep":
+        return Sweep(patience=patience, block=block)
+    raise ValueError(f"unknown learner {name!r} (known: {', '.join(RULES)})")
+
+
+class TableLearner:
+    """One robot's table of inputs x choices under one rule: what a robot process holds."""
+
+    def __init__(self, rule: Rule, *, rows: int, choices: int) -> None:
+        self.rule = rule
+        self.state = TableState.zeros(rows=rows, choices=choices)
+
+    @property
+    def successes(self) -> FloatArray:
+        return self.state.successes
+
+    @property
+    def tries(self) -> FloatArray:
+        return self.state.tries
+
+    @property
+    def noise_width(self) -> int:
+        return self.rule.noise_width(self.state.choices)
+
+    def choose(self, row: int, noise: FloatArray) -> int:
+        return int(self.rule.choose(self.state, (row,), noise))
+
+    def update(self, row: int, choice: int, reinforcement: int) -> None:
+        # 0-d arrays: the rules' array arithmetic, on one row.
+        self.rule.update(
+            self.state, (row,), np.array(choice, dtype=np.int64), np.array(float(reinforcement))
+        )
+
+    def table_bytes(self) -> int:
+        return sum(
+            int(a.nbytes)
+            for a in (
+                self.state.successes,
+                self.state.tries,
+                self.state.current,
+                self.state.strikes,
+            )
+        )
+
+
+def upper_bound_scalar(successes: float, tries: float, *, z: float, formula: Formula) -> float:
+    """ub(x, n) for one pair of counters, for reports and hand checks."""
+    return float(interval_upper_bound(np.array(successes), np.array(tries), z=z, formula=formula))

@@ -1,0 +1,147 @@
+"""`talkbots`: the command line."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.progress import Progress
+
+from deploy.settings_cli import game_options, pass_settings
+from schemas.settings import GameSettings
+
+log = logging.getLogger("talkbots")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.option(
+    "--log-level",
+    default="WARNING",
+    show_default=True,
+    type=click.Choice(["DEBUG", "INFO", "WARNING", "ERROR"], case_sensitive=False),
+)
+def main(log_level: str) -> None:
+    """A troupe of robots that invents its own language (Yanco & Stein)."""
+    logging.basicConfig(
+        level=log_level.upper(),
+        format="%(asctime)s %(levelname)s %(name)s %(message)s",
+        stream=sys.stderr,
+    )
+
+
+def wide_console() -> Console:
+    """A console at least as wide as the trace table, so a piped run does not fold its rows."""
+    return Console(width=max(Console().width, 120))
+
+
+def write_json(path: Path, document: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+
+
+def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
+    from world.engine import lexicon, play, tables
+
+    result = play(settings)
+    document = {
+        "settings": settings.model_dump(mode="json"),
+        "records": [r.as_json() for r in result.records],
+        "convergence_iteration": result.convergence_iteration,
+        "relearning_iterations": result.relearning_iterations,
+        "lexicon": lexicon(result.troupe),
+        "tables": tables(result.troupe),
+    }
+    return document, result
+
+
+@main.command()
+@click.option("--in-process", is_flag=True, help="Run the whole troupe in this process.")
+@click.option("--seed", type=click.IntRange(min=0), default=7, show_default=True)
+@click.option(
+    "--json",
+    "json_path",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Write settings, records, convergence, lexicon and tables here.",
+)
+@game_options(default_iterations=100)
+@pass_settings
+def run(settings: GameSettings, in_process: bool, seed: int, json_path: Path | None) -> None:
+    """Run one experiment and print it as the paper's Table 1, then the learned lexicon."""
+    from deploy.trace import print_run
+
+    if not in_process:
+        raise click.UsageError("only --in-process runs are available in this build")
+    document, result = in_process_document(settings)
+    print_run(
+        wide_console(),
+        settings,
+        result.records,
+        convergence=document["convergence_iteration"],
+        relearning=document["relearning_iterations"],
+        lexicon=document["lexicon"],
+    )
+    if json_path is not None:
+        write_json(json_path, document)
+
+
+@main.command()
+@click.option("--seeds", type=click.IntRange(min=1), default=1000, show_default=True)
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
+@game_options(default_iterations=2000)
+@pass_settings
+def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
+    """Convergence over seeds 0..N-1 on the batched engine."""
+    from deploy.sweep import sweep as run_sweep
+
+    console = Console(stderr=True)
+    with Progress(console=console, transient=True) as progress:
+        bar = progress.add_task("seeds", total=seeds)
+        result = run_sweep(
+            settings, seeds, on_progress=lambda done: progress.update(bar, completed=done)
+        )
+    document = result.as_json()
+    stats = document["convergence"]
+    out = wide_console()
+    out.print(
+        f"{settings.robots} robots, {settings.n_words} words, leader {settings.leader}, "
+        f"learner {settings.learner.name} ({settings.learner.formula}, z={settings.learner.z}), "
+        f"{seeds} seeds x {settings.iterations} iterations"
+    )
+    if stats["mean"] is None:
+        out.print(f"no seed converged ({stats['not_converged']} of {seeds})")
+    else:
+        out.print(
+            f"convergence: mean {stats['mean']:.1f}, median {stats['median']:.0f}, "
+            f"p5 {stats['p5']:.0f}, p95 {stats['p95']:.0f}, min {stats['min']}, "
+            f"max {stats['max']}, not converged {stats['not_converged']}"
+        )
+    if "relearning" in document and document["relearning"]["mean"] is not None:
+        again = document["relearning"]
+        out.print(
+            f"relearning: mean {again['mean']:.1f}, median {again['median']:.0f}, "
+            f"not relearned {again['not_converged']}"
+        )
+    out.print(
+        f"{result.game_iterations_per_second:,.0f} game-iterations/s ({result.wall_seconds:.2f} s)"
+    )
+    if json_path is not None:
+        write_json(json_path, document)
+
+
+@main.command()
+def learners() -> None:
+    """List the learners, a line each."""
+    from agents.learners import RULES
+
+    for name, rule in RULES.items():
+        click.echo(f"{name:10} {rule.summary}")
+
+
+if __name__ == "__main__":
+    main()

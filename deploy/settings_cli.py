@@ -1,0 +1,166 @@
+"""The game flags shared by `run` and `sweep`, and turning them into GameSettings."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+from pydantic import ValidationError
+
+from schemas.settings import GameSettings, LearnerSettings, Task, load_task
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+LEARNER_CHOICES = ["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
+
+
+class SettingsError(click.ClickException):
+    """Bad settings: one line on stderr naming the field, exit code 2."""
+
+    exit_code = 2
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"talkbots: error: {self.message}", err=True)
+
+
+def game_options(*, default_iterations: int) -> Callable[[F], F]:
+    def decorate(command: F) -> F:
+        options = [
+            click.option(
+                "--robots",
+                type=int,
+                default=2,
+                show_default=True,
+                help="Troupe size: one leader and robots-1 followers.",
+            ),
+            click.option(
+                "--words", type=int, default=None, help="Vocabulary size V (default: cues)."
+            ),
+            click.option(
+                "--cues", type=int, default=None, help="Number of cues K (default: words)."
+            ),
+            click.option(
+                "--actions",
+                type=int,
+                default=None,
+                help="Actions per robot A (default: max(2, cues)).",
+            ),
+            click.option(
+                "--leader",
+                type=click.Choice(["pair", "bound"]),
+                default="pair",
+                show_default=True,
+                help="pair: learn (action, word) per cue; bound: word tied to action.",
+            ),
+            click.option(
+                "--learner", type=click.Choice(LEARNER_CHOICES), default="ie", show_default=True
+            ),
+            click.option(
+                "--formula",
+                type=click.Choice(["wilson", "printed"]),
+                default="wilson",
+                show_default=True,
+                help="IE bound's denominator: 1+z^2/n or the paper's 1+z^2/(2n).",
+            ),
+            click.option("--z", "z", type=float, default=1.96, show_default=True),
+            click.option(
+                "--forgetting",
+                type=float,
+                default=0.8,
+                show_default=True,
+                help="ie-forget's fading factor per update.",
+            ),
+            click.option(
+                "--task",
+                "task_file",
+                type=click.Path(path_type=Path),
+                default=None,
+                help="Task TOML: appropriate = [[leader, follower...], ...] per cue.",
+            ),
+            click.option(
+                "--task-change-at",
+                type=int,
+                default=None,
+                help="Change to --new-task after this iteration.",
+            ),
+            click.option(
+                "--new-task", "new_task_file", type=click.Path(path_type=Path), default=None
+            ),
+            click.option("--iterations", type=int, default=default_iterations, show_default=True),
+        ]
+        for option in reversed(options):
+            command = option(command)
+        return command
+
+    return decorate
+
+
+def _load_task(path: Path | None) -> Task | None:
+    if path is None:
+        return None
+    try:
+        return load_task(path)
+    except ValueError as error:
+        raise SettingsError(str(error)) from error
+
+
+def describe_validation_error(error: ValidationError) -> str:
+    first = error.errors()[0]
+    message = str(first["msg"]).removeprefix("Value error, ")
+    location = ".".join(str(part) for part in first["loc"])
+    return f"{location}: {message}" if location else message
+
+
+def build_settings(*, seed: int = 0, **flags: Any) -> GameSettings:
+    try:
+        learner = LearnerSettings(
+            name=flags["learner"],
+            z=flags["z"],
+            formula=flags["formula"],
+            forgetting=flags["forgetting"],
+        )
+        return GameSettings(
+            robots=flags["robots"],
+            cues=flags["cues"],
+            words=flags["words"],
+            actions=flags["actions"],
+            leader=flags["leader"],
+            learner=learner,
+            task=_load_task(flags["task_file"]),
+            task_change_at=flags["task_change_at"],
+            new_task=_load_task(flags["new_task_file"]),
+            seed=seed,
+            iterations=flags["iterations"],
+        )
+    except ValidationError as error:
+        raise SettingsError(describe_validation_error(error)) from error
+
+
+def pass_settings(command: F) -> F:
+    """Replace the game flags of `command` by one `settings` argument (seed from --seed)."""
+
+    @functools.wraps(command)
+    def wrapper(**kwargs: Any) -> Any:
+        names = (
+            "robots",
+            "words",
+            "cues",
+            "actions",
+            "leader",
+            "learner",
+            "formula",
+            "z",
+            "forgetting",
+            "task_file",
+            "task_change_at",
+            "new_task_file",
+            "iterations",
+        )
+        flags = {name: kwargs.pop(name) for name in names}
+        kwargs["settings"] = build_settings(seed=kwargs.get("seed") or 0, **flags)
+        return command(**kwargs)
+
+    return wrapper  # type: ignore[return-value]

@@ -1,0 +1,101 @@
+"""Sweeps: one game over many seeds on the batched engine, and their convergence statistics."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from schemas.settings import GameSettings
+from world.batched import play_batched
+
+#: Seeds per batched call: large enough to amortise numpy's per-call cost, small enough that the
+#: per-iteration logs (iterations x seeds) stay in cache-friendly sizes.
+CHUNK_SEEDS = 2_000
+
+
+def convergence_statistics(values: npt.NDArray[np.int64]) -> dict[str, Any]:
+    """mean, median, p5, p95, min, max over converged seeds (-1 = did not converge)."""
+    converged = values[values >= 0]
+    summary: dict[str, Any] = {"not_converged": int(np.sum(values < 0)), "seeds": len(values)}
+    if len(converged) == 0:
+        return {**summary, **dict.fromkeys(("mean", "median", "p5", "p95", "min", "max"))}
+    return {
+        **summary,
+        "mean": float(np.mean(converged)),
+        "median": float(np.median(converged)),
+        "p5": float(np.percentile(converged, 5)),
+        "p95": float(np.percentile(converged, 95)),
+        "min": int(np.min(converged)),
+        "max": int(np.max(converged)),
+    }
+
+
+@dataclass
+class SweepResult:
+    settings: GameSettings
+    seeds: npt.NDArray[np.int64]
+    convergence: npt.NDArray[np.int64]
+    relearning: npt.NDArray[np.int64] | None
+    wall_seconds: float
+
+    @property
+    def game_iterations_per_second(self) -> float:
+        return len(self.seeds) * self.settings.iterations / max(self.wall_seconds, 1e-9)
+
+    def as_json(self) -> dict[str, Any]:
+        per_seed = []
+        for i, seed in enumerate(self.seeds):
+            entry: dict[str, Any] = {
+                "seed": int(seed),
+                "convergence_iteration": _or_none(self.convergence[i]),
+            }
+            if self.relearning is not None:
+                entry["relearning_iterations"] = _or_none(self.relearning[i])
+            per_seed.append(entry)
+        document: dict[str, Any] = {
+            "settings": self.settings.model_dump(mode="json", exclude={"seed"}),
+            "convergence": convergence_statistics(self.convergence),
+            "per_seed": per_seed,
+            "wall_seconds": self.wall_seconds,
+            "game_iterations_per_second": self.game_iterations_per_second,
+        }
+        if self.relearning is not None:
+            document["relearning"] = convergence_statistics(self.relearning)
+        return document
+
+
+def _or_none(value: np.int64) -> int | None:
+    return None if value < 0 else int(value)
+
+
+def sweep(
+    settings: GameSettings,
+    seeds: int,
+    *,
+    on_progress: Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Play seeds 0..seeds-1 in chunks; `on_progress(done)` after each chunk."""
+    all_seeds = np.arange(seeds, dtype=np.int64)
+    convergence: list[npt.NDArray[np.int64]] = []
+    relearning: list[npt.NDArray[np.int64]] = []
+    started = time.perf_counter()
+    for begin in range(0, seeds, CHUNK_SEEDS):
+        chunk = all_seeds[begin : begin + CHUNK_SEEDS]
+        result = play_batched(settings, chunk)
+        convergence.append(result.convergence)
+        if result.relearning is not None:
+            relearning.append(result.relearning)
+        if on_progress is not None:
+            on_progress(begin + len(chunk))
+    return SweepResult(
+        settings=settings,
+        seeds=all_seeds,
+        convergence=np.concatenate(convergence),
+        relearning=np.concatenate(relearning) if relearning else None,
+        wall_seconds=time.perf_counter() - started,
+    )

@@ -1,0 +1,101 @@
+"""How a run is shown to a person: the paper's Table 1 and the learned lexicon."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from schemas.settings import GameSettings, action_name, word_name
+from world.engine import IterationRecord
+
+#: Longer runs show their first rows up to convergence, then one line for the rest.
+MAX_TRACE_ROWS = 60
+
+
+def trace_table(
+    settings: GameSettings, records: Sequence[IterationRecord], convergence: int | None
+) -> Table:
+    followers = settings.robots - 1
+    table = Table()
+    table.add_column("#", justify="right", no_wrap=True)
+    table.add_column("appropriate action", no_wrap=True)
+    table.add_column("leader's action", no_wrap=True)
+    table.add_column("signal", no_wrap=True)
+    table.add_column("follower's action" if followers == 1 else "followers' actions", no_wrap=True)
+    table.add_column("reinforcement", justify="center", no_wrap=True)
+    shown_until = len(records)
+    if len(records) > MAX_TRACE_ROWS:
+        shown_until = min(len(records), max(convergence or MAX_TRACE_ROWS, 1))
+        shown_until = min(shown_until, MAX_TRACE_ROWS)
+    for record in records[:shown_until]:
+        appropriate = settings.task_at(record.iteration).appropriate[record.cue]
+        table.add_row(
+            str(record.iteration),
+            " / ".join(action_name(a) for a in appropriate),
+            action_name(record.leader_action),
+            word_name(record.word, settings.n_words),
+            " / ".join(action_name(a) for a in record.follower_actions),
+            "+" if record.reinforcement else "−",
+        )
+    rest = records[shown_until:]
+    if rest:
+        positives = sum(r.reinforcement for r in rest)
+        table.add_row(
+            f"{rest[0].iteration}-{rest[-1].iteration}",
+            f"({len(rest)} more iterations)",
+            "",
+            "",
+            "",
+            f"{positives} +, {len(rest) - positives} −",
+        )
+    return table
+
+
+def lexicon_tables(lexicon: dict[str, Any]) -> list[tuple[str, Table]]:
+    leader = Table()
+    for column in ("cue", "action", "word"):
+        leader.add_column(column)
+    for row in lexicon["leader"]:
+        leader.add_row(str(row["cue"]), row["action"] or "(none yet)", row["word"] or "")
+    tables = [("Leader: cue -> action and word", leader)]
+    for robot_id, rows in lexicon["followers"].items():
+        follower = Table()
+        follower.add_column("word")
+        follower.add_column("action")
+        for row in rows:
+            follower.add_row(row["word"], row["action"] or "(none yet)")
+        tables.append((f"Follower {robot_id}: word -> action", follower))
+    return tables
+
+
+def print_run(
+    console: Console,
+    settings: GameSettings,
+    records: Sequence[IterationRecord],
+    *,
+    convergence: int | None,
+    relearning: int | None,
+    lexicon: dict[str, Any],
+) -> None:
+    console.print("The run, as the paper's Table 1")
+    console.print(trace_table(settings, records, convergence))
+    if convergence is None:
+        console.print(
+            f"Did not converge within {settings.task_change_at or len(records)} iterations."
+        )
+    else:
+        console.print(f"Converged at iteration {convergence}.")
+    if settings.task_change_at is not None:
+        if relearning is None:
+            console.print(f"Task changed after iteration {settings.task_change_at}; not relearned.")
+        else:
+            console.print(
+                f"Task changed after iteration {settings.task_change_at}; relearned in "
+                f"{relearning} iterations."
+            )
+    for title, table in lexicon_tables(lexicon):
+        console.print(title)
+        console.print(table)

@@ -1,0 +1,196 @@
+"""The settings of one game: the single model every engine, command and process is built from."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal, Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+LearnerName = Literal["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
+LeaderMode = Literal["pair", "bound"]
+
+#: The paper's two actions first; larger action sets continue with the world's other motions.
+ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop")
+
+#: Two float64 counters per table cell; refuse games whose tables could not fit in memory.
+TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
+
+
+def action_name(action: int) -> str:
+    return ACTION_NAMES[action] if action < len(ACTION_NAMES) else f"action-{action}"
+
+
+def word_name(word: int, words: int) -> str:
+    """The paper's two words are high and low; bigger vocabularies are numbered."""
+    if words == 2:
+        return ("low", "high")[word]
+    return f"w{word}"
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class LearnerSettings(StrictModel):
+    name: LearnerName = "ie"
+    z: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1.96
+    formula: Literal["wilson", "printed"] = "wilson"
+    forgetting: Annotated[float, Field(gt=0, le=1)] = 0.8
+    exploration: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 2.0
+
+
+class Task(StrictModel):
+    """For each cue, the appropriate action of each robot (leader first): shape cues x robots."""
+
+    appropriate: tuple[tuple[int, ...], ...]
+
+    @classmethod
+    def uniform(cls, *, cues: int, robots: int) -> Task:
+        """The default task: on cue k every robot does action k."""
+        return cls(appropriate=tuple(tuple(k for _ in range(robots)) for k in range(cues)))
+
+
+class GameSettings(StrictModel):
+    robots: Annotated[int, Field(ge=2, le=1024)] = 2
+    cues: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    words: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    actions: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    leader: LeaderMode = "pair"
+    learner: LearnerSettings = LearnerSettings()
+    task: Task | None = None
+    task_change_at: Annotated[int, Field(ge=1)] | None = None
+    new_task: Task | None = None
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
+    iterations: Annotated[int, Field(ge=1, le=10_000_000)] = 200
+
+    @model_validator(mode="after")
+    def _fill_and_check(self) -> Self:
+        cues = self.cues or self.words or 2
+        words = self.words or cues
+        actions = self.actions or max(2, cues)
+        object.__setattr__(self, "cues", cues)
+        object.__setattr__(self, "words", words)
+        object.__setattr__(self, "actions", actions)
+        if self.task is None:
+            if actions < cues:
+                raise ValueError(
+                    f"task: the default task needs one action per cue ({cues} cues, "
+                    f"{actions} actions); give --task"
+                )
+            object.__setattr__(self, "task", Task.uniform(cues=cues, robots=self.robots))
+        self._check_task("task", self.task)
+        if (self.task_change_at is None) != (self.new_task is None):
+            raise ValueError("task_change_at: give both --task-change-at and --new-task")
+        if self.new_task is not None:
+            self._check_task("new_task", self.new_task)
+            assert self.task_change_at is not None
+            if self.task_change_at >= self.iterations:
+                raise ValueError(
+                    f"task_change_at: {self.task_change_at} is not before the last iteration "
+                    f"({self.iterations})"
+                )
+        if self.leader == "bound" and words < actions:
+            raise ValueError(
+                f"leader: bound mode ties each action to its own word, so it needs words >= "
+                f"actions ({words} < {actions})"
+            )
+        if self.table_bytes() > TABLE_MEMORY_LIMIT_BYTES:
+            raise ValueError(
+                f"words: the learner tables would need {self.table_bytes() / 1024**3:.1f} GiB "
+                f"(limit {TABLE_MEMORY_LIMIT_BYTES / 1024**3:.0f} GiB)"
+            )
+        return self
+
+    def _check_task(self, field: str, task: Task | None) -> None:
+        assert task is not None
+        rows = task.appropriate
+        if len(rows) != self.cues:
+            raise ValueError(f"{field}: has {len(rows)} cues, the game has {self.cues}")
+        for cue, row in enumerate(rows):
+            if len(row) != self.robots:
+                raise ValueError(
+                    f"{field}: cue {cue} lists {len(row)} robots, the game has {self.robots}"
+                )
+            for robot, action in enumerate(row):
+                if not 0 <= action < self.n_actions:
+                    raise ValueError(
+                        f"{field}: cue {cue} names action {action} for robot {robot}, but "
+                        f"robots have {self.n_actions} actions (0..{self.n_actions - 1})"
+                    )
+
+    # Filled in by the validator; these accessors give mypy plain ints.
+    @property
+    def n_cues(self) -> int:
+        assert self.cues is not None
+        return self.cues
+
+    @property
+    def n_words(self) -> int:
+        assert self.words is not None
+        return self.words
+
+    @property
+    def n_actions(self) -> int:
+        assert self.actions is not None
+        return self.actions
+
+    @property
+    def leader_choices(self) -> int:
+        return self.n_actions * self.n_words if self.leader == "pair" else self.n_actions
+
+    @property
+    def first_task(self) -> Task:
+        assert self.task is not None
+        return self.task
+
+    def table_cells(self) -> int:
+        return self.n_cues * self.leader_choices + (self.robots - 1) * self.n_words * self.n_actions
+
+    def table_bytes(self) -> int:
+        return 2 * 8 * self.table_cells()
+
+    def task_at(self, iteration: int) -> Task:
+        """The task in force at an iteration (numbered from 1)."""
+        changed = self.task_change_at is not None and iteration > self.task_change_at
+        if changed and self.new_task is not None:
+            return self.new_task
+        return self.first_task
+
+
+def load_task(path: Path, *, action_names: tuple[str, ...] = ACTION_NAMES) -> Task:
+    """Read a task from TOML: `appropriate = [["spin", "straight"], ...]`, a row per cue.
+
+    Entries are action names or indices. Raises ValueError naming the file and the problem.
+    """
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ValueError(f"task file {path}: cannot read it ({error.strerror})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"task file {path}: not valid TOML ({error})") from error
+    unknown = set(document) - {"appropriate"}
+    if unknown:
+        raise ValueError(
+            f"task file {path}: unknown key {sorted(unknown)[0]!r} (known: appropriate)"
+        )
+    rows = document.get("appropriate")
+    if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows):
+        raise ValueError(f"task file {path}: 'appropriate' must be a list of rows, one per cue")
+    resolved: list[tuple[int, ...]] = []
+    for cue, row in enumerate(rows):
+        actions: list[int] = []
+        for entry in row:
+            if isinstance(entry, bool) or not isinstance(entry, int | str):
+                raise ValueError(f"task file {path}: cue {cue}: {entry!r} is not an action")
+            if isinstance(entry, str):
+                if entry not in action_names:
+                    raise ValueError(
+                        f"task file {path}: cue {cue}: unknown action {entry!r} "
+                        f"(known: {', '.join(action_names)})"
+                    )
+                entry = action_names.index(entry)
+            actions.append(entry)
+        resolved.append(tuple(actions))
+    return Task(appropriate=tuple(resolved))

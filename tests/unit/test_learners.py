@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from agents.learners import (
+    RULES,
+    TableLearner,
+    interval_upper_bound,
+    make_rule,
+    select_best,
+    upper_bound_scalar,
+)
+
+
+@pytest.mark.parametrize(
+    ("successes", "tries", "expected"), [(0, 1, 0.793), (1, 2, 0.905), (4, 5, 0.964)]
+)
+def test_wilson_bound_matches_hand_computed_values(successes, tries, expected):
+    assert upper_bound_scalar(successes, tries, z=1.96, formula="wilson") == pytest.approx(
+        expected, abs=5e-4
+    )
+
+
+def test_untried_choice_has_bound_one_in_both_forms():
+    for formula in ("wilson", "printed"):
+        assert upper_bound_scalar(0, 0, z=1.96, formula=formula) == 1.0
+
+
+def test_all_success_ties_with_untried_under_wilson():
+    bounds = interval_upper_bound(np.array([0.0, 7.0]), np.array([0.0, 7.0]), z=1.96)
+    assert abs(bounds[0] - bounds[1]) < 1e-9
+
+
+def test_printed_form_divides_by_one_plus_half_z_squared_over_n():
+    # ub(0, 1) with denominator 1 + z^2/2: z^2 / (1 + z^2/2).
+    z = 1.96
+    assert upper_bound_scalar(0, 1, z=z, formula="printed") == pytest.approx(
+        z * z / (1 + z * z / 2)
+    )
+
+
+@given(st.integers(0, 200), st.integers(1, 200))
+def test_wilson_bound_lies_between_mean_and_one(successes, extra):
+    tries = successes + extra
+    bound = upper_bound_scalar(successes, tries, z=1.96, formula="wilson")
+    assert successes / tries <= bound <= 1.0 + 1e-12
+
+
+def test_select_best_spreads_ties_over_the_uniform():
+    scores = np.array([0.5, 1.0, 1.0 - 1e-12, 0.2])
+    picks = {int(select_best(scores, u)) for u in np.linspace(0, 0.999, 50)}
+    assert picks == {1, 2}
+
+
+def test_select_best_prefers_the_preference_among_ties():
+    scores = np.array([1.0, 1.0, 1.0])
+    preference = np.array([0.0, 3.0, 0.0])
+    assert {int(select_best(scores, u, preference)) for u in (0.0, 0.5, 0.99)} == {1}
+
+
+def test_select_best_works_row_wise_on_batches():
+    scores = np.array([[0.1, 0.9], [0.9, 0.1]])
+    assert select_best(scores, np.array([0.3, 0.3])).tolist() == [1, 0]
+
+
+@pytest.mark.parametrize("name", sorted(RULES))
+def test_every_learner_settles_on_the_only_rewarded_choice(name):
+    learner = TableLearner(make_rule(name, patience=1), rows=1, choices=4)
+    rng = np.random.default_rng(0)
+    chosen = []
+    for _ in range(300):
+        choice = learner.choose(0, rng.random(learner.noise_width))
+        learner.update(0, choice, int(choice == 2))
+        chosen.append(choice)
+    assert chosen[-50:].count(2) >= 40
+
+
+def test_unknown_learner_is_refused_with_the_known_ones():
+    with pytest.raises(ValueError, match="unknown learner 'nope' \\(known: ie, "):
+        make_rule("nope")
+
+
+def test_sweep_enumerates_without_repeats_until_a_success():
+    learner = TableLearner(make_rule("sweep", patience=1), rows=1, choices=5)
+    seen = []
+    for _ in range(5):
+        choice = learner.choose(0, np.array([0.0]))
+        seen.append(choice)
+        learner.update(0, choice, 0)
+    assert sorted(seen) == [0, 1, 2, 3, 4]
+
+
+def test_forgetting_fades_counters():
+    learner = TableLearner(make_rule("ie-forget", forgetting=0.5), rows=1, choices=2)
+    learner.update(0, 0, 1)
+    learner.update(0, 1, 0)
+    assert learner.successes[0].tolist() == [0.5, 0.0]
+    assert learner.tries[0].tolist() == [0.5, 1.0]

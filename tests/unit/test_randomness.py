@@ -1,0 +1,32 @@
+import numpy as np
+
+from agents.randomness import BatchedDecisionSource, DecisionSource, Purpose, uniform
+
+
+def test_scalar_and_batched_uniforms_are_bit_identical():
+    seeds = np.array([0, 1, 7, 2**62 + 5])
+    batched = BatchedDecisionSource(seeds).uniforms(3, 11, Purpose.CHOICE, 4)
+    for row, seed in enumerate(seeds):
+        assert (
+            batched[row].tolist()
+            == DecisionSource(int(seed)).uniforms(3, 11, Purpose.CHOICE, 4).tolist()
+        )
+
+
+def test_each_coordinate_changes_the_draw():
+    base = uniform(1, 2, 3, Purpose.CHOICE, 0)
+    others = {
+        uniform(2, 2, 3, Purpose.CHOICE, 0),
+        uniform(1, 3, 3, Purpose.CHOICE, 0),
+        uniform(1, 2, 4, Purpose.CHOICE, 0),
+        uniform(1, 2, 3, Purpose.CUE, 0),
+        uniform(1, 2, 3, Purpose.CHOICE, 1),
+    }
+    assert base not in others and len(others) == 5
+
+
+def test_uniforms_look_uniform():
+    draws = BatchedDecisionSource(np.arange(20_000)).uniform(0, 1, Purpose.CUE)
+    assert draws.min() >= 0.0 and draws.max() < 1.0
+    histogram, _ = np.histogram(draws, bins=10, range=(0, 1))
+    assert np.all(np.abs(histogram - 2000) < 200)

@@ -1,0 +1,172 @@
+"""The scalar in-process engine: one run, every iteration recorded."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.brains import FollowerBrain, LeaderBrain, decode_pair
+from agents.randomness import DecisionSource
+from schemas.settings import GameSettings, action_name, word_name
+from world.convergence import convergence_iteration
+from world.task import draw_cue, task_reinforcement
+
+
+def robot_ids(robots: int) -> list[str]:
+    """Robot ids by index: the leader first, then followers f1, f2, ..."""
+    return ["leader", *(f"f{i}" for i in range(1, robots))]
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    iteration: int
+    cue: int
+    leader_action: int
+    word: int
+    follower_actions: tuple[int, ...]
+    reinforcement: int
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "iteration": self.iteration,
+            "cue": self.cue,
+            "leader_action": self.leader_action,
+            "word": self.word,
+            "follower_actions": list(self.follower_actions),
+            "reinforcement": self.reinforcement,
+        }
+
+
+@dataclass
+class Troupe:
+    """The brains of one run, built exactly as robot processes build theirs."""
+
+    settings: GameSettings
+    leader: LeaderBrain
+    followers: list[FollowerBrain]
+
+    @classmethod
+    def build(cls, settings: GameSettings) -> Troupe:
+        decisions = DecisionSource(settings.seed)
+        return cls(
+            settings=settings,
+            leader=LeaderBrain(settings, decisions),
+            followers=[
+                FollowerBrain(settings, decisions, index=i) for i in range(1, settings.robots)
+            ],
+        )
+
+
+@dataclass
+class GameResult:
+    settings: GameSettings
+    troupe: Troupe
+    records: list[IterationRecord] = field(default_factory=list)
+
+    @property
+    def convergence_iteration(self) -> int | None:
+        """Of the first task (the iterations up to the task change, if any)."""
+        end = self.settings.task_change_at or len(self.records)
+        first = self.records[:end]
+        return convergence_iteration(
+            [r.reinforcement for r in first], [r.cue for r in first], n_cues=self.settings.n_cues
+        )
+
+    @property
+    def relearning_iterations(self) -> int | None:
+        """Iterations from the task change to convergence on the new task."""
+        change = self.settings.task_change_at
+        if change is None:
+            return None
+        later = self.records[change:]
+        converged = convergence_iteration(
+            [r.reinforcement for r in later],
+            [r.cue for r in later],
+            n_cues=self.settings.n_cues,
+            start=change,
+        )
+        return None if converged is None else converged - change
+
+
+def play_iteration(troupe: Troupe, decisions: DecisionSource, iteration: int) -> IterationRecord:
+    settings = troupe.settings
+    cue = draw_cue(decisions, iteration=iteration, cues=settings.n_cues)
+    said = troupe.leader.decide(iteration, cue)
+    follower_actions = tuple(f.decide(iteration, said.word) for f in troupe.followers)
+    reinforcement = task_reinforcement(
+        settings.task_at(iteration), cue, (said.action, *follower_actions)
+    )
+    troupe.leader.learn(cue, said, reinforcement)
+    for follower, action in zip(troupe.followers, follower_actions, strict=True):
+        follower.learn(said.word, action, reinforcement)
+    return IterationRecord(iteration, cue, said.action, said.word, follower_actions, reinforcement)
+
+
+def play(settings: GameSettings) -> GameResult:
+    troupe = Troupe.build(settings)
+    decisions = DecisionSource(settings.seed)
+    result = GameResult(settings=settings, troupe=troupe)
+    for iteration in range(1, settings.iterations + 1):
+        result.records.append(play_iteration(troupe, decisions, iteration))
+    return result
+
+
+def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
+    """The choice a table has learned for one row: the best success rate among tried choices,
+    more successes breaking ties; None while nothing in the row has ever succeeded."""
+    if not np.any(successes > 0):
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(tries > 0, successes / tries, -1.0)
+    best = np.flatnonzero(rate >= rate.max() - 1e-12)
+    return int(best[np.argmax(successes[best])])
+
+
+def lexicon(troupe: Troupe) -> dict[str, Any]:
+    """The learned language: cue -> (action, word) for the leader, word -> action per follower."""
+    settings = troupe.settings
+    words = settings.n_words
+    leader_rows: list[dict[str, Any]] = []
+    for cue in range(settings.n_cues):
+        choice = learned_choice(
+            troupe.leader.learner.successes[cue], troupe.leader.learner.tries[cue]
+        )
+        if choice is None:
+            leader_rows.append({"cue": cue, "action": None, "word": None})
+            continue
+        if troupe.leader.word_map is None:
+            action, word = decode_pair(choice, settings.n_actions)
+        else:
+            action, word = choice, troupe.leader.word_map[choice]
+        leader_rows.append(
+            {"cue": cue, "action": action_name(action), "word": word_name(word, words)}
+        )
+    followers: dict[str, list[dict[str, Any]]] = {}
+    for robot_id, follower in zip(robot_ids(settings.robots)[1:], troupe.followers, strict=True):
+        rows = []
+        for word in range(words):
+            act = learned_choice(follower.learner.successes[word], follower.learner.tries[word])
+            rows.append(
+                {
+                    "word": word_name(word, words),
+                    "action": None if act is None else action_name(act),
+                }
+            )
+        followers[robot_id] = rows
+    return {"leader": leader_rows, "followers": followers}
+
+
+def tables(troupe: Troupe) -> dict[str, dict[str, list[list[float]]]]:
+    learners = {"leader": troupe.leader.learner}
+    learners.update(
+        {
+            rid: f.learner
+            for rid, f in zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True)
+        }
+    )
+    return {
+        rid: {"successes": learner.successes.tolist(), "tries": learner.tries.tolist()}
+        for rid, learner in learners.items()
+    }
