@@ -135,6 +135,34 @@ def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
 
 
 @main.command()
+@click.option("--out", type=click.Path(path_type=Path), default=Path("report"), show_default=True)
+@click.option(
+    "--seeds",
+    type=click.IntRange(min=10),
+    default=100,
+    show_default=True,
+    help="Seeds per language-size point (5x for the two-word experiments).",
+)
+@click.option("--max-words", type=click.IntRange(2, 8), default=8, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+def report(out: Path, seeds: int, max_words: int, workers: int) -> None:
+    """Run the paper's experiments and write report.md with its plots."""
+    from deploy.report import build_report, experiments
+
+    console = Console(stderr=True)
+    with Progress(console=console, transient=True) as progress:
+        bar = progress.add_task("experiments", total=len(experiments(seeds, max_words=max_words)))
+        path = build_report(
+            out,
+            seeds=seeds,
+            workers=workers,
+            max_words=max_words,
+            on_done=lambda _: progress.advance(bar),
+        )
+    click.echo(f"wrote {path}")
+
+
+@main.command()
 def learners() -> None:
     """List the learners, a line each."""
     from agents.learners import RULES

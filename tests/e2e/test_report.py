@@ -1,0 +1,32 @@
+import pytest
+from click.testing import CliRunner
+
+from deploy.cli import main
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
+    out = tmp_path / "report"
+    result = CliRunner().invoke(
+        main,
+        ["report", "--out", str(out), "--seeds", "10", "--max-words", "3", "--workers", "1"],
+        catch_exceptions=False,
+    )
+    assert result.exit_code == 0
+    text = (out / "report.md").read_text()
+    for heading in (
+        "## Side by side",
+        "## Language size",
+        "## Changed task",
+        "## Sensitivity to z",
+    ):
+        assert heading in text
+    for plot in (
+        "convergence_histograms.png",
+        "convergence_vs_language_size.png",
+        "relearning_vs_learning.png",
+        "sensitivity_to_z.png",
+    ):
+        assert (out / plot).stat().st_size > 10_000
+        assert f"]({plot})" in text
