@@ -14,12 +14,15 @@ import numpy as np
 import numpy.typing as npt
 
 from deploy.sweep import convergence_statistics, sweep
-from schemas.settings import GameSettings, LearnerSettings, Task
+from agents.learners import Formula
+from schemas.settings import GameSettings, LearnerName, LearnerSettings, Task
+
+RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
 
 LANGUAGE_SIZES = (2, 3, 4, 5, 6, 7, 8)
 #: Iterations per run by language size: long enough for IE's median on 3 robots to fit.
 ITERATIONS_BY_SIZE = {2: 1000, 3: 3000, 4: 6000, 5: 10000, 6: 16000, 7: 24000, 8: 32000}
-SCALING_LEARNERS: tuple[tuple[str, str], ...] = (
+SCALING_LEARNERS: tuple[tuple[LearnerName, Formula], ...] = (
     ("ie", "wilson"),
     ("ie", "printed"),
     ("ie-stay", "wilson"),
@@ -91,7 +94,7 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
                     learner=LearnerSettings(name=name, formula=formula),
                 )
                 found.append(Experiment(f"size/{robots}/{name}/{formula}/{size}", settings, seeds))
-    for name in ("ie", "ie-forget", "sweep"):
+    for name in RELEARNERS:
         for change_name, task in (("paper", PAPER_CHANGE), ("swap", SWAPPED)):
             settings = GameSettings(
                 robots=2,
