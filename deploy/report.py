@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from deploy.sweep import convergence_statistics, sweep
 from agents.learners import Formula
+from deploy.sweep import convergence_statistics, sweep
 from schemas.settings import GameSettings, LearnerName, LearnerSettings, Task
 
 RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
@@ -206,9 +206,9 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
     written.append("convergence_vs_language_size.png")
 
     figure, axes = plt.subplots(1, 3, figsize=(14, 4), sharex=True, sharey=True)
-    for ax, name in zip(axes, ("ie", "ie-forget", "sweep"), strict=True):
+    for ax, relearner in zip(axes, RELEARNERS, strict=True):
         for change in ("paper", "swap"):
-            outcome = outcomes[f"change/{name}/{change}"]
+            outcome = outcomes[f"change/{relearner}/{change}"]
             assert outcome.relearning is not None
             both = (outcome.convergence >= 0) & (outcome.relearning >= 0)
             ax.scatter(
@@ -221,7 +221,7 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
         ax.plot([0, 150], [0, 150], "k-", lw=0.8, label="1x")
         ax.plot([0, 75], [0, 150], "k--", lw=0.8, label="2x")
         ax.set(
-            title=name,
+            title=relearner,
             xlabel="first learning (iterations)",
             ylabel="relearning (iterations)",
             xlim=(0, 150),
@@ -363,14 +363,14 @@ def markdown(outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float)
         "| not relearned |",
         "|---|---|---|---|---|---|",
     ]
-    changes = [(n, c) for n in ("ie", "ie-forget", "sweep") for c in ("paper", "swap")]
-    for name, change in [("ie", "paper-early"), *changes]:
-        outcome = outcomes[f"change/{name}/{change}"]
+    changes = [(n, c) for n in RELEARNERS for c in ("paper", "swap")]
+    for relearner, change in [("ie", "paper-early"), *changes]:
+        outcome = outcomes[f"change/{relearner}/{change}"]
         assert outcome.relearning is not None
         again = convergence_statistics(outcome.relearning)
         ratio, missing, total = _median_ratio(outcome)
         lines.append(
-            f"| {name} | {change} | {_fmt(outcome.stats['median'])} | "
+            f"| {relearner} | {change} | {_fmt(outcome.stats['median'])} | "
             f"{_fmt(again['median'])} | {_fmt(ratio, 2)} | {missing} / {total} |"
         )
     lines += ["", "![relearning](relearning_vs_learning.png)", ""]
