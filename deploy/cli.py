@@ -69,25 +69,69 @@ def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
     default=None,
     help="Write settings, records, convergence, lexicon and tables here.",
 )
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option("--run-id", default=None, help="Name of the run (default: time, seed, random).")
+@click.option(
+    "--pace",
+    "pace_hz",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    help="Cap the iteration rate (Hz), so a person can watch.",
+)
+@click.option(
+    "--action-timeout",
+    type=click.FloatRange(min=0.01),
+    default=10.0,
+    show_default=True,
+    help="Seconds the world waits for each robot's action.",
+)
 @game_options(default_iterations=100)
 @pass_settings
-def run(settings: GameSettings, in_process: bool, seed: int, json_path: Path | None) -> None:
-    """Run one experiment and print it as the paper's Table 1, then the learned lexicon."""
+@click.pass_context
+def run(
+    context: click.Context,
+    settings: GameSettings,
+    in_process: bool,
+    seed: int,
+    json_path: Path | None,
+    runs_dir: Path,
+    run_id: str | None,
+    pace_hz: float | None,
+    action_timeout: float,
+) -> None:
+    """Run one experiment and print it as the paper's Table 1, then the learned lexicon.
+
+    Without --in-process: the world and one process per robot, over zenoh on this machine.
+    """
     from deploy.trace import print_run
 
-    if not in_process:
-        raise click.UsageError("only --in-process runs are available in this build")
-    document, result = in_process_document(settings)
-    print_run(
-        wide_console(),
-        settings,
-        result.records,
-        convergence=document["convergence_iteration"],
-        relearning=document["relearning_iterations"],
-        lexicon=document["lexicon"],
+    if in_process:
+        document, result = in_process_document(settings)
+        print_run(
+            wide_console(),
+            settings,
+            result.records,
+            convergence=document["convergence_iteration"],
+            relearning=document["relearning_iterations"],
+            lexicon=document["lexicon"],
+        )
+        if json_path is not None:
+            write_json(json_path, document)
+        return
+    from deploy.commands import run_distributed
+
+    context.exit(
+        run_distributed(
+            settings,
+            json_path=json_path,
+            runs_dir=runs_dir,
+            run_id=run_id,
+            pace_hz=pace_hz,
+            action_timeout=action_timeout,
+        )
     )
-    if json_path is not None:
-        write_json(json_path, document)
 
 
 @main.command()
@@ -170,6 +214,15 @@ def learners() -> None:
     for name, rule in RULES.items():
         click.echo(f"{name:10} {rule.summary}")
 
+
+def _register_process_commands() -> None:
+    from deploy.commands import robot, world
+
+    main.add_command(robot)
+    main.add_command(world)
+
+
+_register_process_commands()
 
 if __name__ == "__main__":
     main()

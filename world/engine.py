@@ -124,38 +124,58 @@ def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
     return int(best[np.argmax(successes[best])])
 
 
+Table = tuple[np.ndarray, np.ndarray]
+
+
 def lexicon(troupe: Troupe) -> dict[str, Any]:
     """The learned language: cue -> (action, word) for the leader, word -> action per follower."""
-    settings = troupe.settings
+    followers = {
+        robot_id: (f.learner.successes, f.learner.tries)
+        for robot_id, f in zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True)
+    }
+    leader = troupe.leader
+    return lexicon_from_tables(
+        troupe.settings,
+        leader=(leader.learner.successes, leader.learner.tries),
+        word_map=leader.word_map,
+        followers=followers,
+    )
+
+
+def lexicon_from_tables(
+    settings: GameSettings,
+    *,
+    leader: Table,
+    word_map: tuple[int, ...] | None,
+    followers: dict[str, Table],
+) -> dict[str, Any]:
     words = settings.n_words
     leader_rows: list[dict[str, Any]] = []
     for cue in range(settings.n_cues):
-        choice = learned_choice(
-            troupe.leader.learner.successes[cue], troupe.leader.learner.tries[cue]
-        )
+        choice = learned_choice(leader[0][cue], leader[1][cue])
         if choice is None:
             leader_rows.append({"cue": cue, "action": None, "word": None})
             continue
-        if troupe.leader.word_map is None:
+        if word_map is None:
             action, word = decode_pair(choice, settings.n_actions)
         else:
-            action, word = choice, troupe.leader.word_map[choice]
+            action, word = choice, word_map[choice]
         leader_rows.append(
             {"cue": cue, "action": action_name(action), "word": word_name(word, words)}
         )
-    followers: dict[str, list[dict[str, Any]]] = {}
-    for robot_id, follower in zip(robot_ids(settings.robots)[1:], troupe.followers, strict=True):
+    follower_rows: dict[str, list[dict[str, Any]]] = {}
+    for robot_id, (successes, tries) in followers.items():
         rows = []
         for word in range(words):
-            act = learned_choice(follower.learner.successes[word], follower.learner.tries[word])
+            act = learned_choice(successes[word], tries[word])
             rows.append(
                 {
                     "word": word_name(word, words),
                     "action": None if act is None else action_name(act),
                 }
             )
-        followers[robot_id] = rows
-    return {"leader": leader_rows, "followers": followers}
+        follower_rows[robot_id] = rows
+    return {"leader": leader_rows, "followers": follower_rows}
 
 
 def tables(troupe: Troupe) -> dict[str, dict[str, list[list[float]]]]:
@@ -169,4 +189,12 @@ def tables(troupe: Troupe) -> dict[str, dict[str, list[list[float]]]]:
     return {
         rid: {"successes": learner.successes.tolist(), "tries": learner.tries.tolist()}
         for rid, learner in learners.items()
+    }
+
+
+def tables_json(snapshots: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Final table snapshots (robot id -> TableSnapshot) in the in-process `tables` shape."""
+    return {
+        robot_id: {"successes": [list(r) for r in t.successes], "tries": [list(r) for r in t.tries]}
+        for robot_id, t in snapshots.items()
     }

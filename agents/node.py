@@ -1,0 +1,372 @@
+"""A robot process's logic: learner, sensor and radio modules wired to bus messages.
+
+The node imports no transport: it is driven through a BusPort, a zenoh session in a robot
+process or the in-memory fake in tests. Messages are handled in iteration order whatever order
+they arrive in: a decision for iteration t waits until the reinforcement of t-1 was learned, so
+a distributed run makes exactly the choices of the in-process engine.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import time
+from collections import Counter
+from collections.abc import MutableMapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from agents.brains import FollowerBrain, LeaderBrain, LeaderDecision
+from agents.radio import decode_word, frame
+from agents.randomness import DecisionSource
+from bus import keys
+from bus.port import BusPort
+from schemas.messages import (
+    Action,
+    Cue,
+    Message,
+    RadioFrame,
+    Reinforcement,
+    RunControl,
+    SensorReading,
+    Status,
+    TableSnapshot,
+)
+from schemas.settings import GameSettings
+
+LEADER_ID = "leader"
+WORLD_ID = "world"
+Role = Literal["leader", "follower"]
+
+
+def robot_index(robot_id: str) -> int:
+    """leader -> 0, f1 -> 1, f2 -> 2, ..."""
+    if robot_id == LEADER_ID:
+        return 0
+    if robot_id.startswith("f") and robot_id[1:].isdigit() and int(robot_id[1:]) >= 1:
+        return int(robot_id[1:])
+    raise ValueError(f"robot id {robot_id!r} is neither 'leader' nor f1, f2, ...")
+
+
+class RobotLog(logging.LoggerAdapter[logging.Logger]):
+    """Prefixes every line with the run, the robot and the iteration it is at."""
+
+    def __init__(self, logger: logging.Logger, *, run: str, robot: str) -> None:
+        super().__init__(logger, {})
+        self.where = f"run {run} robot {robot}"
+        self.iteration = 0
+
+    def process(
+        self, msg: Any, kwargs: MutableMapping[str, Any]
+    ) -> tuple[Any, MutableMapping[str, Any]]:
+        return f"[{self.where} it {self.iteration}] {msg}", kwargs
+
+
+@dataclass
+class SensorModule:
+    """The latest readings the world reported for this robot."""
+
+    latest: SensorReading | None = None
+
+    def on_reading(self, reading: SensorReading) -> None:
+        if self.latest is None or reading.iteration >= self.latest.iteration:
+            self.latest = reading
+
+
+@dataclass
+class Pending:
+    cue: dict[int, int] = field(default_factory=dict)
+    word: dict[int, int | None] = field(default_factory=dict)
+
+
+class RobotNode:
+    def __init__(
+        self,
+        *,
+        bus: BusPort,
+        run: str,
+        robot_id: str,
+        role: Role,
+        instance: str,
+        snapshot_every: int = 10,
+    ) -> None:
+        self.bus = bus
+        self.run = run
+        self.robot_id = robot_id
+        self.role = role
+        self.index = robot_index(robot_id)
+        if (self.index == 0) != (role == "leader"):
+            raise ValueError(f"robot id {robot_id!r} cannot have role {role}")
+        self.instance = instance
+        self.snapshot_every = snapshot_every
+        self.counters: Counter[str] = Counter()
+        self.sensors = SensorModule()
+        self.settings: GameSettings | None = None
+        self.roster: dict[str, str] = {}
+        self.present: dict[str, set[str]] = {}
+        self.brain: LeaderBrain | FollowerBrain | None = None
+        self.learned_through = 0
+        self.pending = Pending()
+        self.awaiting: tuple[int, int, int | LeaderDecision] | None = None
+        self.ready_sent = False
+        self.stop_after: int | None = None
+        self.stop_requested_at: float | None = None
+        self.stopped = threading.Event()
+        self._lock = threading.RLock()
+        self.log = RobotLog(logging.getLogger("talkbots.robot"), run=run, robot=robot_id)
+        self._send_action = bus.sender(keys.action(run, robot_id))
+        self._send_radio = bus.sender(keys.radio_tx(run, robot_id), lossy=True)
+        self._send_table = bus.sender(keys.table(run, robot_id), lossy=True)
+        self._send_final_table = bus.sender(keys.table(run, robot_id))
+        self._send_status = bus.sender(keys.status(run, robot_id))
+
+    # -- wiring ---------------------------------------------------------------------------------
+    def connect(self) -> None:
+        """Subscribe to this robot's inputs, then announce presence (in that order, so that
+        whoever sees the token can already reach the subscriptions)."""
+        run = self.run
+        self.bus.subscribe(keys.control(run), RunControl, self.on_control)
+        self.bus.subscribe(keys.reinforcement(run), Reinforcement, self.on_reinforcement)
+        self.bus.subscribe(keys.sensors(run, self.robot_id), SensorReading, self.sensors.on_reading)
+        if self.role == "leader":
+            self.bus.subscribe(keys.cue(run), Cue, self.on_cue)
+        else:
+            self.bus.subscribe(keys.radio_tx(run, LEADER_ID), RadioFrame, self.on_radio)
+        self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
+        self.bus.declare_presence(keys.alive(run, self.robot_id) + f"/{self.instance}")
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _foreign(self, message: Message) -> bool:
+        if message.run != self.run:
+            self.counters["wrong_run"] += 1
+            self.log.warning("dropped a message for run %s", message.run)
+            return True
+        return False
+
+    def on_presence(self, key: str, alive: bool) -> None:
+        parts = key.split("/")
+        robot_id, instance = parts[-2], parts[-1]
+        with self._lock:
+            instances = self.present.setdefault(robot_id, set())
+            if alive:
+                instances.add(instance)
+            else:
+                instances.discard(instance)
+                if robot_id == WORLD_ID and not instances:
+                    self.log.warning("the world left; stopping")
+                    self._stop()
+                    return
+            self._maybe_ready()
+
+    def on_control(self, control: RunControl) -> None:
+        if self._foreign(control):
+            return
+        with self._lock:
+            if control.command == "start" and control.settings is not None:
+                if self.brain is None:
+                    self._start(control.settings, control.roster or {})
+                self._maybe_ready()
+            elif control.command == "stop":
+                self.stop_after = control.last_iteration or 0
+                self.stop_requested_at = time.monotonic()
+                if self.learned_through >= self.stop_after:
+                    self._stop()
+
+    def _start(self, settings: GameSettings, roster: dict[str, str]) -> None:
+        if self.index >= settings.robots:
+            self.log.error(
+                "this run has %d robots; %s is not one of them", settings.robots, self.robot_id
+            )
+            self.counters["not_in_roster"] += 1
+            return
+        self.settings = settings
+        self.roster = roster
+        decisions = DecisionSource(settings.seed)
+        if self.role == "leader":
+            self.brain = LeaderBrain(settings, decisions)
+        else:
+            self.brain = FollowerBrain(settings, decisions, index=self.index)
+        self.log.info(
+            "started: %d robots, %d words, learner %s",
+            settings.robots,
+            settings.n_words,
+            settings.learner.name,
+        )
+
+    def _maybe_ready(self) -> None:
+        if self.ready_sent or self.settings is None or self.brain is None:
+            return
+        expected = set(self.roster) | {WORLD_ID}
+        if all(self.present.get(robot_id) for robot_id in expected):
+            self.ready_sent = True
+            self._send_status(self._status("ready"))
+
+    def on_cue(self, cue: Cue) -> None:
+        if self._foreign(cue):
+            return
+        with self._lock:
+            if cue.iteration <= self.learned_through:
+                self.counters["stale"] += 1
+                return
+            self.pending.cue[cue.iteration] = cue.cue
+            self._pump()
+
+    def on_radio(self, radio: RadioFrame) -> None:
+        if self._foreign(radio):
+            return
+        with self._lock:
+            leader_instance = self.roster.get(LEADER_ID)
+            if leader_instance is not None and radio.instance != leader_instance:
+                self.counters["radio_from_impostor"] += 1
+                self.log.warning("ignored radio from %s instance %s", radio.sender, radio.instance)
+                return
+            if radio.iteration <= self.learned_through or self.settings is None:
+                self.counters["stale"] += 1
+                return
+            word = decode_word(radio.packets, words=self.settings.n_words)
+            self.counters["words_heard" if word is not None else "words_garbled"] += 1
+            self.pending.word[radio.iteration] = word
+            self._pump()
+
+    def on_reinforcement(self, message: Reinforcement) -> None:
+        if self._foreign(message):
+            return
+        with self._lock:
+            iteration = message.iteration
+            if iteration <= self.learned_through:
+                self.counters["stale"] += 1
+                return
+            if iteration != self.learned_through + 1:
+                self.log.warning(
+                    "reinforcement of %d before %d; catching up",
+                    iteration,
+                    self.learned_through + 1,
+                )
+            if self.awaiting is not None and self.awaiting[0] == iteration:
+                self._learn(self.awaiting, message.reinforcement)
+            else:
+                self.counters["missed_iterations"] += 1
+                self.log.warning("no decision of mine for iteration %d", iteration)
+            self.awaiting = None
+            self.learned_through = iteration
+            self.log.iteration = iteration
+            for pending in (self.pending.cue, self.pending.word):
+                for old in [i for i in pending if i <= iteration]:
+                    del pending[old]
+            if self.snapshot_every and iteration % self.snapshot_every == 0:
+                self._send_table(self.snapshot(final=False))
+            if self.stop_after is not None and iteration >= self.stop_after:
+                self._stop()
+                return
+            self._pump()
+
+    # -- decisions ------------------------------------------------------------------------------
+    def _pump(self) -> None:
+        next_iteration = self.learned_through + 1
+        if self.awaiting is not None or self.brain is None or self.settings is None:
+            return
+        if isinstance(self.brain, LeaderBrain):
+            if next_iteration not in self.pending.cue:
+                return
+            cue = self.pending.cue.pop(next_iteration)
+            decision = self.brain.decide(next_iteration, cue)
+            self.awaiting = (next_iteration, cue, decision)
+            self._send_radio(
+                frame(
+                    self.run,
+                    iteration=next_iteration,
+                    sender=self.robot_id,
+                    instance=self.instance,
+                    word=decision.word,
+                    words=self.settings.n_words,
+                )
+            )
+            self._send_action(
+                Action(
+                    run=self.run,
+                    iteration=next_iteration,
+                    robot=self.robot_id,
+                    instance=self.instance,
+                    action=decision.action,
+                    word=decision.word,
+                )
+            )
+        else:
+            if next_iteration not in self.pending.word:
+                return
+            word = self.pending.word.pop(next_iteration)
+            if word is None:
+                return  # garbled: the radio issue adds acting on silence
+            action = self.brain.decide(next_iteration, word)
+            self.awaiting = (next_iteration, word, action)
+            self._send_action(
+                Action(
+                    run=self.run,
+                    iteration=next_iteration,
+                    robot=self.robot_id,
+                    instance=self.instance,
+                    action=action,
+                    heard=word,
+                )
+            )
+        self.counters["decisions"] += 1
+
+    def _learn(self, awaiting: tuple[int, int, int | LeaderDecision], reinforcement: int) -> None:
+        _, row, decided = awaiting
+        brain = self.brain
+        if isinstance(brain, LeaderBrain):
+            assert isinstance(decided, LeaderDecision)
+            brain.learn(row, decided, reinforcement)
+        elif isinstance(brain, FollowerBrain):
+            assert isinstance(decided, int)
+            brain.learn(row, decided, reinforcement)
+        self.counters["updates"] += 1
+
+    # -- outputs --------------------------------------------------------------------------------
+    def snapshot(self, *, final: bool) -> TableSnapshot:
+        assert self.brain is not None
+        learner = self.brain.learner
+        word_map = self.brain.word_map if isinstance(self.brain, LeaderBrain) else None
+        return TableSnapshot(
+            run=self.run,
+            iteration=self.learned_through,
+            robot=self.robot_id,
+            role=self.role,
+            successes=tuple(tuple(row) for row in learner.successes.tolist()),
+            tries=tuple(tuple(row) for row in learner.tries.tolist()),
+            word_map=word_map,
+            final=final,
+        )
+
+    def _status(self, state: Literal["ready", "stopping"]) -> Status:
+        return Status(
+            run=self.run,
+            robot=self.robot_id,
+            instance=self.instance,
+            role=self.role,
+            pid=os.getpid(),
+            state=state,
+            counters=dict(self.counters),
+        )
+
+    def stop_overdue(self, *, grace_secs: float) -> bool:
+        """A stop was asked for, but the last reinforcement has not come within grace_secs."""
+        asked = self.stop_requested_at
+        return asked is not None and time.monotonic() - asked > grace_secs
+
+    def force_stop(self) -> None:
+        with self._lock:
+            self.log.warning("stopping without the reinforcement of %s", self.stop_after)
+            self._stop()
+
+    def _stop(self) -> None:
+        if self.stopped.is_set():
+            return
+        if self.brain is not None:
+            self._send_final_table(self.snapshot(final=True))
+        rejected = sum(self.bus.counters.rejected.values())
+        self.counters["rejected_payloads"] = rejected
+        self._send_status(self._status("stopping"))
+        self.log.info("stopping after iteration %d", self.learned_through)
+        self.stopped.set()

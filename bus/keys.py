@@ -1,0 +1,83 @@
+"""The key space: every key expression is built here, nowhere else.
+
+talkbots/{run}/world/cue            Cue             world -> leader
+talkbots/{run}/world/tick           Tick            world -> robots
+talkbots/{run}/world/reinforcement  Reinforcement   world -> robots
+talkbots/{run}/world/control        RunControl      world, launcher -> everyone
+talkbots/{run}/robot/{id}/sensors   SensorReading   world -> robot id
+talkbots/{run}/robot/{id}/action    Action          robot id -> world
+talkbots/{run}/robot/{id}/radio/tx  RadioFrame      robot id -> robots
+talkbots/{run}/robot/{id}/table     TableSnapshot   robot id -> world, dashboards
+talkbots/{run}/robot/{id}/status    Status          robot id -> world
+talkbots/{run}/alive/{id}           liveliness token of robot id (or "world")
+"""
+
+from __future__ import annotations
+
+import re
+
+ROOT = "talkbots"
+_CHUNK = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+ANY = "*"
+
+
+def is_valid_chunk(value: str) -> bool:
+    return bool(_CHUNK.match(value))
+
+
+def _chunk(value: str, what: str) -> str:
+    if value != ANY and not _CHUNK.match(value):
+        raise ValueError(f"{what} {value!r} must be 1-64 characters of A-Z a-z 0-9 _ . -")
+    return value
+
+
+def world(run: str, topic: str) -> str:
+    return f"{ROOT}/{_chunk(run, 'run id')}/world/{topic}"
+
+
+def cue(run: str) -> str:
+    return world(run, "cue")
+
+
+def tick(run: str) -> str:
+    return world(run, "tick")
+
+
+def reinforcement(run: str) -> str:
+    return world(run, "reinforcement")
+
+
+def control(run: str) -> str:
+    return world(run, "control")
+
+
+def robot(run: str, robot_id: str, topic: str) -> str:
+    return f"{ROOT}/{_chunk(run, 'run id')}/robot/{_chunk(robot_id, 'robot id')}/{topic}"
+
+
+def sensors(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "sensors")
+
+
+def action(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "action")
+
+
+def radio_tx(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "radio/tx")
+
+
+def table(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "table")
+
+
+def status(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "status")
+
+
+def alive(run: str, robot_id: str) -> str:
+    return f"{ROOT}/{_chunk(run, 'run id')}/alive/{_chunk(robot_id, 'robot id')}"
+
+
+def last_chunk(key: str) -> str:
+    return key.rsplit("/", 1)[-1]

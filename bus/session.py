@@ -1,0 +1,120 @@
+"""The zenoh bus: sessions, typed publish and subscribe, presence, bounded shutdown.
+
+This package is the only code that imports zenoh.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from types import TracebackType
+from typing import Any
+
+import zenoh
+
+from bus.port import BusCounters, M, Sender, decode
+from bus.transport import zenoh_config
+from schemas.messages import Message
+from schemas.transport import TransportSettings
+
+log = logging.getLogger("talkbots.bus")
+
+#: session.close() can take 11-13 s and then raise under loss or a partition; never wait longer.
+CLOSE_TIMEOUT_SECS = 5.0
+
+
+class ZenohBus:
+    """One zenoh session with typed senders and subscribers. Use as a context manager."""
+
+    def __init__(self, transport: TransportSettings, *, strict: bool = False) -> None:
+        self.transport = transport
+        self.counters = BusCounters(strict=strict)
+        self._session: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self.closed_cleanly = True
+
+    def __enter__(self) -> ZenohBus:
+        self._session = zenoh.open(zenoh_config(self.transport))
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    @property
+    def session(self) -> zenoh.Session:
+        if self._session is None:
+            raise RuntimeError("the bus is not open")
+        return self._session
+
+    def sender(self, key: str, *, lossy: bool = False) -> Sender:
+        # Must-deliver traffic blocks rather than drop and goes first; radio may drop, and its
+        # lower priority keeps a congested radio from stalling cues, actions and rewards.
+        publisher = self.session.declare_publisher(
+            key,
+            congestion_control=zenoh.CongestionControl.DROP
+            if lossy
+            else zenoh.CongestionControl.BLOCK,
+            priority=zenoh.Priority.DATA if lossy else zenoh.Priority.DATA_HIGH,
+            express=True,
+        )
+        self._declared.append(publisher)
+        counters = self.counters
+
+        def send(message: Message) -> None:
+            publisher.put(message.model_dump_json())
+            counters.count_sent(message.kind)  # type: ignore[attr-defined]
+
+        return send
+
+    def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
+        counters = self.counters
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            message = decode(counters, str(sample.key_expr), model, sample.payload.to_bytes())
+            if message is not None:
+                callback(message)
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def declare_presence(self, key: str) -> None:
+        self._declared.append(self.session.liveliness().declare_token(key))
+
+    def watch_presence(self, key: str, callback: Callable[[str, bool], None]) -> None:
+        def on_sample(sample: zenoh.Sample) -> None:
+            callback(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        self._declared.append(
+            self.session.liveliness().declare_subscriber(key, on_sample, history=True)
+        )
+
+    def close(self) -> None:
+        """Undeclare and close within CLOSE_TIMEOUT_SECS; a session that will not close in
+        time is abandoned (closed_cleanly = False) so the process can still exit."""
+        session, self._session = self._session, None
+        if session is None:
+            return
+        declared, self._declared = self._declared, []
+
+        def close_all() -> None:
+            for entity in reversed(declared):
+                try:
+                    entity.undeclare()
+                except zenoh.ZError as error:
+                    log.debug("undeclare failed: %s", error)
+            try:
+                session.close()  # type: ignore[no-untyped-call]
+            except zenoh.ZError as error:
+                log.warning("session close failed: %s", error)
+
+        closer = threading.Thread(target=close_all, name="zenoh-close", daemon=True)
+        closer.start()
+        closer.join(CLOSE_TIMEOUT_SECS)
+        if closer.is_alive():
+            self.closed_cleanly = False
+            log.warning("zenoh session did not close within %.0f s", CLOSE_TIMEOUT_SECS)

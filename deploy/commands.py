@@ -1,0 +1,173 @@
+"""The commands that start troupe processes: `robot`, `world`, and the distributed `run`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.progress import Progress
+
+from bus.keys import is_valid_chunk
+from bus.transport import transport_from_flags, transport_options
+from schemas.settings import GameSettings
+
+
+def check_name(value: str, flag: str) -> str:
+    if not is_valid_chunk(value):
+        raise click.BadParameter("must be 1-64 characters of A-Z a-z 0-9 _ . -", param_hint=flag)
+    return value
+
+
+def run_distributed(
+    settings: GameSettings,
+    *,
+    json_path: Path | None,
+    runs_dir: Path,
+    run_id: str | None,
+    pace_hz: float | None,
+    action_timeout: float,
+) -> int:
+    from deploy import launch
+    from deploy.trace import print_run
+
+    if run_id is not None:
+        check_name(run_id, "--run-id")
+    console = Console(stderr=True)
+    troupe = launch.start_troupe(
+        settings,
+        runs_dir=runs_dir,
+        run_id=run_id,
+        pace_hz=pace_hz,
+        action_timeout_secs=action_timeout,
+    )
+    console.print(
+        f"run {troupe.run_id}: world and {settings.robots} robot processes "
+        f"(logs in {troupe.run_dir})"
+    )
+    with Progress(console=console, transient=True) as progress:
+        bar = progress.add_task("iterations", total=settings.iterations)
+        launch.supervise(troupe, on_progress=lambda n: progress.update(bar, completed=n))
+    summary = launch.finish_summary(troupe)
+    records = launch.read_records(troupe.run_dir)
+    if records and summary.get("lexicon") is not None:
+        print_run(
+            Console(width=max(Console().width, 120)),
+            settings,
+            records,
+            convergence=summary.get("convergence_iteration"),
+            relearning=summary.get("relearning_iterations"),
+            lexicon=summary["lexicon"],
+        )
+    rate = summary.get("iterations_per_second")
+    console.print(
+        f"{len(records)} iterations"
+        + (f" at {rate:,.0f} iterations/s" if rate else "")
+        + f"; summary in {troupe.run_dir / 'summary.json'}"
+    )
+    if troupe.failure:
+        console.print(f"stopped: {troupe.failure}")
+    if json_path is not None:
+        launch.write_run_json(json_path, summary, records)
+    return launch.exit_code(troupe)
+
+
+@click.command()
+@click.option("--id", "robot_id", required=True, help="leader, f1, f2, ...")
+@click.option("--role", type=click.Choice(["leader", "follower"]), required=True)
+@click.option("--run", "run_id", required=True)
+@click.option("--start-timeout", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
+@click.option(
+    "--snapshot-every",
+    type=click.IntRange(min=0),
+    default=10,
+    show_default=True,
+    help="Publish the learner table every N iterations (0: only at the end).",
+)
+@transport_options
+@click.pass_context
+def robot(
+    context: click.Context,
+    /,
+    robot_id: str,
+    role: str,
+    run_id: str,
+    start_timeout: float,
+    snapshot_every: int,
+    **flags: Any,
+) -> None:
+    """One robot process: learner, sensor and radio modules on the bus."""
+    from agents.node import robot_index
+    from deploy.processes import robot_main
+
+    check_name(run_id, "--run")
+    check_name(robot_id, "--id")
+    try:
+        index = robot_index(robot_id)
+    except ValueError as error:
+        raise click.BadParameter(str(error), param_hint="--id") from error
+    if (index == 0) != (role == "leader"):
+        raise click.BadParameter(f"robot {robot_id} cannot be a {role}", param_hint="--role")
+    context.exit(
+        robot_main(
+            robot_id=robot_id,
+            role="leader" if index == 0 else "follower",
+            run=run_id,
+            transport=transport_from_flags(flags),
+            start_timeout_secs=start_timeout,
+            snapshot_every=snapshot_every,
+        )
+    )
+
+
+@click.command()
+@click.option("--run", "run_id", required=True)
+@click.option(
+    "--settings",
+    "settings_path",
+    type=click.Path(path_type=Path, exists=True, dir_okay=False),
+    required=True,
+    help="GameSettings as JSON (talkbots run writes it).",
+)
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option("--action-timeout", type=click.FloatRange(min=0.01), default=10.0, show_default=True)
+@click.option("--start-timeout", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
+@click.option("--pace", "pace_hz", type=click.FloatRange(min=0, min_open=True), default=None)
+@transport_options
+@click.pass_context
+def world(
+    context: click.Context,
+    /,
+    run_id: str,
+    settings_path: Path,
+    runs_dir: Path,
+    action_timeout: float,
+    start_timeout: float,
+    pace_hz: float | None,
+    **flags: Any,
+) -> None:
+    """The world process: iteration clock, physics, reinforcement, the run's log."""
+    from pydantic import ValidationError
+
+    from deploy.processes import world_main
+    from deploy.settings_cli import SettingsError, describe_validation_error
+
+    check_name(run_id, "--run")
+    try:
+        settings = GameSettings.model_validate_json(settings_path.read_bytes())
+    except ValidationError as error:
+        raise SettingsError(f"{settings_path}: {describe_validation_error(error)}") from error
+    context.exit(
+        world_main(
+            settings=settings,
+            run=run_id,
+            run_dir=runs_dir / run_id,
+            transport=transport_from_flags(flags),
+            action_timeout_secs=action_timeout,
+            start_timeout_secs=start_timeout,
+            pace_hz=pace_hz,
+        )
+    )

@@ -1,0 +1,263 @@
+"""`talkbots run`: the world and one process per robot, as children on this machine."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import IO, Any
+
+from agents.node import LEADER_ID
+from schemas.settings import GameSettings
+from world.engine import IterationRecord, robot_ids
+
+log = logging.getLogger("talkbots.launch")
+
+EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
+#: How long robots get to stop by themselves after the world is done, then SIGTERM, then SIGKILL.
+GRACE_SECS = 10.0
+POLL_SECS = 0.1
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that the OS says is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def new_run_id(seed: int) -> str:
+    return f"{datetime.now(UTC):%Y%m%d-%H%M%S}-s{seed}-{uuid.uuid4().hex[:4]}"
+
+
+@dataclass
+class Child:
+    name: str
+    role: str
+    robot_id: str | None
+    process: subprocess.Popen[bytes]
+    log_path: Path
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+
+@dataclass
+class TroupeRun:
+    run_id: str
+    run_dir: Path
+    children: list[Child] = field(default_factory=list)
+    interrupted: bool = False
+    failure: str | None = None
+
+    def alive(self) -> list[Child]:
+        return [c for c in self.children if c.process.poll() is None]
+
+
+def cli_command(*arguments: str, log_level: str) -> list[str]:
+    return [sys.executable, "-m", "deploy.cli", "--log-level", log_level, *arguments]
+
+
+def spawn(
+    troupe: TroupeRun, name: str, role: str, robot_id: str | None, command: list[str]
+) -> Child:
+    log_path = troupe.run_dir / f"{name}.log"
+    with log_path.open("wb") as output:
+        # Own session: a Ctrl-C at the terminal reaches the launcher only, which then stops
+        # the troupe in order (world first, so it can tell the robots).
+        process = subprocess.Popen(
+            command,
+            stdout=output,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    child = Child(name, role, robot_id, process, log_path)
+    troupe.children.append(child)
+    return child
+
+
+def start_troupe(
+    settings: GameSettings,
+    *,
+    runs_dir: Path,
+    run_id: str | None = None,
+    pace_hz: float | None = None,
+    action_timeout_secs: float = 10.0,
+    start_timeout_secs: float = 60.0,
+    log_level: str = "INFO",
+) -> TroupeRun:
+    run_id = run_id or new_run_id(settings.seed)
+    run_dir = runs_dir / run_id
+    run_dir.mkdir(parents=True, exist_ok=True)
+    settings_path = run_dir / "settings.json"
+    settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    troupe = TroupeRun(run_id=run_id, run_dir=run_dir)
+    world = [
+        "world",
+        "--run",
+        run_id,
+        "--settings",
+        str(settings_path),
+        "--runs-dir",
+        str(runs_dir),
+        "--listen",
+        endpoint,
+        "--action-timeout",
+        str(action_timeout_secs),
+        "--start-timeout",
+        str(start_timeout_secs),
+    ]
+    if pace_hz:
+        world += ["--pace", str(pace_hz)]
+    spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
+    for robot_id in robot_ids(settings.robots):
+        role = "leader" if robot_id == LEADER_ID else "follower"
+        robot = [
+            "robot",
+            "--id",
+            robot_id,
+            "--role",
+            role,
+            "--run",
+            run_id,
+            "--connect",
+            endpoint,
+            "--start-timeout",
+            str(start_timeout_secs),
+        ]
+        spawn(troupe, robot_id, role, robot_id, cli_command(*robot, log_level=log_level))
+    return troupe
+
+
+def signal_children(children: list[Child], signum: int) -> None:
+    for child in children:
+        if child.process.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signum)
+
+
+def end_troupe(troupe: TroupeRun) -> None:
+    """Wait for the children to end by themselves, then SIGTERM, then SIGKILL, by PID."""
+    for signum in (None, signal.SIGTERM, signal.SIGKILL):
+        if signum is not None:
+            signal_children(troupe.alive(), signum)
+        deadline = time.monotonic() + GRACE_SECS
+        while troupe.alive() and time.monotonic() < deadline:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                troupe.alive()[0].process.wait(timeout=max(0.01, deadline - time.monotonic()))
+        if not troupe.alive():
+            return
+
+
+def supervise(troupe: TroupeRun, *, on_progress: Callable[[int], None] | None = None) -> None:
+    """Run until the world exits; a robot that dies early or Ctrl-C stops the whole troupe."""
+    world = troupe.children[0]
+    log_path = troupe.run_dir / "log.jsonl"
+    seen_lines = 0
+
+    def interrupt(signum: int, frame: Any) -> None:
+        troupe.interrupted = True
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    try:
+        while world.process.poll() is None:
+            if troupe.interrupted:
+                signal_children([world], signal.SIGTERM)
+                break
+            for child in troupe.children[1:]:
+                code = child.process.poll()
+                if code is not None and troupe.failure is None:
+                    troupe.failure = f"{child.name} (pid {child.pid}) exited with {code}"
+                    log.error("%s; stopping the troupe", troupe.failure)
+                    signal_children([world], signal.SIGTERM)
+            if on_progress is not None and log_path.exists():
+                with log_path.open("rb") as lines:
+                    seen_lines = sum(1 for _ in lines)
+                on_progress(seen_lines)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                world.process.wait(timeout=POLL_SECS)
+        end_troupe(troupe)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        end_troupe(troupe)
+
+
+def read_records(run_dir: Path) -> list[IterationRecord]:
+    records: list[IterationRecord] = []
+    path = run_dir / "log.jsonl"
+    if not path.exists():
+        return records
+    with path.open(encoding="utf-8") as lines:
+        for line in lines:
+            entry = json.loads(line)
+            records.append(
+                IterationRecord(
+                    iteration=entry["iteration"],
+                    cue=entry["cue"],
+                    leader_action=entry["leader_action"],
+                    word=entry["word"],
+                    follower_actions=tuple(entry["follower_actions"]),
+                    reinforcement=entry["reinforcement"],
+                )
+            )
+    return records
+
+
+def finish_summary(troupe: TroupeRun) -> dict[str, Any]:
+    path = troupe.run_dir / "summary.json"
+    summary: dict[str, Any] = (
+        json.loads(path.read_text(encoding="utf-8")) if path.exists() else {"outcome": "no summary"}
+    )
+    summary["processes"] = [
+        {
+            "name": c.name,
+            "pid": c.pid,
+            "role": c.role,
+            "robot_id": c.robot_id,
+            "exit_code": c.process.returncode,
+            "log": str(c.log_path),
+        }
+        for c in troupe.children
+    ]
+    summary["failure"] = troupe.failure
+    summary["interrupted"] = troupe.interrupted
+    path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    return summary
+
+
+def exit_code(troupe: TroupeRun) -> int:
+    if troupe.interrupted:
+        return EXIT_INTERRUPTED
+    if troupe.failure is not None:
+        return EXIT_FAILED
+    codes = [c.process.returncode for c in troupe.children]
+    return EXIT_OK if all(code == 0 for code in codes) else EXIT_FAILED
+
+
+def write_run_json(
+    path: Path, summary: dict[str, Any], records: list[IterationRecord], out: IO[str] | None = None
+) -> None:
+    document = {
+        "settings": summary.get("settings"),
+        "records": [r.as_json() for r in records],
+        "convergence_iteration": summary.get("convergence_iteration"),
+        "relearning_iterations": summary.get("relearning_iterations"),
+        "lexicon": summary.get("lexicon"),
+        "tables": summary.get("tables"),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")

@@ -1,0 +1,187 @@
+"""The mains of the robot and world processes: parse, build, open the bus, compose, loop."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import threading
+import time
+import uuid
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from agents.node import RobotNode, Role
+from bus.session import ZenohBus
+from schemas.settings import GameSettings
+from schemas.transport import TransportSettings
+
+log = logging.getLogger("talkbots.process")
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130
+#: A robot told to stop waits this long for the last reinforcement before it stops anyway.
+STOP_GRACE_SECS = 2.0
+
+
+def new_instance() -> str:
+    return uuid.uuid4().hex[:12]
+
+
+def on_signals(callback: Any) -> None:
+    def handler(signum: int, frame: FrameType | None) -> None:
+        callback()
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+
+
+def exit_now_if_stuck(bus: ZenohBus, code: int) -> int:
+    """A session that would not close keeps the interpreter from exiting; leave anyway."""
+    if not bus.closed_cleanly:
+        logging.shutdown()
+        os._exit(code)
+    return code
+
+
+def robot_main(
+    *,
+    robot_id: str,
+    role: Role,
+    run: str,
+    transport: TransportSettings,
+    start_timeout_secs: float,
+    snapshot_every: int,
+) -> int:
+    stop = threading.Event()
+    on_signals(stop.set)
+    with ZenohBus(transport) as bus:
+        node = RobotNode(
+            bus=bus,
+            run=run,
+            robot_id=robot_id,
+            role=role,
+            instance=new_instance(),
+            snapshot_every=snapshot_every,
+        )
+        node.connect()
+        node.log.info("present (pid %d), waiting for the world", os.getpid())
+        deadline = time.monotonic() + start_timeout_secs
+        code = EXIT_OK
+        while not node.stopped.is_set():
+            if stop.is_set():
+                node.log.info("interrupted")
+                code = EXIT_INTERRUPTED
+                break
+            if node.brain is None and time.monotonic() > deadline:
+                node.log.error("no start from the world within %.0f s", start_timeout_secs)
+                code = EXIT_FAILED
+                break
+            if node.stop_overdue(grace_secs=STOP_GRACE_SECS):
+                node.force_stop()
+            node.stopped.wait(0.2)
+    return exit_now_if_stuck(bus, code)
+
+
+def world_main(
+    *,
+    settings: GameSettings,
+    run: str,
+    run_dir: Path,
+    transport: TransportSettings,
+    action_timeout_secs: float,
+    start_timeout_secs: float,
+    pace_hz: float | None,
+) -> int:
+    from world.node import WorldNode
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with (
+        ZenohBus(transport) as bus,
+        (run_dir / "log.jsonl").open("w", encoding="utf-8") as log_file,
+    ):
+        node = WorldNode(
+            bus=bus,
+            settings=settings,
+            run=run,
+            instance=new_instance(),
+            log_file=log_file,
+            action_timeout_secs=action_timeout_secs,
+            pace_hz=pace_hz,
+        )
+        interrupted = threading.Event()
+
+        def interrupt() -> None:
+            interrupted.set()
+            node._stop_requested.set()
+            with node._changed:
+                node._changed.notify_all()
+
+        on_signals(interrupt)
+        node.connect()
+        if not node.wait_for_troupe(start_timeout_secs):
+            missing = [r for r in node.troupe.expected if r not in node.troupe.ready]
+            log.error(
+                "[run %s world it 0] troupe incomplete after %.0f s: %s not ready",
+                run,
+                start_timeout_secs,
+                ", ".join(missing),
+            )
+            node.finish(wait_secs=1.0)
+            write_summary(run_dir, node, None, bus, reason="troupe incomplete")
+            return exit_now_if_stuck(bus, EXIT_INTERRUPTED if interrupted.is_set() else EXIT_FAILED)
+        outcome = node.play()
+        write_summary(run_dir, node, outcome, bus, reason=outcome.reason)
+    code = (
+        EXIT_OK
+        if outcome.completed
+        else (EXIT_INTERRUPTED if interrupted.is_set() else EXIT_FAILED)
+    )
+    return exit_now_if_stuck(bus, code)
+
+
+def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reason: str) -> None:
+    from world.convergence import convergence_iteration
+    from world.engine import tables_json
+
+    settings: GameSettings = node.settings
+    records = outcome.records if outcome is not None else []
+    change = settings.task_change_at
+    first = records[: change or len(records)]
+    later = records[change:] if change else []
+    relearned = (
+        convergence_iteration(
+            [r.reinforcement for r in later],
+            [r.cue for r in later],
+            n_cues=settings.n_cues,
+            start=change,
+        )
+        if change and later
+        else None
+    )
+    summary = {
+        "run": node.run,
+        "settings": settings.model_dump(mode="json"),
+        "outcome": reason,
+        "iterations_run": len(records),
+        "convergence_iteration": convergence_iteration(
+            [r.reinforcement for r in first], [r.cue for r in first], n_cues=settings.n_cues
+        )
+        if records
+        else None,
+        "relearning_iterations": None if relearned is None else relearned - (change or 0),
+        "iterations_per_second": (len(records) / outcome.wall_seconds)
+        if outcome is not None and outcome.wall_seconds > 0
+        else None,
+        "wall_seconds": outcome.wall_seconds if outcome is not None else None,
+        "lexicon": node.lexicon(),
+        "tables": tables_json(node.tables),
+        "world_counters": dict(node.counters),
+        "messages": {"world": bus.counters.as_dict()},
+        "robot_counters": {r: dict(s.counters) for r, s in node.troupe.statuses.items()},
+    }
+    path = run_dir / "summary.json"
+    path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")

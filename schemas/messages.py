@@ -1,0 +1,138 @@
+"""Every message on the bus: one strict, frozen pydantic model each, with a kind tag and a schema
+version. `docs/protocol.md` says which key carries which message and in what order."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from schemas.settings import GameSettings, Task
+
+SCHEMA_VERSION = 1
+
+#: A key-expression chunk: no '/', no wildcards, nothing zenoh would read as syntax.
+Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]
+Iteration = Annotated[int, Field(ge=1)]
+Count = Annotated[int, Field(ge=0)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Message(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    schema_version: Literal[1] = 1
+    run: Name
+
+
+class Cue(Message):
+    """World -> leader: the cue of an iteration."""
+
+    kind: Literal["cue"] = "cue"
+    iteration: Iteration
+    cue: Count
+
+
+class Tick(Message):
+    """World -> every robot: an iteration has started."""
+
+    kind: Literal["tick"] = "tick"
+    iteration: Iteration
+
+
+class SensorReading(Message):
+    """World -> one robot: what its sensors read at the start of an iteration."""
+
+    kind: Literal["sensors"] = "sensors"
+    iteration: Iteration
+    robot: Name
+    bump_front: bool = False
+    bump_rear: bool = False
+    bump_left: bool = False
+    bump_right: bool = False
+    encoder_left_m: Finite = 0.0
+    encoder_right_m: Finite = 0.0
+    light_level: Finite = 0.0
+    heat_level: Finite = 0.0
+    infrared_robots: Count = 0
+
+
+class Action(Message):
+    """Robot -> world: what the robot does this iteration (and, from the leader, what it said)."""
+
+    kind: Literal["action"] = "action"
+    iteration: Iteration
+    robot: Name
+    instance: Name
+    action: Count
+    word: Count | None = None
+    heard: Count | None = None
+
+
+class RadioFrame(Message):
+    """Robot -> robots: one radio transmission, a word as 4-bit packets."""
+
+    kind: Literal["radio"] = "radio"
+    iteration: Iteration
+    sender: Name
+    instance: Name
+    packets: tuple[Annotated[int, Field(ge=0, le=15)], ...]
+
+
+class Reinforcement(Message):
+    """World -> every robot: the task-based reinforcement of an iteration."""
+
+    kind: Literal["reinforcement"] = "reinforcement"
+    iteration: Iteration
+    reinforcement: Annotated[int, Field(ge=0, le=1)]
+    missing: tuple[Name, ...] = ()
+
+
+class TableSnapshot(Message):
+    """Robot -> dashboard and world: the robot's learner table (rows x choices)."""
+
+    kind: Literal["table"] = "table"
+    iteration: Count
+    robot: Name
+    role: Literal["leader", "follower"]
+    successes: tuple[tuple[Finite, ...], ...]
+    tries: tuple[tuple[Finite, ...], ...]
+    word_map: tuple[Count, ...] | None = None
+    final: bool = False
+
+
+class Status(Message):
+    """Robot -> world: presence details and counters; sent on start and when stopping."""
+
+    kind: Literal["status"] = "status"
+    robot: Name
+    instance: Name
+    role: Literal["leader", "follower"]
+    pid: Annotated[int, Field(ge=1)]
+    state: Literal["ready", "stopping"]
+    counters: dict[str, Count] = {}
+
+
+class RunControl(Message):
+    """Launcher or world -> everyone: start, pause, resume, stop, change task."""
+
+    kind: Literal["control"] = "control"
+    command: Literal["start", "pause", "resume", "stop", "change-task"]
+    settings: GameSettings | None = None
+    task: Task | None = None
+    #: With start: the instance of each robot id that the world accepted.
+    roster: dict[Name, Name] | None = None
+    #: With stop: the last iteration played; robots stop once they have learned from it.
+    last_iteration: Count | None = None
+
+
+ALL_MESSAGES: tuple[type[Message], ...] = (
+    Cue,
+    Tick,
+    SensorReading,
+    Action,
+    RadioFrame,
+    Reinforcement,
+    TableSnapshot,
+    Status,
+    RunControl,
+)

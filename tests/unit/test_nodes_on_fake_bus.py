@@ -1,0 +1,160 @@
+"""Robot and world nodes on the in-memory bus: the whole protocol, no network."""
+
+import json
+
+import pytest
+
+from agents.node import RobotNode
+from bus import keys
+from bus.fake import FakeBus, FakeNetwork
+from schemas.messages import Action, Cue, RadioFrame, Reinforcement
+from schemas.settings import GameSettings
+from world.engine import play, robot_ids
+from world.node import WorldNode
+
+RUN = "test-run"
+
+
+def build(settings: GameSettings, network: FakeNetwork, **world_options):
+    robots = []
+    for robot_id in robot_ids(settings.robots):
+        node = RobotNode(
+            bus=FakeBus(network),
+            run=RUN,
+            robot_id=robot_id,
+            role="leader" if robot_id == "leader" else "follower",
+            instance=f"{robot_id}-1",
+        )
+        node.connect()
+        robots.append(node)
+    world = WorldNode(
+        bus=FakeBus(network),
+        settings=settings,
+        run=RUN,
+        instance="w1",
+        action_timeout_secs=world_options.pop("action_timeout_secs", 1.0),
+        final_wait_secs=0.1,
+        **world_options,
+    )
+    world.connect()
+    return world, robots
+
+
+@pytest.mark.parametrize("robots", [2, 3, 5])
+def test_a_troupe_on_the_fake_bus_makes_the_in_process_choices(robots):
+    settings = GameSettings(robots=robots, words=3, seed=5, iterations=60)
+    network = FakeNetwork()
+    world, nodes = build(settings, network)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    outcome = world.play()
+    assert outcome.completed
+    assert [r.as_json() for r in outcome.records] == [r.as_json() for r in play(settings).records]
+    assert all(node.stopped.is_set() for node in nodes)
+    assert world.lexicon() is not None
+    assert world.counters == {}
+
+
+def test_the_world_logs_every_iteration(tmp_path):
+    settings = GameSettings(robots=2, words=2, seed=1, iterations=10)
+    path = tmp_path / "log.jsonl"
+    with path.open("w") as log_file:
+        world, _ = build(settings, FakeNetwork(), log_file=log_file)
+        assert world.wait_for_troupe(timeout_secs=1.0)
+        world.play()
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [line["iteration"] for line in lines] == list(range(1, 11))
+    assert set(lines[0]) >= {
+        "cue",
+        "leader_action",
+        "word",
+        "follower_actions",
+        "reinforcement",
+        "missing",
+        "poses",
+    }
+
+
+def test_a_missing_robot_counts_as_wrong_and_is_reported():
+    settings = GameSettings(robots=3, words=2, seed=1, iterations=3)
+    network = FakeNetwork()
+    world, nodes = build(settings, network, action_timeout_secs=0.05)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    nodes[2].bus.close()  # f2 drops off the bus
+    outcome = world.play()
+    assert all(r.reinforcement == 0 for r in outcome.records)
+    assert world.counters["missing_action"] == 3
+
+
+def test_bad_input_is_counted_and_dropped_and_the_run_goes_on():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=20)
+    network = FakeNetwork()
+    world, nodes = build(settings, network)
+    # A second robot claiming to be f1, appearing before the start.
+    impostor = RobotNode(
+        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-2"
+    )
+    impostor.connect()
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    assert world.counters["duplicate_robot_id"] >= 1
+    stranger = FakeBus(network)
+    # Malformed payloads on every key the robots and world listen to.
+    for key in (
+        keys.cue(RUN),
+        keys.reinforcement(RUN),
+        keys.control(RUN),
+        keys.tick(RUN),
+        keys.action(RUN, "leader"),
+        keys.radio_tx(RUN, "leader"),
+        keys.status(RUN, "f1"),
+        keys.table(RUN, "f1"),
+        keys.sensors(RUN, "f1"),
+    ):
+        network.raw_put(key, b"{not json")
+        network.raw_put(key, b'{"kind": "cue", "extra": 1}')
+    # A message for another run, an unknown robot and an action for a past iteration.
+    stranger.sender(keys.cue(RUN))(Cue(run="other-run", iteration=1, cue=0))
+    stranger.sender(keys.action(RUN, "f9"))(
+        Action(run=RUN, iteration=1, robot="f9", instance="x", action=0)
+    )
+    outcome = world.play()
+    stranger.sender(keys.action(RUN, "f1"))(
+        Action(run=RUN, iteration=1, robot="f1", instance="f1-1", action=0)
+    )
+    assert outcome.completed
+    assert [r.as_json() for r in outcome.records] == [r.as_json() for r in play(settings).records]
+    assert world.counters["unknown_robot"] >= 1
+    assert world.counters["stale_action"] == 1
+    assert nodes[0].counters["wrong_run"] == 1
+    assert sum(world.bus.counters.rejected.values()) >= 4
+    assert sum(nodes[1].bus.counters.rejected.values()) >= 4
+
+
+def test_a_follower_ignores_radio_from_an_impostor_leader():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    world, nodes = build(settings, network)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    FakeBus(network).sender(keys.radio_tx(RUN, "leader"))(
+        RadioFrame(run=RUN, iteration=1, sender="leader", instance="evil", packets=(1,))
+    )
+    assert nodes[1].counters["radio_from_impostor"] == 1
+    assert world.play().completed
+
+
+def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    follower = RobotNode(
+        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
+    )
+    follower.connect()
+    follower._start(settings, {"leader": "l1", "f1": "f1-1"})
+    actions = []
+    FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    leader_radio = FakeBus(network).sender(keys.radio_tx(RUN, "leader"))
+    rewards = FakeBus(network).sender(keys.reinforcement(RUN))
+    leader_radio(RadioFrame(run=RUN, iteration=1, sender="leader", instance="l1", packets=(0,)))
+    leader_radio(RadioFrame(run=RUN, iteration=2, sender="leader", instance="l1", packets=(1,)))
+    assert [a.iteration for a in actions] == [1]
+    rewards(Reinforcement(run=RUN, iteration=1, reinforcement=0))
+    assert [a.iteration for a in actions] == [1, 2]

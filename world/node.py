@@ -1,0 +1,414 @@
+"""The world process's logic: the iteration clock, the reinforcement and the run's log.
+
+Like the robot node it is driven through a BusPort. It waits for the whole troupe, then for
+each iteration publishes sensors, tick and cue, waits for every robot's action (a robot that is
+late counts as acting wrongly), moves the bodies, and publishes the reinforcement.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+import numpy as np
+
+from agents.randomness import DecisionSource
+from bus import keys
+from bus.port import BusPort
+from schemas.messages import (
+    Action,
+    Cue,
+    Reinforcement,
+    RunControl,
+    SensorReading,
+    Status,
+    TableSnapshot,
+    Tick,
+)
+from schemas.settings import GameSettings, Task
+from world.engine import IterationRecord, lexicon_from_tables, robot_ids
+from world.physics import Arena
+from world.task import draw_cue, task_reinforcement
+
+log = logging.getLogger("talkbots.world")
+START_RESEND_SECS = 0.5
+WORLD_ID = "world"
+
+
+@dataclass
+class Troupe:
+    """Who is present (robot id -> instances) and who the world accepted."""
+
+    expected: list[str]
+    present: dict[str, list[str]] = field(default_factory=dict)
+    accepted: dict[str, str] = field(default_factory=dict)
+    ready: set[str] = field(default_factory=set)
+    statuses: dict[str, Status] = field(default_factory=dict)
+    gone: set[str] = field(default_factory=set)
+
+
+@dataclass
+class WorldOutcome:
+    records: list[IterationRecord]
+    completed: bool
+    reason: str
+    wall_seconds: float
+    counters: dict[str, int]
+    tables: dict[str, TableSnapshot]
+    statuses: dict[str, Status]
+
+
+class WorldNode:
+    def __init__(
+        self,
+        *,
+        bus: BusPort,
+        settings: GameSettings,
+        run: str,
+        instance: str,
+        log_file: IO[str] | None = None,
+        action_timeout_secs: float = 10.0,
+        pace_hz: float | None = None,
+        final_wait_secs: float = 5.0,
+    ) -> None:
+        self.bus = bus
+        self.settings = settings
+        self.run = run
+        self.instance = instance
+        self.log_file = log_file
+        self.action_timeout_secs = action_timeout_secs
+        self.pace_hz = pace_hz
+        self.final_wait_secs = final_wait_secs
+        self.decisions = DecisionSource(settings.seed)
+        self.troupe = Troupe(expected=robot_ids(settings.robots))
+        self.arena = Arena(self.troupe.expected, seed=settings.seed)
+        self.counters: Counter[str] = Counter()
+        self.iteration = 0
+        self.task_override: Task | None = None
+        self.tables: dict[str, TableSnapshot] = {}
+        self._actions: dict[str, Action] = {}
+        self._changed = threading.Condition()
+        self._stop_requested = threading.Event()
+        self._paused = threading.Event()
+        self._send_cue = bus.sender(keys.cue(run))
+        self._send_tick = bus.sender(keys.tick(run))
+        self._send_reinforcement = bus.sender(keys.reinforcement(run))
+        self._send_control = bus.sender(keys.control(run))
+        self._send_sensors = {
+            rid: bus.sender(keys.sensors(run, rid)) for rid in self.troupe.expected
+        }
+
+    def connect(self) -> None:
+        run = self.run
+        self.bus.subscribe(keys.action(run, keys.ANY), Action, self.on_action)
+        self.bus.subscribe(keys.status(run, keys.ANY), Status, self.on_status)
+        self.bus.subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
+        self.bus.subscribe(keys.control(run), RunControl, self.on_control)
+        self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
+        self.bus.declare_presence(keys.alive(run, WORLD_ID) + f"/{self.instance}")
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _count(self, what: str, detail: str, *args: object) -> None:
+        self.counters[what] += 1
+        log.warning("[run %s world it %d] " + detail, self.run, self.iteration, *args)
+
+    def on_presence(self, key: str, alive: bool) -> None:
+        parts = key.split("/")
+        robot_id, instance = parts[-2], parts[-1]
+        if robot_id == WORLD_ID:
+            return
+        with self._changed:
+            troupe = self.troupe
+            if robot_id not in troupe.expected:
+                self._count("unknown_robot", "unknown robot %r is present", robot_id)
+                return
+            instances = troupe.present.setdefault(robot_id, [])
+            if alive and instance not in instances:
+                instances.append(instance)
+                if len(instances) > 1:
+                    self._count(
+                        "duplicate_robot_id",
+                        "a second robot calls itself %s (instance %s); keeping %s",
+                        robot_id,
+                        instance,
+                        instances[0],
+                    )
+            elif not alive and instance in instances:
+                instances.remove(instance)
+                if troupe.accepted.get(robot_id) == instance:
+                    troupe.gone.add(robot_id)
+                    log.warning(
+                        "[run %s world it %d] robot %s left", self.run, self.iteration, robot_id
+                    )
+            self._changed.notify_all()
+
+    def on_status(self, status: Status) -> None:
+        if status.run != self.run:
+            self._count("wrong_run", "status for run %s", status.run)
+            return
+        with self._changed:
+            if status.robot not in self.troupe.expected:
+                self._count("unknown_robot", "status from unknown robot %r", status.robot)
+                return
+            accepted = self.troupe.accepted.get(status.robot)
+            if accepted is not None and status.instance != accepted:
+                self._count("duplicate_robot_id", "status from a second %s", status.robot)
+                return
+            self.troupe.statuses[status.robot] = status
+            if status.state == "ready":
+                self.troupe.ready.add(status.robot)
+            self._changed.notify_all()
+
+    def on_table(self, snapshot: TableSnapshot) -> None:
+        if snapshot.run != self.run or snapshot.robot not in self.troupe.expected:
+            self._count("unknown_robot", "table from %r of run %s", snapshot.robot, snapshot.run)
+            return
+        with self._changed:
+            self.tables[snapshot.robot] = snapshot
+            self._changed.notify_all()
+
+    def on_control(self, control: RunControl) -> None:
+        if control.run != self.run:
+            self._count("wrong_run", "control for run %s", control.run)
+            return
+        if control.command == "stop":
+            self._stop_requested.set()
+        elif control.command == "pause":
+            self._paused.set()
+        elif control.command == "resume":
+            self._paused.clear()
+        elif control.command == "change-task" and control.task is not None:
+            self.task_override = control.task
+        with self._changed:
+            self._changed.notify_all()
+
+    def on_action(self, action: Action) -> None:
+        if action.run != self.run:
+            self._count("wrong_run", "action for run %s", action.run)
+            return
+        with self._changed:
+            robot_id = action.robot
+            if robot_id not in self.troupe.expected:
+                self._count("unknown_robot", "action from unknown robot %r", robot_id)
+            elif action.instance != self.troupe.accepted.get(robot_id):
+                self._count(
+                    "duplicate_robot_id",
+                    "action from an unaccepted %s (instance %s)",
+                    robot_id,
+                    action.instance,
+                )
+            elif action.iteration < self.iteration:
+                self._count(
+                    "stale_action", "action of %s for past iteration %d", robot_id, action.iteration
+                )
+            elif action.iteration > self.iteration:
+                self._count(
+                    "future_action",
+                    "action of %s for future iteration %d",
+                    robot_id,
+                    action.iteration,
+                )
+            elif robot_id in self._actions:
+                self._count("duplicate_action", "second action of %s", robot_id)
+            elif action.action >= self.settings.n_actions:
+                self._count(
+                    "invalid_action",
+                    "%s chose action %d of %d",
+                    robot_id,
+                    action.action,
+                    self.settings.n_actions,
+                )
+            elif robot_id == "leader" and (
+                action.word is None or action.word >= self.settings.n_words
+            ):
+                self._count("invalid_action", "leader said word %s", action.word)
+            else:
+                self._actions[robot_id] = action
+                self._changed.notify_all()
+
+    # -- the run --------------------------------------------------------------------------------
+    def wait_for_troupe(self, timeout_secs: float) -> bool:
+        """Accept the first instance of every robot id, tell them to start, wait until all are
+        ready. False if the troupe is not complete in time (or a stop was requested)."""
+        deadline = time.monotonic() + timeout_secs
+        with self._changed:
+            while not all(self.troupe.present.get(r) for r in self.troupe.expected):
+                if self._stop_requested.is_set() or not self._wait_until(deadline):
+                    return False
+            for robot_id in self.troupe.expected:
+                self.troupe.accepted[robot_id] = self.troupe.present[robot_id][0]
+        start = RunControl(
+            run=self.run, command="start", settings=self.settings, roster=dict(self.troupe.accepted)
+        )
+        # Robots answer a start with "ready" once they see the whole troupe; repeat the start
+        # now and then in case a robot's subscriptions reached the world after it went out.
+        with self._changed:
+            resend_at = 0.0
+            while self.troupe.ready != set(self.troupe.expected):
+                now = time.monotonic()
+                if self._stop_requested.is_set() or now >= deadline:
+                    return False
+                if now >= resend_at:
+                    self._send_control(start)
+                    resend_at = now + START_RESEND_SECS
+                self._wait_until(min(deadline, resend_at))
+        log.info("[run %s world it 0] troupe of %d ready", self.run, len(self.troupe.expected))
+        return True
+
+    def _wait_until(self, deadline: float) -> bool:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return False
+        self._changed.wait(remaining)
+        return True
+
+    def task(self, iteration: int) -> Task:
+        return self.task_override or self.settings.task_at(iteration)
+
+    def play(self) -> WorldOutcome:
+        started = time.perf_counter()
+        records: list[IterationRecord] = []
+        reason = "completed"
+        period = 1.0 / self.pace_hz if self.pace_hz else 0.0
+        for iteration in range(1, self.settings.iterations + 1):
+            if self._stop_requested.is_set():
+                reason = "stopped"
+                break
+            while self._paused.is_set() and not self._stop_requested.is_set():
+                with self._changed:
+                    self._changed.wait(0.5)
+            begun = time.perf_counter()
+            records.append(self.play_iteration(iteration))
+            if period:
+                self._stop_requested.wait(max(0.0, period - (time.perf_counter() - begun)))
+        wall = time.perf_counter() - started
+        self.finish()
+        return WorldOutcome(
+            records,
+            reason == "completed",
+            reason,
+            wall,
+            dict(self.counters),
+            dict(self.tables),
+            dict(self.troupe.statuses),
+        )
+
+    def play_iteration(self, iteration: int) -> IterationRecord:
+        settings = self.settings
+        with self._changed:
+            self.iteration = iteration
+            self._actions = {}
+        cue = draw_cue(self.decisions, iteration=iteration, cues=settings.n_cues)
+        for robot_id, send in self._send_sensors.items():
+            motion = self.arena.motion[robot_id]
+            send(
+                SensorReading(
+                    run=self.run,
+                    iteration=iteration,
+                    robot=robot_id,
+                    bump_front=motion.bump_front,
+                    bump_rear=motion.bump_rear,
+                    bump_left=motion.bump_left,
+                    bump_right=motion.bump_right,
+                    encoder_left_m=motion.encoder_left_m,
+                    encoder_right_m=motion.encoder_right_m,
+                )
+            )
+        self._send_tick(Tick(run=self.run, iteration=iteration))
+        self._send_cue(Cue(run=self.run, iteration=iteration, cue=cue))
+        deadline = time.monotonic() + self.action_timeout_secs
+        expected = self.troupe.expected
+        with self._changed:
+            while len(self._actions) < len(expected) and not self._stop_requested.is_set():
+                if not self._wait_until(deadline):
+                    break
+            actions = dict(self._actions)
+        missing = tuple(r for r in expected if r not in actions)
+        if missing:
+            self._count(
+                "missing_action",
+                "no action from %s in %.1f s",
+                ", ".join(missing),
+                self.action_timeout_secs,
+            )
+        chosen = {r: (actions[r].action if r in actions else None) for r in expected}
+        self.arena.apply(chosen)
+        reinforcement = task_reinforcement(self.task(iteration), cue, [chosen[r] for r in expected])
+        self._send_reinforcement(
+            Reinforcement(
+                run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
+            )
+        )
+        leader = actions.get("leader")
+        record = IterationRecord(
+            iteration=iteration,
+            cue=cue,
+            leader_action=-1 if leader is None else leader.action,
+            word=-1 if leader is None or leader.word is None else leader.word,
+            follower_actions=tuple(
+                -1 if a is None else a for a in (chosen[r] for r in expected[1:])
+            ),
+            reinforcement=reinforcement,
+        )
+        if self.log_file is not None:
+            line = record.as_json()
+            line["missing"] = list(missing)
+            line["poses"] = {r: self._pose_json(r) for r in expected}
+            self.log_file.write(json.dumps(line) + "\n")
+            self.log_file.flush()
+        return record
+
+    def _pose_json(self, robot_id: str) -> list[float]:
+        pose = self.arena.pose(robot_id)
+        return [round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4)]
+
+    def finish(self, *, wait_secs: float | None = None) -> None:
+        """Tell everyone to stop and collect the robots' final tables and statuses."""
+        wait_secs = self.final_wait_secs if wait_secs is None else wait_secs
+        self._send_control(RunControl(run=self.run, command="stop", last_iteration=self.iteration))
+        deadline = time.monotonic() + wait_secs
+        with self._changed:
+
+            def all_final() -> bool:
+                return all(
+                    (t := self.tables.get(r)) is not None
+                    and t.final
+                    and (s := self.troupe.statuses.get(r)) is not None
+                    and s.state == "stopping"
+                    for r in self.troupe.expected
+                )
+
+            while not all_final():
+                if not self._wait_until(deadline):
+                    log.warning(
+                        "[run %s world it %d] final tables missing from %s",
+                        self.run,
+                        self.iteration,
+                        [
+                            r
+                            for r in self.troupe.expected
+                            if r not in self.tables or not self.tables[r].final
+                        ],
+                    )
+                    break
+
+    def lexicon(self) -> dict[str, Any] | None:
+        leader = self.tables.get("leader")
+        followers = {r: self.tables.get(r) for r in self.troupe.expected[1:]}
+        if leader is None or any(f is None for f in followers.values()):
+            return None
+        return lexicon_from_tables(
+            self.settings,
+            leader=(np.array(leader.successes), np.array(leader.tries)),
+            word_map=leader.word_map,
+            followers={
+                r: (np.array(f.successes), np.array(f.tries))
+                for r, f in followers.items()
+                if f is not None
+            },
+        )
