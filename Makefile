@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/talkbots run --in-process --robots 3 --words 2 --seed 7
+	$(BIN)/talkbots run --robots 3 --words 2 --seed 7 --iterations 100
 
 test: lint typecheck pytest
 

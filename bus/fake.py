@@ -71,6 +71,9 @@ class FakeBus:
 
         return send
 
+    def put_raw(self, key: str, payload: bytes) -> None:
+        self.network.deliver(key, payload)
+
     def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
         counters = self.counters
 

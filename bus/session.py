@@ -72,6 +72,10 @@ class ZenohBus:
 
         return send
 
+    def put_raw(self, key: str, payload: bytes) -> None:
+        """Put arbitrary bytes on a key, as a foreign or broken program would (for tests)."""
+        self.session.put(key, payload)
+
     def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
         counters = self.counters
 

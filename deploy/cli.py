@@ -207,6 +207,21 @@ def report(out: Path, seeds: int, max_words: int, workers: int) -> None:
 
 
 @main.command()
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Folder to write to (default: the package's schemas/json).",
+)
+def schemas(out: Path | None) -> None:
+    """Export the JSON Schema of every bus message."""
+    from schemas.export import SCHEMA_DIR, export
+
+    for path in export(out or SCHEMA_DIR):
+        click.echo(f"wrote {path}")
+
+
+@main.command()
 def learners() -> None:
     """List the learners, a line each."""
     from agents.learners import RULES

@@ -180,7 +180,8 @@ def supervise(troupe: TroupeRun, *, on_progress: Callable[[int], None] | None = 
                 break
             for child in troupe.children[1:]:
                 code = child.process.poll()
-                if code is not None and troupe.failure is None:
+                # A robot exits 0 only when the world told it to stop; anything else is a death.
+                if code not in (None, 0) and troupe.failure is None:
                     troupe.failure = f"{child.name} (pid {child.pid}) exited with {code}"
                     log.error("%s; stopping the troupe", troupe.failure)
                     signal_children([world], signal.SIGTERM)

@@ -1,0 +1,31 @@
+"""JSON Schemas of every bus message, written to schemas/json/ for robots in other languages."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from schemas.messages import ALL_MESSAGES
+
+SCHEMA_DIR = Path(__file__).parent / "json"
+
+
+def rendered_schemas() -> dict[str, str]:
+    """File name -> schema text, for every message kind."""
+    rendered = {}
+    for model in ALL_MESSAGES:
+        kind = model.model_fields["kind"].default
+        schema = model.model_json_schema()
+        schema["$id"] = f"talkbots/{kind}.schema.json"
+        rendered[f"{kind}.schema.json"] = json.dumps(schema, indent=2, sort_keys=True) + "\n"
+    return rendered
+
+
+def export(directory: Path = SCHEMA_DIR) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in rendered_schemas().items():
+        path = directory / name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written

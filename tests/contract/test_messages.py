@@ -1,0 +1,96 @@
+import json
+
+import pytest
+from pydantic import ValidationError
+
+from schemas.export import SCHEMA_DIR, rendered_schemas
+from schemas.messages import (
+    ALL_MESSAGES,
+    Action,
+    Cue,
+    RadioFrame,
+    Reinforcement,
+    RunControl,
+    SensorReading,
+    Status,
+    TableSnapshot,
+    Tick,
+)
+from schemas.settings import GameSettings
+
+EXAMPLES = [
+    Cue(run="r1", iteration=3, cue=1),
+    Tick(run="r1", iteration=3),
+    SensorReading(run="r1", iteration=3, robot="f1", bump_front=True, encoder_left_m=0.1),
+    Action(run="r1", iteration=3, robot="leader", instance="abc", action=1, word=0),
+    RadioFrame(run="r1", iteration=3, sender="leader", instance="abc", packets=(1, 15)),
+    Reinforcement(run="r1", iteration=3, reinforcement=1, missing=("f2",)),
+    TableSnapshot(
+        run="r1",
+        iteration=3,
+        robot="f1",
+        role="follower",
+        successes=((1.0, 0.0),),
+        tries=((2.0, 1.0),),
+    ),
+    Status(run="r1", robot="f1", instance="abc", role="follower", pid=12, state="ready"),
+    RunControl(run="r1", command="start", settings=GameSettings(robots=3), roster={"f1": "a"}),
+]
+
+
+def test_every_message_kind_has_an_example():
+    assert {type(m) for m in EXAMPLES} == set(ALL_MESSAGES)
+
+
+@pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: m.kind)
+def test_round_trip_through_json(message):
+    assert type(message).model_validate_json(message.model_dump_json()) == message
+
+
+@pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: m.kind)
+def test_unknown_fields_are_rejected(message):
+    document = json.loads(message.model_dump_json())
+    document["surprise"] = 1
+    with pytest.raises(ValidationError, match="Extra inputs are not permitted"):
+        type(message).model_validate_json(json.dumps(document))
+
+
+@pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: m.kind)
+def test_truncated_payloads_are_rejected(message):
+    with pytest.raises(ValidationError):
+        type(message).model_validate_json(message.model_dump_json()[:-3])
+
+
+@pytest.mark.parametrize(
+    ("payload", "problem"),
+    [
+        ({"run": "r1", "iteration": "3", "cue": 1}, "Input should be a valid integer"),
+        ({"run": "r1", "iteration": 0, "cue": 1}, "greater than or equal to 1"),
+        ({"run": "r/1", "iteration": 1, "cue": 1}, "String should match pattern"),
+        ({"run": "r1", "iteration": 1, "cue": 1, "schema_version": 2}, "Input should be 1"),
+        ({"run": "r1", "iteration": 1, "cue": 1, "kind": "tick"}, "Input should be 'cue'"),
+    ],
+)
+def test_wrong_values_are_rejected(payload, problem):
+    with pytest.raises(ValidationError, match=problem):
+        Cue.model_validate_json(json.dumps(payload))
+
+
+def test_nan_and_out_of_range_packets_are_rejected():
+    with pytest.raises(ValidationError):
+        SensorReading.model_validate_json(
+            '{"run": "r1", "iteration": 1, "robot": "f1", "light_level": NaN}'
+        )
+    with pytest.raises(ValidationError, match="less than or equal to 15"):
+        RadioFrame(run="r1", iteration=1, sender="leader", instance="a", packets=(16,))
+
+
+def test_messages_are_frozen():
+    with pytest.raises(ValidationError):
+        EXAMPLES[0].cue = 2
+
+
+def test_checked_in_json_schemas_are_current():
+    rendered = rendered_schemas()
+    on_disk = {p.name: p.read_text() for p in SCHEMA_DIR.glob("*.schema.json")}
+    assert on_disk == rendered, "run `talkbots schemas` and commit schemas/json/"

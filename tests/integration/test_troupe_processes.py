@@ -1,0 +1,165 @@
+"""The whole troupe as real processes over zenoh on 127.0.0.1, started as a user would."""
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from schemas.settings import GameSettings
+from tests.helpers import children_of, kill_quietly, line_count, pids_alive, wait_until
+from world.engine import play
+
+pytestmark = pytest.mark.integration
+
+
+def talkbots(*args: str) -> list[str]:
+    return [sys.executable, "-m", "deploy.cli", *args]
+
+
+def run_dir_of(runs: Path) -> Path:
+    (run_dir,) = list(runs.iterdir())
+    return run_dir
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("robots", [2, 3, 5])
+def test_distributed_run_equals_the_in_process_run(tmp_path, robots):
+    out = tmp_path / "run.json"
+    completed = subprocess.run(
+        talkbots(
+            "run",
+            "--robots",
+            str(robots),
+            "--words",
+            "3",
+            "--seed",
+            "11",
+            "--iterations",
+            "80",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+            "--json",
+            str(out),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert completed.returncode == 0, completed.stderr
+    document = json.loads(out.read_text())
+    expected = play(GameSettings(robots=robots, words=3, seed=11, iterations=80))
+    assert document["records"] == [r.as_json() for r in expected.records]
+    assert document["convergence_iteration"] == expected.convergence_iteration
+    summary = json.loads((run_dir_of(tmp_path / "runs") / "summary.json").read_text())
+    assert summary["outcome"] == "completed"
+    assert [p["exit_code"] for p in summary["processes"]] == [0] * (robots + 1)
+    assert {p["role"] for p in summary["processes"]} == {"world", "leader", "follower"}
+    assert summary["iterations_per_second"] > 0
+    assert summary["messages"]["world"]["received"]["action"] == 80 * robots
+    assert "Leader: cue -> action and word" in completed.stdout
+    assert not pids_alive([p["pid"] for p in summary["processes"]])
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_sixteen_robot_processes(tmp_path):
+    completed = subprocess.run(
+        talkbots(
+            "run",
+            "--robots",
+            "16",
+            "--words",
+            "2",
+            "--seed",
+            "2",
+            "--iterations",
+            "40",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+            "--json",
+            str(tmp_path / "run.json"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=280,
+    )
+    assert completed.returncode == 0, completed.stderr
+    document = json.loads((tmp_path / "run.json").read_text())
+    expected = play(GameSettings(robots=16, words=2, seed=2, iterations=40))
+    assert document["records"] == [r.as_json() for r in expected.records]
+
+
+def start_paced_run(tmp_path: Path) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        talkbots(
+            "run",
+            "--robots",
+            "3",
+            "--words",
+            "2",
+            "--iterations",
+            "100000",
+            "--pace",
+            "20",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def wait_for_iterations(tmp_path: Path, launcher: subprocess.Popen[bytes], count: int) -> Path:
+    wait_until(
+        lambda: (tmp_path / "runs").exists() and any((tmp_path / "runs").iterdir()),
+        timeout_secs=30,
+        what="the run folder",
+    )
+    run_dir = run_dir_of(tmp_path / "runs")
+    wait_until(
+        lambda: line_count(run_dir / "log.jsonl") >= count,
+        timeout_secs=60,
+        what=f"{count} iterations",
+    )
+    return run_dir
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_ends_every_process(tmp_path):
+    launcher = start_paced_run(tmp_path)
+    try:
+        run_dir = wait_for_iterations(tmp_path, launcher, 3)
+        children = children_of(launcher.pid)
+        assert len(children) == 4
+        launcher.send_signal(signal.SIGINT)
+        assert launcher.wait(timeout=60) == 130
+        assert not pids_alive(children)
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["interrupted"] is True
+        assert summary["outcome"] == "stopped"
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
+    launcher = start_paced_run(tmp_path)
+    try:
+        run_dir = wait_for_iterations(tmp_path, launcher, 3)
+        summary_pids = children_of(launcher.pid)
+        assert len(summary_pids) == 4
+        f1 = next(
+            pid
+            for pid in summary_pids
+            if "--id\x00f1\x00" in Path(f"/proc/{pid}/cmdline").read_text()
+        )
+        kill_quietly(f1, signal.SIGKILL)
+        assert launcher.wait(timeout=60) == 1
+        assert not pids_alive(summary_pids)
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["failure"].startswith(f"f1 (pid {f1}) exited with -9")
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
