@@ -88,7 +88,7 @@ class LeaderBrain:
 
 
 class FollowerBrain:
-    """Word -> action, one table row per word."""
+    """Word -> action, one table row per word and one for silence."""
 
     def __init__(self, settings: GameSettings, decisions: DecisionSource, *, index: int) -> None:
         if not 1 <= index < settings.robots:
@@ -97,15 +97,20 @@ class FollowerBrain:
         self.decisions = decisions
         self.learner = TableLearner(
             rule_for_robot(settings, index),
-            rows=settings.n_words,
+            rows=settings.follower_rows,
             choices=settings.n_actions,
         )
+        self.silence_row = settings.silence_row
 
-    def decide(self, iteration: int, word: int) -> int:
+    def row(self, heard: int | None) -> int:
+        """The table row for what was heard: the word, or the silence row."""
+        return self.silence_row if heard is None else heard
+
+    def decide(self, iteration: int, heard: int | None) -> int:
         noise = self.decisions.uniforms(
             self.index, iteration, Purpose.CHOICE, self.learner.noise_width
         )
-        return self.learner.choose(word, noise)
+        return self.learner.choose(self.row(heard), noise)
 
-    def learn(self, word: int, action: int, reinforcement: int) -> None:
-        self.learner.update(word, action, reinforcement)
+    def learn(self, heard: int | None, action: int, reinforcement: int) -> None:
+        self.learner.update(self.row(heard), action, reinforcement)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from agents.brains import FollowerBrain, LeaderBrain, LeaderDecision
-from agents.radio import decode_word, frame
+from agents.radio import RadioLink, encode_word
 from agents.randomness import DecisionSource
 from bus import keys
 from bus.port import BusPort
@@ -27,6 +27,7 @@ from schemas.messages import (
     Cue,
     Message,
     RadioFrame,
+    RadioStats,
     Reinforcement,
     RunControl,
     SensorReading,
@@ -74,10 +75,14 @@ class SensorModule:
             self.latest = reading
 
 
+#: A decision waiting for its reinforcement: (iteration, cue or word heard, what was decided).
+Awaiting = tuple[int, int | None, int | LeaderDecision]
+
+
 @dataclass
 class Pending:
     cue: dict[int, int] = field(default_factory=dict)
-    word: dict[int, int | None] = field(default_factory=dict)
+    transmission: dict[int, tuple[int, ...]] = field(default_factory=dict)
 
 
 class RobotNode:
@@ -108,7 +113,7 @@ class RobotNode:
         self.brain: LeaderBrain | FollowerBrain | None = None
         self.learned_through = 0
         self.pending = Pending()
-        self.awaiting: tuple[int, int, int | LeaderDecision] | None = None
+        self.awaiting: Awaiting | None = None
         self.ready_sent = False
         self.stop_after: int | None = None
         self.stop_requested_at: float | None = None
@@ -119,6 +124,9 @@ class RobotNode:
         self._send_radio = bus.sender(keys.radio_tx(run, robot_id), lossy=True)
         self._send_table = bus.sender(keys.table(run, robot_id), lossy=True)
         self._send_final_table = bus.sender(keys.table(run, robot_id))
+        self._send_radio_stats = bus.sender(keys.radio_stats(run, robot_id), lossy=True)
+        self._send_final_radio_stats = bus.sender(keys.radio_stats(run, robot_id))
+        self.link: RadioLink | None = None
         self._send_status = bus.sender(keys.status(run, robot_id))
 
     # -- wiring ---------------------------------------------------------------------------------
@@ -187,6 +195,8 @@ class RobotNode:
             self.brain = LeaderBrain(settings, decisions)
         else:
             self.brain = FollowerBrain(settings, decisions, index=self.index)
+            faults = settings.radio.faults(LEADER_ID, self.robot_id)
+            self.link = RadioLink(faults, decisions, 0, self.index)
         self.log.info(
             "started: %d robots, %d words, learner %s",
             settings.robots,
@@ -224,9 +234,10 @@ class RobotNode:
             if radio.iteration <= self.learned_through or self.settings is None:
                 self.counters["stale"] += 1
                 return
-            word = decode_word(radio.packets, words=self.settings.n_words)
-            self.counters["words_heard" if word is not None else "words_garbled"] += 1
-            self.pending.word[radio.iteration] = word
+            if radio.iteration in self.pending.transmission:
+                self.counters["duplicate_transmission"] += 1
+                return
+            self.pending.transmission[radio.iteration] = radio.packets
             self._pump()
 
     def on_reinforcement(self, message: Reinforcement) -> None:
@@ -251,11 +262,14 @@ class RobotNode:
             self.awaiting = None
             self.learned_through = iteration
             self.log.iteration = iteration
-            for pending in (self.pending.cue, self.pending.word):
-                for old in [i for i in pending if i <= iteration]:
-                    del pending[old]
+            self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
+            self.pending.transmission = {
+                i: t for i, t in self.pending.transmission.items() if i > iteration
+            }
             if self.snapshot_every and iteration % self.snapshot_every == 0:
                 self._send_table(self.snapshot(final=False))
+                if self.link is not None:
+                    self._send_radio_stats(self.radio_stats(final=False))
             if self.stop_after is not None and iteration >= self.stop_after:
                 self._stop()
                 return
@@ -273,13 +287,12 @@ class RobotNode:
             decision = self.brain.decide(next_iteration, cue)
             self.awaiting = (next_iteration, cue, decision)
             self._send_radio(
-                frame(
-                    self.run,
+                RadioFrame(
+                    run=self.run,
                     iteration=next_iteration,
                     sender=self.robot_id,
                     instance=self.instance,
-                    word=decision.word,
-                    words=self.settings.n_words,
+                    packets=encode_word(decision.word, words=self.settings.n_words),
                 )
             )
             self._send_action(
@@ -293,11 +306,10 @@ class RobotNode:
                 )
             )
         else:
-            if next_iteration not in self.pending.word:
+            if next_iteration not in self.pending.transmission or self.link is None:
                 return
-            word = self.pending.word.pop(next_iteration)
-            if word is None:
-                return  # garbled: the radio issue adds acting on silence
+            packets = self.pending.transmission.pop(next_iteration)
+            word = self.link.receive(packets, iteration=next_iteration, words=self.settings.n_words)
             action = self.brain.decide(next_iteration, word)
             self.awaiting = (next_iteration, word, action)
             self._send_action(
@@ -312,11 +324,11 @@ class RobotNode:
             )
         self.counters["decisions"] += 1
 
-    def _learn(self, awaiting: tuple[int, int, int | LeaderDecision], reinforcement: int) -> None:
+    def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
         _, row, decided = awaiting
         brain = self.brain
         if isinstance(brain, LeaderBrain):
-            assert isinstance(decided, LeaderDecision)
+            assert isinstance(decided, LeaderDecision) and row is not None
             brain.learn(row, decided, reinforcement)
         elif isinstance(brain, FollowerBrain):
             assert isinstance(decided, int)
@@ -338,6 +350,18 @@ class RobotNode:
             word_map=word_map,
             final=final,
         )
+
+    def radio_stats(self, *, final: bool) -> RadioStats:
+        assert self.link is not None
+        fields = {
+            "run": self.run,
+            "iteration": self.learned_through,
+            "robot": self.robot_id,
+            "sender": LEADER_ID,
+            "final": final,
+            **self.link.stats.as_dict(),
+        }
+        return RadioStats.model_validate(fields)
 
     def _status(self, state: Literal["ready", "stopping"]) -> Status:
         return Status(
@@ -365,6 +389,8 @@ class RobotNode:
             return
         if self.brain is not None:
             self._send_final_table(self.snapshot(final=True))
+        if self.link is not None:
+            self._send_final_radio_stats(self.radio_stats(final=True))
         rejected = sum(self.bus.counters.rejected.values())
         self.counters["rejected_payloads"] = rejected
         self._send_status(self._status("stopping"))

@@ -1,50 +1,167 @@
-"""The radio module: a word goes out as 4-bit packets; frames come back in as words."""
+"""The radio: words as 4-bit packets over a simulated air with seeded faults.
+
+Framing. A word is sent as k distinct 4-bit values (a k-subset of 0..15, ranked by the
+combinatorial number system), k the smallest with C(16, k) >= V: 1 packet up to 16 words, 2 up
+to 120, 3 up to 560, ..., 8 up to 12,870. The receiver decodes the *set* of values it got: with
+exactly k distinct values it is a word, with fewer it heard nothing whole. Because no word's set
+contains another's, no pattern of drops, duplicates and reordering can yield a wrong word, only
+a missing one; a corrupted bit can (its rate is measured). Cost: 4k bits per word against
+ceil(log2 V) bits of information.
+
+The air. The sender's transmission reaches each receiver's radio module whole over the bus;
+there the receiver's link applies the faults packet by packet, each fault a pure function of
+(seed, link, iteration, packet), so the in-process engines simulate exactly the same air.
+"""
 
 from __future__ import annotations
 
-from schemas.messages import RadioFrame
+from collections import Counter
+from dataclasses import dataclass, field
+from math import comb
+
+from agents.randomness import DecisionSource, Purpose
+from schemas.radio import RadioFaults
 
 PACKET_BITS = 4
 PACKET_VALUES = 1 << PACKET_BITS
+MAX_WORDS = comb(PACKET_VALUES, PACKET_VALUES // 2)
+#: Uniforms drawn per packet: burst transition, burst loss, drop, late, corrupt, which bit,
+#: duplicate; and one per transmission for the reorder decision and one per packet for its key.
+DRAWS_PER_PACKET = 8
+LINK_ROBOT_BASE = 0x10000
 
 
 def packets_per_word(words: int) -> int:
-    """How many 4-bit packets carry one word of a vocabulary of `words`."""
-    count, capacity = 1, PACKET_VALUES
-    while capacity < words:
-        count += 1
-        capacity *= PACKET_VALUES
-    return count
+    """k: the fewest distinct 4-bit values whose k-subsets number at least `words`."""
+    if not 1 <= words <= MAX_WORDS:
+        raise ValueError(f"a radio vocabulary holds 1..{MAX_WORDS} words, not {words}")
+    return next(k for k in range(1, PACKET_VALUES + 1) if comb(PACKET_VALUES, k) >= words)
 
 
 def encode_word(word: int, *, words: int) -> tuple[int, ...]:
-    """Most significant nibble first."""
+    """The word's k packet values, ascending."""
     if not 0 <= word < words:
         raise ValueError(f"word {word} is not in the vocabulary 0..{words - 1}")
-    nibbles = []
-    for _ in range(packets_per_word(words)):
-        nibbles.append(word % PACKET_VALUES)
-        word //= PACKET_VALUES
-    return tuple(reversed(nibbles))
+    k = packets_per_word(words)
+    values, rank = [], word
+    for position in range(k, 0, -1):
+        value = position - 1
+        while comb(value + 1, position) <= rank:
+            value += 1
+        values.append(value)
+        rank -= comb(value, position)
+    return tuple(sorted(values))
 
 
-def decode_word(packets: tuple[int, ...], *, words: int) -> int | None:
-    """The word a frame carries, or None when it is not a whole word of this vocabulary."""
-    if len(packets) != packets_per_word(words):
-        return None
-    word = 0
-    for nibble in packets:
-        word = word * PACKET_VALUES + nibble
-    return word if word < words else None
+def decode_packets(packets: tuple[int, ...], *, words: int) -> tuple[int | None, str]:
+    """(word, outcome): outcome is "heard", "lost" (too few distinct values) or "garbled"."""
+    k = packets_per_word(words)
+    distinct = sorted(set(packets))
+    if len(distinct) < k:
+        return None, "lost"
+    if len(distinct) > k:
+        return None, "garbled"
+    word = sum(comb(value, position) for position, value in enumerate(distinct, start=1))
+    return (word, "heard") if word < words else (None, "garbled")
 
 
-def frame(
-    run: str, *, iteration: int, sender: str, instance: str, word: int, words: int
-) -> RadioFrame:
-    return RadioFrame(
-        run=run,
-        iteration=iteration,
-        sender=sender,
-        instance=instance,
-        packets=encode_word(word, words=words),
-    )
+def link_robot(sender_index: int, receiver_index: int) -> int:
+    """The robot coordinate of a link's random draws."""
+    return LINK_ROBOT_BASE + sender_index * 1024 + receiver_index
+
+
+@dataclass(frozen=True)
+class Delivery:
+    packets: tuple[int, ...]
+    dropped: int = 0
+    late: int = 0
+    duplicated: int = 0
+    corrupted: int = 0
+
+
+@dataclass
+class LinkStats:
+    packets_sent: int = 0
+    packets_delivered: int = 0
+    packets_dropped: int = 0
+    packets_duplicated: int = 0
+    packets_corrupted: int = 0
+    packets_late: int = 0
+    words_sent: int = 0
+    words_heard: int = 0
+    words_garbled: int = 0
+    words_lost: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(vars(self))
+
+
+@dataclass
+class RadioLink:
+    """The air between one sender and one receiver: its faults, burst state and counters."""
+
+    faults: RadioFaults
+    decisions: DecisionSource
+    sender_index: int
+    receiver_index: int
+    in_burst: bool = False
+    stats: LinkStats = field(default_factory=LinkStats)
+
+    def transmit(self, packets: tuple[int, ...], *, iteration: int) -> Delivery:
+        faults = self.faults
+        if faults.faultless:
+            return Delivery(packets)
+        robot = link_robot(self.sender_index, self.receiver_index)
+
+        def draw(slot: int) -> float:
+            return self.decisions.uniform(robot, iteration, Purpose.RADIO, slot)
+
+        arrived: list[int] = []
+        dropped = late = duplicated = corrupted = 0
+        for position, value in enumerate(packets):
+            base = position * DRAWS_PER_PACKET
+            switch = faults.burst_leave if self.in_burst else faults.burst_enter
+            if draw(base) < switch:
+                self.in_burst = not self.in_burst
+            if (self.in_burst and draw(base + 1) < faults.burst_drop) or draw(
+                base + 2
+            ) < faults.drop:
+                dropped += 1
+                continue
+            if draw(base + 3) < faults.late:
+                late += 1
+                continue
+            if draw(base + 4) < faults.corrupt:
+                value ^= 1 << min(int(draw(base + 5) * PACKET_BITS), PACKET_BITS - 1)
+                corrupted += 1
+            arrived.append(value)
+            if draw(base + 6) < faults.duplicate:
+                arrived.append(value)
+                duplicated += 1
+        tail = len(packets) * DRAWS_PER_PACKET
+        if len(arrived) > 1 and draw(tail) < faults.reorder:
+            keys = [draw(tail + 1 + i) for i in range(len(arrived))]
+            arrived = [v for _, v in sorted(zip(keys, arrived, strict=True))]
+        return Delivery(tuple(arrived), dropped + late, late, duplicated, corrupted)
+
+    def receive(self, packets: tuple[int, ...], *, iteration: int, words: int) -> int | None:
+        """Pass a transmission through the air, count it, and decode it."""
+        delivery = self.transmit(packets, iteration=iteration)
+        word, outcome = decode_packets(delivery.packets, words=words)
+        self.count(len(packets), delivery, outcome)
+        return word
+
+    def count(self, sent: int, delivery: Delivery, outcome: str) -> None:
+        stats = self.stats
+        stats.packets_sent += sent
+        stats.packets_dropped += delivery.dropped
+        stats.packets_delivered += sent - delivery.dropped
+        stats.packets_duplicated += delivery.duplicated
+        stats.packets_corrupted += delivery.corrupted
+        stats.packets_late += delivery.late
+        stats.words_sent += 1
+        outcomes = Counter({"heard": 0, "lost": 0, "garbled": 0})
+        outcomes[outcome] += 1
+        stats.words_heard += outcomes["heard"]
+        stats.words_lost += outcomes["lost"]
+        stats.words_garbled += outcomes["garbled"]

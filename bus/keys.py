@@ -67,6 +67,10 @@ def radio_tx(run: str, robot_id: str) -> str:
     return robot(run, robot_id, "radio/tx")
 
 
+def radio_stats(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "radio/stats")
+
+
 def table(run: str, robot_id: str) -> str:
     return robot(run, robot_id, "table")
 

@@ -205,16 +205,7 @@ def read_records(run_dir: Path) -> list[IterationRecord]:
     with path.open(encoding="utf-8") as lines:
         for line in lines:
             entry = json.loads(line)
-            records.append(
-                IterationRecord(
-                    iteration=entry["iteration"],
-                    cue=entry["cue"],
-                    leader_action=entry["leader_action"],
-                    word=entry["word"],
-                    follower_actions=tuple(entry["follower_actions"]),
-                    reinforcement=entry["reinforcement"],
-                )
-            )
+            records.append(IterationRecord.from_json(entry))
     return records
 
 

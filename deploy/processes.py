@@ -182,6 +182,7 @@ def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reas
         "world_counters": dict(node.counters),
         "messages": {"world": bus.counters.as_dict()},
         "robot_counters": {r: dict(s.counters) for r, s in node.troupe.statuses.items()},
+        "radio": {"links": node.radio_links()},
     }
     path = run_dir / "summary.json"
     path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")

@@ -78,6 +78,26 @@ class RadioFrame(Message):
     packets: tuple[Annotated[int, Field(ge=0, le=15)], ...]
 
 
+class RadioStats(Message):
+    """Receiver -> world, dashboards: the counters of one radio link (sender -> robot)."""
+
+    kind: Literal["radio_stats"] = "radio_stats"
+    iteration: Count
+    robot: Name
+    sender: Name
+    packets_sent: Count
+    packets_delivered: Count
+    packets_dropped: Count
+    packets_duplicated: Count
+    packets_corrupted: Count
+    packets_late: Count
+    words_sent: Count
+    words_heard: Count
+    words_garbled: Count
+    words_lost: Count
+    final: bool = False
+
+
 class Reinforcement(Message):
     """World -> every robot: the task-based reinforcement of an iteration."""
 
@@ -131,6 +151,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     SensorReading,
     Action,
     RadioFrame,
+    RadioStats,
     Reinforcement,
     TableSnapshot,
     Status,

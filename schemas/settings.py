@@ -8,11 +8,16 @@ from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from schemas.radio import RadioSettings
+
 LearnerName = Literal["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
 LeaderMode = Literal["pair", "bound"]
 
 #: The paper's two actions first; larger action sets continue with the world's other motions.
 ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop")
+
+#: The radio's framing sends a word as distinct 4-bit values: at most C(16, 8) words.
+MAX_RADIO_WORDS = 12_870
 
 #: Two float64 counters per table cell; refuse games whose tables could not fit in memory.
 TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
@@ -64,6 +69,7 @@ class GameSettings(StrictModel):
     new_task: Task | None = None
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
     iterations: Annotated[int, Field(ge=1, le=10_000_000)] = 200
+    radio: RadioSettings = RadioSettings()
 
     @model_validator(mode="after")
     def _fill_and_check(self) -> Self:
@@ -95,6 +101,11 @@ class GameSettings(StrictModel):
             raise ValueError(
                 f"leader: bound mode ties each action to its own word, so it needs words >= "
                 f"actions ({words} < {actions})"
+            )
+        if words > MAX_RADIO_WORDS:
+            raise ValueError(
+                f"words: the radio carries at most {MAX_RADIO_WORDS} words (distinct 4-bit "
+                f"values per word), not {words}"
             )
         if self.table_bytes() > TABLE_MEMORY_LIMIT_BYTES:
             raise ValueError(
@@ -141,12 +152,24 @@ class GameSettings(StrictModel):
         return self.n_actions * self.n_words if self.leader == "pair" else self.n_actions
 
     @property
+    def follower_rows(self) -> int:
+        """One row per word and one for silence (no word heard whole)."""
+        return self.n_words + 1
+
+    @property
+    def silence_row(self) -> int:
+        return self.n_words
+
+    @property
     def first_task(self) -> Task:
         assert self.task is not None
         return self.task
 
     def table_cells(self) -> int:
-        return self.n_cues * self.leader_choices + (self.robots - 1) * self.n_words * self.n_actions
+        return (
+            self.n_cues * self.leader_choices
+            + (self.robots - 1) * self.follower_rows * self.n_actions
+        )
 
     def table_bytes(self) -> int:
         return 2 * 8 * self.table_cells()

@@ -7,15 +7,24 @@ the same counter-based uniforms, the same iteration order. Tested against the sc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 import numpy.typing as npt
 
 from agents.brains import LEADER_INDEX, rule_for_robot
 from agents.learners import TableState
+from agents.radio import DRAWS_PER_PACKET, PACKET_BITS, PACKET_VALUES, encode_word, link_robot
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
+from schemas.radio import RadioFaults
 from schemas.settings import GameSettings
 from world.convergence import batched_convergence_iteration
+from world.engine import robot_ids
+
+#: COMBINATIONS[v, i] = C(v, i), for ranking sets of packet values.
+COMBINATIONS = np.array(
+    [[comb(v, i) for i in range(PACKET_VALUES + 1)] for v in range(PACKET_VALUES)], dtype=np.int64
+)
 
 IntArray = npt.NDArray[np.int64]
 
@@ -29,8 +38,57 @@ class BatchedResult:
     leader_actions: npt.NDArray[np.int64] | None
     words: npt.NDArray[np.int64] | None
     follower_actions: npt.NDArray[np.int64] | None
+    #: (iterations, seeds, robots - 1): the word each follower decoded, -1 for nothing whole.
+    heard: npt.NDArray[np.int64] | None
     convergence: IntArray
     relearning: IntArray | None
+
+
+def batched_air(
+    faults: RadioFaults,
+    decisions: BatchedDecisionSource,
+    robot: int,
+    iteration: int,
+    packets: IntArray,
+    in_burst: npt.NDArray[np.bool_],
+    *,
+    words: int,
+) -> IntArray:
+    """RadioLink.transmit and decode_packets over seeds: the decoded word per seed, -1 for
+    nothing whole. Updates `in_burst` in place. Duplicates and reordering change only counts."""
+    batch, k = packets.shape
+    arrived = packets.copy()
+    present = np.ones((batch, k), dtype=bool)
+    for position in range(k):
+        base = position * DRAWS_PER_PACKET
+        switch = np.where(in_burst, faults.burst_leave, faults.burst_enter)
+        in_burst ^= decisions.uniform(robot, iteration, Purpose.RADIO, base) < switch
+        lost = in_burst & (
+            decisions.uniform(robot, iteration, Purpose.RADIO, base + 1) < faults.burst_drop
+        )
+        lost |= decisions.uniform(robot, iteration, Purpose.RADIO, base + 2) < faults.drop
+        lost |= decisions.uniform(robot, iteration, Purpose.RADIO, base + 3) < faults.late
+        flip = ~lost & (
+            decisions.uniform(robot, iteration, Purpose.RADIO, base + 4) < faults.corrupt
+        )
+        bit = np.minimum(
+            (decisions.uniform(robot, iteration, Purpose.RADIO, base + 5) * PACKET_BITS).astype(
+                np.int64
+            ),
+            PACKET_BITS - 1,
+        )
+        arrived[:, position] = np.where(
+            flip, arrived[:, position] ^ (1 << bit), arrived[:, position]
+        )
+        present[:, position] = ~lost
+    values = np.sort(np.where(present, arrived, -1), axis=1)
+    fresh = values >= 0
+    fresh[:, 1:] &= values[:, 1:] != values[:, :-1]
+    whole = fresh.sum(axis=1) == k
+    rank = np.zeros(batch, dtype=np.int64)
+    for position in range(k):
+        rank += COMBINATIONS[np.maximum(values[:, position], 0), position + 1]
+    return np.where(whole & (rank < words), rank, -1)
 
 
 def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = False) -> BatchedResult:
@@ -44,7 +102,14 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     leader_rule = rule_for_robot(settings, LEADER_INDEX)
     follower_rules = [rule_for_robot(settings, f + 1) for f in range(followers_n)]
     leader = TableState.zeros(batch, rows=cues_n, choices=settings.leader_choices)
-    followers = [TableState.zeros(batch, rows=words_n, choices=actions_n) for _ in follower_rules]
+    followers = [
+        TableState.zeros(batch, rows=settings.follower_rows, choices=actions_n)
+        for _ in follower_rules
+    ]
+    ids = robot_ids(settings.robots)
+    link_faults = [settings.radio.faults(ids[0], ids[f + 1]) for f in range(followers_n)]
+    in_burst = np.zeros((followers_n, batch), dtype=bool)
+    codebook = np.array([encode_word(w, words=words_n) for w in range(words_n)], dtype=np.int64)
     word_map = None
     if settings.leader == "bound":
         draws = decisions.uniforms(LEADER_INDEX, 0, Purpose.WORD_MAP, words_n)
@@ -60,9 +125,11 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     leader_log = np.zeros((iterations if record else 0, batch), dtype=np.int64)
     word_log = np.zeros_like(leader_log)
     follower_log = np.zeros((iterations if record else 0, batch, followers_n), dtype=np.int64)
+    heard_log = np.zeros_like(follower_log)
     leader_width = leader_rule.noise_width(settings.leader_choices)
     follower_width = [rule.noise_width(actions_n) for rule in follower_rules]
     follower_actions = np.empty((batch, followers_n), dtype=np.int64)
+    heard_rows = np.empty((batch, followers_n), dtype=np.int64)
 
     for iteration in range(1, iterations + 1):
         appropriate = tasks[settings.task_at(iteration)]
@@ -76,20 +143,34 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
             leader_action, word = choice, word_map[all_seeds, choice]
         correct = leader_action == appropriate[cue, 0]
         for f, rule in enumerate(follower_rules):
+            if link_faults[f].faultless:
+                heard_rows[:, f] = word
+            else:
+                heard = batched_air(
+                    link_faults[f],
+                    decisions,
+                    link_robot(0, f + 1),
+                    iteration,
+                    codebook[word],
+                    in_burst[f],
+                    words=words_n,
+                )
+                heard_rows[:, f] = np.where(heard < 0, settings.silence_row, heard)
             noise = decisions.uniforms(f + 1, iteration, Purpose.CHOICE, follower_width[f])
-            action = rule.choose(followers[f], (all_seeds, word), noise)
+            action = rule.choose(followers[f], (all_seeds, heard_rows[:, f]), noise)
             follower_actions[:, f] = action
             correct &= action == appropriate[cue, f + 1]
         reward = correct.astype(np.float64)
         leader_rule.update(leader, (all_seeds, cue), choice, reward)
         for f, rule in enumerate(follower_rules):
-            rule.update(followers[f], (all_seeds, word), follower_actions[:, f], reward)
+            rule.update(followers[f], (all_seeds, heard_rows[:, f]), follower_actions[:, f], reward)
         cues_log[iteration - 1] = cue
         reinforcement_log[iteration - 1] = correct
         if record:
             leader_log[iteration - 1] = leader_action
             word_log[iteration - 1] = word
             follower_log[iteration - 1] = follower_actions
+            heard_log[iteration - 1] = np.where(heard_rows == settings.silence_row, -1, heard_rows)
 
     change = settings.task_change_at
     first_end = change or iterations
@@ -108,6 +189,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         leader_actions=leader_log if record else None,
         words=word_log if record else None,
         follower_actions=follower_log if record else None,
+        heard=heard_log if record else None,
         convergence=convergence,
         relearning=relearning,
     )

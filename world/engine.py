@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from agents.brains import FollowerBrain, LeaderBrain, decode_pair
+from agents.radio import RadioLink, encode_word
 from agents.randomness import DecisionSource
 from schemas.settings import GameSettings, action_name, word_name
 from world.convergence import convergence_iteration
@@ -21,12 +22,27 @@ def robot_ids(robots: int) -> list[str]:
 
 @dataclass(frozen=True)
 class IterationRecord:
+    """One iteration. heard: per follower, the word it decoded (None: nothing heard whole)."""
+
     iteration: int
     cue: int
     leader_action: int
     word: int
     follower_actions: tuple[int, ...]
     reinforcement: int
+    heard: tuple[int | None, ...] = ()
+
+    @classmethod
+    def from_json(cls, entry: dict[str, Any]) -> IterationRecord:
+        return cls(
+            iteration=entry["iteration"],
+            cue=entry["cue"],
+            leader_action=entry["leader_action"],
+            word=entry["word"],
+            follower_actions=tuple(entry["follower_actions"]),
+            reinforcement=entry["reinforcement"],
+            heard=tuple(entry["heard"]),
+        )
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -35,6 +51,7 @@ class IterationRecord:
             "leader_action": self.leader_action,
             "word": self.word,
             "follower_actions": list(self.follower_actions),
+            "heard": list(self.heard),
             "reinforcement": self.reinforcement,
         }
 
@@ -46,15 +63,21 @@ class Troupe:
     settings: GameSettings
     leader: LeaderBrain
     followers: list[FollowerBrain]
+    links: list[RadioLink]
 
     @classmethod
     def build(cls, settings: GameSettings) -> Troupe:
         decisions = DecisionSource(settings.seed)
+        ids = robot_ids(settings.robots)
         return cls(
             settings=settings,
             leader=LeaderBrain(settings, decisions),
             followers=[
                 FollowerBrain(settings, decisions, index=i) for i in range(1, settings.robots)
+            ],
+            links=[
+                RadioLink(settings.radio.faults(ids[0], ids[i]), decisions, 0, i)
+                for i in range(1, settings.robots)
             ],
         )
 
@@ -94,14 +117,22 @@ def play_iteration(troupe: Troupe, decisions: DecisionSource, iteration: int) ->
     settings = troupe.settings
     cue = draw_cue(decisions, iteration=iteration, cues=settings.n_cues)
     said = troupe.leader.decide(iteration, cue)
-    follower_actions = tuple(f.decide(iteration, said.word) for f in troupe.followers)
+    packets = encode_word(said.word, words=settings.n_words)
+    heard = tuple(
+        link.receive(packets, iteration=iteration, words=settings.n_words) for link in troupe.links
+    )
+    follower_actions = tuple(
+        f.decide(iteration, h) for f, h in zip(troupe.followers, heard, strict=True)
+    )
     reinforcement = task_reinforcement(
         settings.task_at(iteration), cue, (said.action, *follower_actions)
     )
     troupe.leader.learn(cue, said, reinforcement)
-    for follower, action in zip(troupe.followers, follower_actions, strict=True):
-        follower.learn(said.word, action, reinforcement)
-    return IterationRecord(iteration, cue, said.action, said.word, follower_actions, reinforcement)
+    for follower, h, action in zip(troupe.followers, heard, follower_actions, strict=True):
+        follower.learn(h, action, reinforcement)
+    return IterationRecord(
+        iteration, cue, said.action, said.word, follower_actions, reinforcement, heard
+    )
 
 
 def play(settings: GameSettings) -> GameResult:
@@ -166,11 +197,13 @@ def lexicon_from_tables(
     follower_rows: dict[str, list[dict[str, Any]]] = {}
     for robot_id, (successes, tries) in followers.items():
         rows = []
-        for word in range(words):
-            act = learned_choice(successes[word], tries[word])
+        for row in range(len(successes)):
+            if row >= words and not np.any(tries[row] > 0):
+                continue  # silence never happened
+            act = learned_choice(successes[row], tries[row])
             rows.append(
                 {
-                    "word": word_name(word, words),
+                    "word": word_name(row, words) if row < words else "(silence)",
                     "action": None if act is None else action_name(act),
                 }
             )

@@ -23,6 +23,7 @@ from bus.port import BusPort
 from schemas.messages import (
     Action,
     Cue,
+    RadioStats,
     Reinforcement,
     RunControl,
     SensorReading,
@@ -91,6 +92,9 @@ class WorldNode:
         self.iteration = 0
         self.task_override: Task | None = None
         self.tables: dict[str, TableSnapshot] = {}
+        self.radio_stats: dict[str, RadioStats] = {}
+        #: Words a follower decoded as another word than the leader said (corruption).
+        self.misheard: Counter[str] = Counter()
         self._actions: dict[str, Action] = {}
         self._changed = threading.Condition()
         self._stop_requested = threading.Event()
@@ -108,6 +112,7 @@ class WorldNode:
         self.bus.subscribe(keys.action(run, keys.ANY), Action, self.on_action)
         self.bus.subscribe(keys.status(run, keys.ANY), Status, self.on_status)
         self.bus.subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
+        self.bus.subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
         self.bus.subscribe(keys.control(run), RunControl, self.on_control)
         self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
         self.bus.declare_presence(keys.alive(run, WORLD_ID) + f"/{self.instance}")
@@ -171,6 +176,39 @@ class WorldNode:
         with self._changed:
             self.tables[snapshot.robot] = snapshot
             self._changed.notify_all()
+
+    def on_radio_stats(self, stats: RadioStats) -> None:
+        if stats.run != self.run or stats.robot not in self.troupe.expected:
+            self._count("unknown_robot", "radio stats from %r of run %s", stats.robot, stats.run)
+            return
+        with self._changed:
+            self.radio_stats[stats.robot] = stats
+            self._changed.notify_all()
+
+    def radio_links(self) -> list[dict[str, Any]]:
+        """summary.json's radio.links: one object per sender -> receiver pair."""
+        links = []
+        for robot_id in self.troupe.expected[1:]:
+            stats = self.radio_stats.get(robot_id)
+            entry: dict[str, Any] = {"sender": "leader", "receiver": robot_id}
+            if stats is not None:
+                entry.update(
+                    stats.model_dump(
+                        exclude={
+                            "kind",
+                            "schema_version",
+                            "run",
+                            "robot",
+                            "sender",
+                            "final",
+                            "iteration",
+                        }
+                    )
+                )
+            entry["words_misheard"] = self.misheard[robot_id]
+            entry["final"] = stats is not None and stats.final
+            links.append(entry)
+        return links
 
     def on_control(self, control: RunControl) -> None:
         if control.run != self.run:
@@ -345,6 +383,11 @@ class WorldNode:
             )
         )
         leader = actions.get("leader")
+        heard = tuple(actions[r].heard if r in actions else None for r in expected[1:])
+        if leader is not None:
+            for robot_id, word in zip(expected[1:], heard, strict=True):
+                if word is not None and word != leader.word:
+                    self.misheard[robot_id] += 1
         record = IterationRecord(
             iteration=iteration,
             cue=cue,
@@ -354,6 +397,7 @@ class WorldNode:
                 -1 if a is None else a for a in (chosen[r] for r in expected[1:])
             ),
             reinforcement=reinforcement,
+            heard=heard,
         )
         if self.log_file is not None:
             line = record.as_json()
@@ -380,6 +424,7 @@ class WorldNode:
                     and t.final
                     and (s := self.troupe.statuses.get(r)) is not None
                     and s.state == "stopping"
+                    and (r == "leader" or ((q := self.radio_stats.get(r)) is not None and q.final))
                     for r in self.troupe.expected
                 )
 

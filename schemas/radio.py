@@ -1,0 +1,76 @@
+"""Radio fault settings: per run, with optional overrides per link (sender->receiver)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+LinkName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+->[A-Za-z0-9_.-]+$")]
+
+
+class RadioFaults(BaseModel):
+    """What the air does to each 4-bit packet of one link, all seeded.
+
+    drop: independent loss. burst_enter / burst_leave: Gilbert-Elliott bursts, the chance per
+    packet of entering and of leaving the bad state, where burst_drop of packets are lost.
+    late: the chance a packet arrives after the word's reassembly window (lost). corrupt: the
+    chance one of its bits flips. duplicate: the chance it arrives twice. reorder: the chance a
+    transmission's packets arrive shuffled.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    drop: Probability = 0.0
+    burst_enter: Probability = 0.0
+    burst_leave: Probability = 1.0
+    burst_drop: Probability = 1.0
+    late: Probability = 0.0
+    corrupt: Probability = 0.0
+    duplicate: Probability = 0.0
+    reorder: Probability = 0.0
+
+    @property
+    def faultless(self) -> bool:
+        return self == RadioFaults()
+
+
+class RadioSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    default: RadioFaults = RadioFaults()
+    links: dict[LinkName, RadioFaults] = {}
+
+    def faults(self, sender: str, receiver: str) -> RadioFaults:
+        return self.links.get(f"{sender}->{receiver}", self.default)
+
+    @model_validator(mode="after")
+    def _links_are_distinct(self) -> RadioSettings:
+        for name in self.links:
+            sender, receiver = name.split("->")
+            if sender == receiver:
+                raise ValueError(f"radio link {name!r} goes from a robot to itself")
+        return self
+
+
+def load_radio_config(path: Path) -> RadioSettings:
+    """TOML: top-level fault fields for every link, and [links."leader->f1"] tables."""
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ValueError(f"radio config {path}: cannot read it ({error.strerror})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"radio config {path}: not valid TOML ({error})") from error
+    links = document.pop("links", {})
+    try:
+        return RadioSettings(
+            default=RadioFaults.model_validate(document, strict=False),
+            links={name: RadioFaults.model_validate(f, strict=False) for name, f in links.items()},
+        )
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise ValueError(f"radio config {path}: {where}: {first['msg']}") from error
