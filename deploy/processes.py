@@ -144,35 +144,17 @@ def world_main(
 
 
 def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reason: str) -> None:
-    from world.convergence import convergence_iteration
-    from world.engine import tables_json
+    from world.engine import first_convergence, relearning_iterations, tables_json
 
     settings: GameSettings = node.settings
     records = outcome.records if outcome is not None else []
-    change = settings.task_change_at
-    first = records[: change or len(records)]
-    later = records[change:] if change else []
-    relearned = (
-        convergence_iteration(
-            [r.reinforcement for r in later],
-            [r.cue for r in later],
-            n_cues=settings.n_cues,
-            start=change,
-        )
-        if change and later
-        else None
-    )
     summary = {
         "run": node.run,
         "settings": settings.model_dump(mode="json"),
         "outcome": reason,
         "iterations_run": len(records),
-        "convergence_iteration": convergence_iteration(
-            [r.reinforcement for r in first], [r.cue for r in first], n_cues=settings.n_cues
-        )
-        if records
-        else None,
-        "relearning_iterations": None if relearned is None else relearned - (change or 0),
+        "convergence_iteration": first_convergence(settings, records),
+        "relearning_iterations": relearning_iterations(settings, records),
         "iterations_per_second": (len(records) / outcome.wall_seconds)
         if outcome is not None and outcome.wall_seconds > 0
         else None,

@@ -15,6 +15,7 @@ import numpy.typing as npt
 
 from agents.learners import Formula
 from deploy.sweep import convergence_statistics, sweep
+from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, LearnerName, LearnerSettings, Task
 
 RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
@@ -32,6 +33,8 @@ SCALING_LEARNERS: tuple[tuple[LearnerName, Formula], ...] = (
     ("sweep", "wilson"),
 )
 Z_VALUES = (0.25, 0.5, 1.0, 1.5, 1.96, 2.5, 3.0, 4.0)
+DROP_VALUES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
+CORRUPTION_VOCABULARIES = (2, 16, 40, 300)
 # Section 4.2's change: on the second cue the leader now spins while the follower goes straight.
 PAPER_CHANGE = Task(appropriate=((0, 0), (0, 1)))
 SWAPPED = Task(appropriate=((1, 1), (0, 0)))
@@ -119,6 +122,11 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
                 robots=robots, words=2, iterations=1000, learner=LearnerSettings(z=z)
             )
             found.append(Experiment(f"z/{robots}/{z}", settings, seeds * 5))
+    for robots in (2, 3):
+        for drop in DROP_VALUES:
+            radio = RadioSettings(default=RadioFaults(drop=drop))
+            settings = GameSettings(robots=robots, words=2, iterations=3000, radio=radio)
+            found.append(Experiment(f"radio/{robots}/{drop}", settings, seeds * 5))
     return found
 
 
@@ -247,6 +255,23 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
     figure.tight_layout()
     figure.savefig(out / "sensitivity_to_z.png", dpi=110)
     written.append("sensitivity_to_z.png")
+
+    figure, ax = plt.subplots(figsize=(6, 4))
+    for robots in (2, 3):
+        medians = [outcomes[f"radio/{robots}/{p}"].stats["median"] for p in DROP_VALUES]
+        p95 = [outcomes[f"radio/{robots}/{p}"].stats["p95"] for p in DROP_VALUES]
+        ax.plot(DROP_VALUES, medians, "o-", label=f"{robots} robots, median")
+        ax.plot(DROP_VALUES, p95, "s--", label=f"{robots} robots, p95")
+    ax.set(
+        xlabel="radio packet drop probability",
+        ylabel="convergence iteration",
+        yscale="log",
+        title="Convergence against radio loss (IE, 2 words)",
+    )
+    ax.legend()
+    figure.tight_layout()
+    figure.savefig(out / "convergence_vs_radio_loss.png", dpi=110)
+    written.append("convergence_vs_radio_loss.png")
     plt.close("all")
     return written
 
@@ -379,7 +404,51 @@ def markdown(outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float)
         for z in Z_VALUES:
             lines.append(stats_row(f"{robots} robots, z = {z}", outcomes[f"z/{robots}/{z}"].stats))
     lines += ["", "![z](sensitivity_to_z.png)", ""]
+    lines += [
+        "## Radio loss",
+        "",
+        "Each 4-bit packet is dropped independently with the given probability. A follower that "
+        "hears nothing whole acts from its silence row; failures while the radio failed do not "
+        "count against convergence (see `world/convergence.py`).",
+        "",
+        STATS_HEADER,
+    ]
+    for robots in (2, 3):
+        for drop in DROP_VALUES:
+            stats = outcomes[f"radio/{robots}/{drop}"].stats
+            lines.append(stats_row(f"{robots} robots, drop {drop:.0%}", stats))
+    lines += ["", "![radio](convergence_vs_radio_loss.png)", ""]
+    lines += corruption_section()
     return "\n".join(lines) + "\n"
+
+
+def corruption_section(*, probability: float = 0.1, transmissions: int = 20_000) -> list[str]:
+    """How often a corrupted bit turns into a wrong word, by vocabulary (the framing cannot
+    prevent it; drops, duplicates and reordering never make one)."""
+    from agents.radio import RadioLink, encode_word, packets_per_word
+    from agents.randomness import DecisionSource
+
+    lines = [
+        f"### Wrong words from corrupted bits ({probability:.0%} of packets get one bit flipped, "
+        f"{transmissions:,} transmissions each)",
+        "",
+        "| words | packets per word | bits on air | heard right | heard wrong | lost or garbled |",
+        "|---|---|---|---|---|---|",
+    ]
+    for words in CORRUPTION_VOCABULARIES:
+        link = RadioLink(RadioFaults(corrupt=probability), DecisionSource(0), 0, 1)
+        right = wrong = 0
+        for iteration in range(1, transmissions + 1):
+            word = iteration % words
+            heard = link.receive(encode_word(word, words=words), iteration=iteration, words=words)
+            right += heard == word
+            wrong += heard is not None and heard != word
+        k = packets_per_word(words)
+        lines.append(
+            f"| {words} | {k} | {4 * k} | {right / transmissions:.2%} | "
+            f"{wrong / transmissions:.2%} | {1 - (right + wrong) / transmissions:.2%} |"
+        )
+    return [*lines, ""]
 
 
 def build_report(

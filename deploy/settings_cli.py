@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 import click
 from pydantic import ValidationError
 
+from schemas.radio import RadioFaults, RadioSettings, load_radio_config
 from schemas.settings import GameSettings, LearnerSettings, Task, load_task
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -90,12 +91,78 @@ def game_options(*, default_iterations: int) -> Callable[[F], F]:
                 "--new-task", "new_task_file", type=click.Path(path_type=Path), default=None
             ),
             click.option("--iterations", type=int, default=default_iterations, show_default=True),
+            *radio_options(),
         ]
         for option in reversed(options):
             command = option(command)
         return command
 
     return decorate
+
+
+RADIO_FIELDS = ("drop", "late", "corrupt", "duplicate", "reorder")
+RADIO_FLAGS = (*(f"radio_{name}" for name in RADIO_FIELDS), "radio_burst", "radio_config")
+
+
+def radio_options() -> list[Callable[[F], F]]:
+    probability = click.FloatRange(0.0, 1.0)
+    helps = {
+        "drop": "Chance each 4-bit radio packet is lost.",
+        "late": "Chance a packet arrives after its word's reassembly window.",
+        "corrupt": "Chance one bit of a packet flips.",
+        "duplicate": "Chance a packet arrives twice.",
+        "reorder": "Chance a transmission's packets arrive shuffled.",
+    }
+    options: list[Callable[[F], F]] = [
+        click.option(
+            f"--radio-{name}", f"radio_{name}", type=probability, default=None, help=helps[name]
+        )
+        for name in RADIO_FIELDS
+    ]
+    options.append(
+        click.option(
+            "--radio-burst",
+            "radio_burst",
+            default=None,
+            metavar="ENTER,LEAVE",
+            help="Gilbert-Elliott bursts: chance per packet of entering and of leaving a burst, "
+            "in which every packet is lost.",
+        )
+    )
+    options.append(
+        click.option(
+            "--radio-config",
+            "radio_config",
+            type=click.Path(path_type=Path),
+            default=None,
+            help='TOML: fault fields for every link, and [links."leader->f1"] overrides.',
+        )
+    )
+    return options
+
+
+def build_radio(flags: dict[str, Any]) -> RadioSettings:
+    radio = RadioSettings()
+    if flags["radio_config"] is not None:
+        try:
+            radio = load_radio_config(flags["radio_config"])
+        except ValueError as error:
+            raise SettingsError(str(error)) from error
+    overrides: dict[str, float] = {
+        name: flags[f"radio_{name}"] for name in RADIO_FIELDS if flags[f"radio_{name}"] is not None
+    }
+    if flags["radio_burst"] is not None:
+        try:
+            enter, leave = (float(part) for part in flags["radio_burst"].split(","))
+        except ValueError as error:
+            raise SettingsError(
+                f"--radio-burst: expected ENTER,LEAVE probabilities, got {flags['radio_burst']!r}"
+            ) from error
+        overrides.update(burst_enter=enter, burst_leave=leave)
+    if not overrides:
+        return radio
+    default = RadioFaults.model_validate({**radio.default.model_dump(), **overrides})
+    return radio.model_copy(update={"default": default})
 
 
 def _load_task(path: Path | None) -> Task | None:
@@ -134,6 +201,7 @@ def build_settings(*, seed: int = 0, **flags: Any) -> GameSettings:
             new_task=_load_task(flags["new_task_file"]),
             seed=seed,
             iterations=flags["iterations"],
+            radio=build_radio(flags),
         )
     except ValidationError as error:
         raise SettingsError(describe_validation_error(error)) from error
@@ -158,6 +226,7 @@ def pass_settings(command: F) -> F:
             "task_change_at",
             "new_task_file",
             "iterations",
+            *RADIO_FLAGS,
         )
         flags = {name: kwargs.pop(name) for name in names}
         kwargs["settings"] = build_settings(seed=kwargs.get("seed") or 0, **flags)

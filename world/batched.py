@@ -130,6 +130,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     follower_width = [rule.noise_width(actions_n) for rule in follower_rules]
     follower_actions = np.empty((batch, followers_n), dtype=np.int64)
     heard_rows = np.empty((batch, followers_n), dtype=np.int64)
+    clean_log = np.ones((iterations, batch), dtype=bool)
 
     for iteration in range(1, iterations + 1):
         appropriate = tasks[settings.task_at(iteration)]
@@ -160,6 +161,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
             action = rule.choose(followers[f], (all_seeds, heard_rows[:, f]), noise)
             follower_actions[:, f] = action
             correct &= action == appropriate[cue, f + 1]
+        clean_log[iteration - 1] = np.all(heard_rows == word[:, None], axis=1)
         reward = correct.astype(np.float64)
         leader_rule.update(leader, (all_seeds, cue), choice, reward)
         for f, rule in enumerate(follower_rules):
@@ -175,12 +177,18 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     change = settings.task_change_at
     first_end = change or iterations
     convergence = batched_convergence_iteration(
-        reinforcement_log[:first_end], cues_log[:first_end], n_cues=cues_n
+        reinforcement_log[:first_end],
+        cues_log[:first_end],
+        n_cues=cues_n,
+        clean=clean_log[:first_end],
     )
     relearning = None
     if change is not None:
         relearning = batched_convergence_iteration(
-            reinforcement_log[change:], cues_log[change:], n_cues=cues_n
+            reinforcement_log[change:],
+            cues_log[change:],
+            n_cues=cues_n,
+            clean=clean_log[change:],
         )
     return BatchedResult(
         seeds=seeds,

@@ -3,6 +3,11 @@
 Let f be the last iteration with reinforcement 0 (0 if none) among the iterations looked at. The
 convergence iteration is the smallest t > f such that every cue was presented at least once in
 (f, t]. If there is none, the run did not converge. The paper's Table 1 converges at 13.
+
+With radio faults, only iterations with a clean radio count: every follower decoded the word the
+leader said. A failure because a word was lost or corrupted is the radio's, not the language's,
+and a cue presented while the radio failed shows nothing about the language. Without faults every
+iteration is clean and this is the definition above.
 """
 
 from __future__ import annotations
@@ -14,37 +19,49 @@ import numpy.typing as npt
 
 
 def convergence_iteration(
-    reinforcements: Sequence[int], cues: Sequence[int], *, n_cues: int, start: int = 0
+    reinforcements: Sequence[int],
+    cues: Sequence[int],
+    *,
+    n_cues: int,
+    start: int = 0,
+    clean: Sequence[bool] | None = None,
 ) -> int | None:
     """Convergence over iterations start+1 .. start+len(reinforcements); returns an iteration
     number on that same scale (so relearning time is the result minus `start`)."""
+    counts = clean if clean is not None else [True] * len(reinforcements)
     last_failure = 0
-    for offset, reinforcement in enumerate(reinforcements, start=1):
-        if reinforcement == 0:
+    for offset, (reinforcement, counted) in enumerate(zip(reinforcements, counts, strict=True), 1):
+        if reinforcement == 0 and counted:
             last_failure = offset
     unseen = set(range(n_cues))
     for offset in range(last_failure + 1, len(cues) + 1):
-        unseen.discard(cues[offset - 1])
+        if counts[offset - 1]:
+            unseen.discard(cues[offset - 1])
         if not unseen:
             return start + offset
     return None
 
 
 def batched_convergence_iteration(
-    reinforcements: npt.NDArray[np.bool_], cues: npt.NDArray[np.integer], *, n_cues: int
+    reinforcements: npt.NDArray[np.bool_],
+    cues: npt.NDArray[np.integer],
+    *,
+    n_cues: int,
+    clean: npt.NDArray[np.bool_] | None = None,
 ) -> npt.NDArray[np.int64]:
     """The same over arrays of shape (iterations, seeds); -1 where a seed did not converge.
 
     Iterations are numbered 1..iterations along the first axis.
     """
-    iterations, _ = reinforcements.shape
-    failed = ~reinforcements
+    iterations, seeds = reinforcements.shape
+    counted = np.ones_like(reinforcements) if clean is None else clean
+    failed = ~reinforcements & counted
     any_failure = failed.any(axis=0)
     last_failure = np.where(any_failure, iterations - np.argmax(failed[::-1], axis=0), 0)
     numbers = np.arange(1, iterations + 1)[:, None]
-    after = numbers > last_failure[None, :]
-    converged_at = np.zeros(reinforcements.shape[1], dtype=np.int64)
-    seen_all = np.ones(reinforcements.shape[1], dtype=bool)
+    after = (numbers > last_failure[None, :]) & counted
+    converged_at = np.zeros(seeds, dtype=np.int64)
+    seen_all = np.ones(seeds, dtype=bool)
     for cue in range(n_cues):
         shown = (cues == cue) & after
         seen = shown.any(axis=0)

@@ -90,27 +90,40 @@ class GameResult:
 
     @property
     def convergence_iteration(self) -> int | None:
-        """Of the first task (the iterations up to the task change, if any)."""
-        end = self.settings.task_change_at or len(self.records)
-        first = self.records[:end]
-        return convergence_iteration(
-            [r.reinforcement for r in first], [r.cue for r in first], n_cues=self.settings.n_cues
-        )
+        return first_convergence(self.settings, self.records)
 
     @property
     def relearning_iterations(self) -> int | None:
-        """Iterations from the task change to convergence on the new task."""
-        change = self.settings.task_change_at
-        if change is None:
-            return None
-        later = self.records[change:]
-        converged = convergence_iteration(
-            [r.reinforcement for r in later],
-            [r.cue for r in later],
-            n_cues=self.settings.n_cues,
-            start=change,
-        )
-        return None if converged is None else converged - change
+        return relearning_iterations(self.settings, self.records)
+
+
+def clean_radio(record: IterationRecord) -> bool:
+    """Every follower decoded the word the leader said."""
+    return all(word == record.word for word in record.heard)
+
+
+def _converge(settings: GameSettings, records: list[IterationRecord], start: int) -> int | None:
+    return convergence_iteration(
+        [r.reinforcement for r in records],
+        [r.cue for r in records],
+        n_cues=settings.n_cues,
+        start=start,
+        clean=[clean_radio(r) for r in records],
+    )
+
+
+def first_convergence(settings: GameSettings, records: list[IterationRecord]) -> int | None:
+    """Convergence on the first task (the iterations up to the task change, if any)."""
+    return _converge(settings, records[: settings.task_change_at or len(records)], 0)
+
+
+def relearning_iterations(settings: GameSettings, records: list[IterationRecord]) -> int | None:
+    """Iterations from the task change to convergence on the new task."""
+    change = settings.task_change_at
+    if change is None:
+        return None
+    converged = _converge(settings, records[change:], change)
+    return None if converged is None else converged - change
 
 
 def play_iteration(troupe: Troupe, decisions: DecisionSource, iteration: int) -> IterationRecord:

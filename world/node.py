@@ -41,6 +41,13 @@ START_RESEND_SECS = 0.5
 WORLD_ID = "world"
 
 
+def newer(candidate: TableSnapshot | RadioStats, held: TableSnapshot | RadioStats | None) -> bool:
+    """Whether a snapshot should replace the one held: a final one wins, then the later."""
+    if held is None:
+        return True
+    return (candidate.final, candidate.iteration) >= (held.final, held.iteration)
+
+
 @dataclass
 class Troupe:
     """Who is present (robot id -> instances) and who the world accepted."""
@@ -174,7 +181,10 @@ class WorldNode:
             self._count("unknown_robot", "table from %r of run %s", snapshot.robot, snapshot.run)
             return
         with self._changed:
-            self.tables[snapshot.robot] = snapshot
+            # Periodic snapshots travel at a lower priority than the final one and can arrive
+            # after it: never let them replace it.
+            if newer(snapshot, self.tables.get(snapshot.robot)):
+                self.tables[snapshot.robot] = snapshot
             self._changed.notify_all()
 
     def on_radio_stats(self, stats: RadioStats) -> None:
@@ -182,7 +192,8 @@ class WorldNode:
             self._count("unknown_robot", "radio stats from %r of run %s", stats.robot, stats.run)
             return
         with self._changed:
-            self.radio_stats[stats.robot] = stats
+            if newer(stats, self.radio_stats.get(stats.robot)):
+                self.radio_stats[stats.robot] = stats
             self._changed.notify_all()
 
     def radio_links(self) -> list[dict[str, Any]]:

@@ -2,11 +2,28 @@ import numpy as np
 import pytest
 
 from agents.learners import RULES
+from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, LearnerSettings, Task
 from world.batched import play_batched
 from world.engine import play
 
+NOISY_AIR = RadioSettings(
+    default=RadioFaults(
+        drop=0.15,
+        burst_enter=0.05,
+        burst_leave=0.3,
+        late=0.05,
+        corrupt=0.05,
+        duplicate=0.1,
+        reorder=0.3,
+    ),
+    links={"leader->f2": RadioFaults(drop=0.5)},
+)
+
 CONFIGS = [
+    dict(robots=3, words=2, radio=NOISY_AIR),
+    dict(robots=2, words=40, cues=2, actions=2, radio=NOISY_AIR),
+    dict(robots=3, words=300, cues=3, actions=3, leader="bound", radio=NOISY_AIR),
     dict(robots=2, words=2),
     dict(robots=3, words=2, leader="bound"),
     dict(robots=2, words=3, learner=LearnerSettings(name="thompson")),
@@ -24,7 +41,9 @@ CONFIGS = [
 
 
 @pytest.mark.parametrize(
-    "config", CONFIGS, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items() if k != "new_task")
+    "config",
+    CONFIGS,
+    ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items() if k not in ("new_task", "radio")),
 )
 def test_batched_engine_makes_the_scalar_engines_choices_seed_by_seed(config):
     settings = GameSettings(iterations=120, **config)
@@ -41,6 +60,9 @@ def test_batched_engine_makes_the_scalar_engines_choices_seed_by_seed(config):
         assert [list(r.follower_actions) for r in scalar.records] == batched.follower_actions[
             :, column
         ].tolist()
+        assert [[-1 if h is None else h for h in r.heard] for r in scalar.records] == (
+            batched.heard[:, column].tolist()
+        )
         assert [r.reinforcement for r in scalar.records] == batched.reinforcements[
             :, column
         ].astype(int).tolist()
@@ -112,3 +134,21 @@ def test_bound_mode_cannot_say_two_things_with_one_action():
         new_task=Task(appropriate=((0, 0), (0, 1))),
     )
     assert np.all(play_batched(settings, np.arange(100)).relearning == -1)
+
+
+def test_a_troupe_still_converges_at_twenty_percent_packet_loss():
+    settings = GameSettings(
+        robots=3, words=2, iterations=2000, radio=RadioSettings(default=RadioFaults(drop=0.2))
+    )
+    result = play_batched(settings, np.arange(200))
+    assert np.mean(result.convergence >= 0) > 0.95
+
+
+def test_with_no_packet_arriving_the_run_completes_on_silence():
+    settings = GameSettings(
+        robots=2, words=2, iterations=100, radio=RadioSettings(default=RadioFaults(drop=1.0))
+    )
+    result = play(settings)
+    assert all(r.heard == (None,) for r in result.records)
+    assert result.convergence_iteration is None
+    assert result.troupe.followers[0].learner.tries[settings.silence_row].sum() == 100
