@@ -88,7 +88,7 @@ class LeaderBrain:
 
 
 class FollowerBrain:
-    """Word -> action, one table row per word and one for silence."""
+    """(context, word) -> action: per context, one table row per word and one for silence."""
 
     def __init__(self, settings: GameSettings, decisions: DecisionSource, *, index: int) -> None:
         if not 1 <= index < settings.robots:
@@ -100,17 +100,17 @@ class FollowerBrain:
             rows=settings.follower_rows,
             choices=settings.n_actions,
         )
-        self.silence_row = settings.silence_row
+        self.settings = settings
 
-    def row(self, heard: int | None) -> int:
-        """The table row for what was heard: the word, or the silence row."""
-        return self.silence_row if heard is None else heard
+    def row(self, heard: int | None, context: int = 0) -> int:
+        """The table row for what was heard (the word, or silence) in a context."""
+        return self.settings.follower_row(heard, context)
 
-    def decide(self, iteration: int, heard: int | None) -> int:
+    def decide(self, iteration: int, heard: int | None, context: int = 0) -> int:
         noise = self.decisions.uniforms(
             self.index, iteration, Purpose.CHOICE, self.learner.noise_width
         )
-        return self.learner.choose(self.row(heard), noise)
+        return self.learner.choose(self.row(heard, context), noise)
 
-    def learn(self, heard: int | None, action: int, reinforcement: int) -> None:
-        self.learner.update(self.row(heard), action, reinforcement)
+    def learn(self, row: int, action: int, reinforcement: int) -> None:
+        self.learner.update(row, action, reinforcement)

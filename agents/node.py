@@ -20,6 +20,7 @@ from typing import Any, Literal
 from agents.brains import FollowerBrain, LeaderBrain, LeaderDecision
 from agents.radio import RadioLink, encode_word
 from agents.randomness import DecisionSource
+from agents.sensing import light_context
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
@@ -66,17 +67,22 @@ class RobotLog(logging.LoggerAdapter[logging.Logger]):
 
 @dataclass
 class SensorModule:
-    """The latest readings the world reported for this robot."""
+    """The readings the world reported for this robot, by iteration, until they are used."""
 
+    readings: dict[int, SensorReading] = field(default_factory=dict)
     latest: SensorReading | None = None
 
     def on_reading(self, reading: SensorReading) -> None:
+        self.readings[reading.iteration] = reading
         if self.latest is None or reading.iteration >= self.latest.iteration:
             self.latest = reading
 
+    def forget_through(self, iteration: int) -> None:
+        self.readings = {i: r for i, r in self.readings.items() if i > iteration}
 
-#: A decision waiting for its reinforcement: (iteration, cue or word heard, what was decided).
-Awaiting = tuple[int, int | None, int | LeaderDecision]
+
+#: A decision waiting for its reinforcement: (iteration, table row, what was decided).
+Awaiting = tuple[int, int, int | LeaderDecision]
 
 
 @dataclass
@@ -136,7 +142,7 @@ class RobotNode:
         run = self.run
         self.bus.subscribe(keys.control(run), RunControl, self.on_control)
         self.bus.subscribe(keys.reinforcement(run), Reinforcement, self.on_reinforcement)
-        self.bus.subscribe(keys.sensors(run, self.robot_id), SensorReading, self.sensors.on_reading)
+        self.bus.subscribe(keys.sensors(run, self.robot_id), SensorReading, self.on_reading)
         if self.role == "leader":
             self.bus.subscribe(keys.cue(run), Cue, self.on_cue)
         else:
@@ -212,6 +218,16 @@ class RobotNode:
             self.ready_sent = True
             self._send_status(self._status("ready"))
 
+    def on_reading(self, reading: SensorReading) -> None:
+        if self._foreign(reading):
+            return
+        with self._lock:
+            if reading.iteration <= self.learned_through:
+                self.counters["stale"] += 1
+                return
+            self.sensors.on_reading(reading)
+            self._pump()
+
     def on_cue(self, cue: Cue) -> None:
         if self._foreign(cue):
             return
@@ -263,6 +279,7 @@ class RobotNode:
             self.learned_through = iteration
             self.log.iteration = iteration
             self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
+            self.sensors.forget_through(iteration)
             self.pending.transmission = {
                 i: t for i, t in self.pending.transmission.items() if i > iteration
             }
@@ -308,10 +325,15 @@ class RobotNode:
         else:
             if next_iteration not in self.pending.transmission or self.link is None:
                 return
+            contexts = self.settings.contexts
+            reading = self.sensors.readings.get(next_iteration)
+            if contexts > 1 and reading is None:
+                return  # the context comes from this iteration's readings
+            context = light_context(reading.light_level, contexts=contexts) if reading else 0
             packets = self.pending.transmission.pop(next_iteration)
             word = self.link.receive(packets, iteration=next_iteration, words=self.settings.n_words)
-            action = self.brain.decide(next_iteration, word)
-            self.awaiting = (next_iteration, word, action)
+            action = self.brain.decide(next_iteration, word, context)
+            self.awaiting = (next_iteration, self.brain.row(word, context), action)
             self._send_action(
                 Action(
                     run=self.run,
@@ -328,7 +350,7 @@ class RobotNode:
         _, row, decided = awaiting
         brain = self.brain
         if isinstance(brain, LeaderBrain):
-            assert isinstance(decided, LeaderDecision) and row is not None
+            assert isinstance(decided, LeaderDecision)
             brain.learn(row, decided, reinforcement)
         elif isinstance(brain, FollowerBrain):
             assert isinstance(decided, int)

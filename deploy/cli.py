@@ -222,6 +222,15 @@ def schemas(out: Path | None) -> None:
 
 
 @main.command()
+def scenarios() -> None:
+    """List the scenarios, a line each."""
+    from schemas.settings import SCENARIOS
+
+    for name, shape in SCENARIOS.items():
+        click.echo(f"{name:17} {shape.summary}")
+
+
+@main.command()
 def learners() -> None:
     """List the learners, a line each."""
     from agents.learners import RULES

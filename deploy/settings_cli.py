@@ -11,7 +11,7 @@ import click
 from pydantic import ValidationError
 
 from schemas.radio import RadioFaults, RadioSettings, load_radio_config
-from schemas.settings import GameSettings, LearnerSettings, Task, load_task
+from schemas.settings import SCENARIOS, GameSettings, LearnerSettings, Task, load_task
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -92,6 +92,26 @@ def game_options(*, default_iterations: int) -> Callable[[F], F]:
             ),
             click.option("--iterations", type=int, default=default_iterations, show_default=True),
             *radio_options(),
+            click.option(
+                "--scenario",
+                type=click.Choice(list(SCENARIOS)),
+                default="paper",
+                show_default=True,
+                help="See `talkbots scenarios`.",
+            ),
+            click.option(
+                "--no-context",
+                "no_context",
+                is_flag=True,
+                help="Followers ignore the context their scenario offers.",
+            ),
+            click.option(
+                "--sensor-noise",
+                type=click.FloatRange(0.0, 1.0),
+                default=0.0,
+                show_default=True,
+                help="Std of Gaussian noise on light and heat.",
+            ),
         ]
         for option in reversed(options):
             command = option(command)
@@ -202,6 +222,9 @@ def build_settings(*, seed: int = 0, **flags: Any) -> GameSettings:
             seed=seed,
             iterations=flags["iterations"],
             radio=build_radio(flags),
+            scenario=flags["scenario"],
+            context=not flags["no_context"],
+            sensor_noise=flags["sensor_noise"],
         )
     except ValidationError as error:
         raise SettingsError(describe_validation_error(error)) from error
@@ -227,6 +250,9 @@ def pass_settings(command: F) -> F:
             "new_task_file",
             "iterations",
             *RADIO_FLAGS,
+            "scenario",
+            "no_context",
+            "sensor_noise",
         )
         flags = {name: kwargs.pop(name) for name in names}
         kwargs["settings"] = build_settings(seed=kwargs.get("seed") or 0, **flags)

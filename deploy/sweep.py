@@ -11,7 +11,8 @@ import numpy as np
 import numpy.typing as npt
 
 from schemas.settings import GameSettings
-from world.batched import play_batched
+from world.batched import batchable, play_batched
+from world.engine import play
 
 #: Seeds per batched call: large enough to amortise numpy's per-call cost, small enough that the
 #: per-iteration logs (iterations x seeds) stay in cache-friendly sizes.
@@ -69,6 +70,10 @@ class SweepResult:
         return document
 
 
+def _or_minus_one(value: int | None) -> int:
+    return -1 if value is None else value
+
+
 def _or_none(value: np.int64) -> int | None:
     return None if value < 0 else int(value)
 
@@ -84,7 +89,15 @@ def sweep(
     convergence: list[npt.NDArray[np.int64]] = []
     relearning: list[npt.NDArray[np.int64]] = []
     started = time.perf_counter()
-    for begin in range(0, seeds, CHUNK_SEEDS):
+    if not batchable(settings):
+        for seed in all_seeds:
+            played = play(settings.model_copy(update={"seed": int(seed)}))
+            convergence.append(np.array([_or_minus_one(played.convergence_iteration)]))
+            if settings.task_change_at is not None:
+                relearning.append(np.array([_or_minus_one(played.relearning_iterations)]))
+            if on_progress is not None:
+                on_progress(int(seed) + 1)
+    for begin in range(0, seeds if batchable(settings) else 0, CHUNK_SEEDS):
         chunk = all_seeds[begin : begin + CHUNK_SEEDS]
         result = play_batched(settings, chunk)
         convergence.append(result.convergence)

@@ -3,12 +3,57 @@
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.radio import RadioSettings
+
+ScenarioName = Literal["paper", "bright-dark-warm", "context-words"]
+
+
+@dataclass(frozen=True)
+class ScenarioShape:
+    """What a scenario fixes about the game: its cues, default words and actions, the contexts
+    followers can tell apart, and the actions that solve each cue (for everyone)."""
+
+    summary: str
+    cues: int | None
+    words: int | None
+    actions: int | None
+    contexts: int
+    solution: tuple[int, ...] | None
+
+
+SCENARIOS: dict[str, ScenarioShape] = {
+    "paper": ScenarioShape(
+        "the instructor's cues of the paper's section 3: cue k asks every robot for action k",
+        None,
+        None,
+        None,
+        1,
+        None,
+    ),
+    "bright-dark-warm": ScenarioShape(
+        "the world gives the cue (the zone the troupe stands in) and rewards reaching the next "
+        "zone: from bright to dark, from dark to warm",
+        2,
+        2,
+        6,
+        1,
+        (1, 4),
+    ),
+    "context-words": ScenarioShape(
+        "4 behaviours, 2 words: followers must read the word by the light they stand in",
+        4,
+        2,
+        4,
+        2,
+        None,
+    ),
+}
 
 LearnerName = Literal["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
 LeaderMode = Literal["pair", "bound"]
@@ -47,9 +92,14 @@ class LearnerSettings(StrictModel):
 
 
 class Task(StrictModel):
-    """For each cue, the appropriate action of each robot (leader first): shape cues x robots."""
+    """For each cue, the appropriate action of each robot (leader first): shape cues x robots.
+
+    judge: "choice" rewards the actions the robots chose; "motion" the actions their bodies were
+    seen to make in the world (a robot against a wall that chose straight did not go straight).
+    """
 
     appropriate: tuple[tuple[int, ...], ...]
+    judge: Literal["choice", "motion"] = "choice"
 
     @classmethod
     def uniform(cls, *, cues: int, robots: int) -> Task:
@@ -70,12 +120,36 @@ class GameSettings(StrictModel):
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
     iterations: Annotated[int, Field(ge=1, le=10_000_000)] = 200
     radio: RadioSettings = RadioSettings()
+    scenario: ScenarioName = "paper"
+    #: Whether followers use the context their scenario offers (--no-context: they do not).
+    context: bool = True
+    #: Standard deviation of the Gaussian noise on light and heat readings (0: none).
+    sensor_noise: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.0
 
     @model_validator(mode="after")
     def _fill_and_check(self) -> Self:
-        cues = self.cues or self.words or 2
-        words = self.words or cues
-        actions = self.actions or max(2, cues)
+        shape = SCENARIOS[self.scenario]
+        if shape.cues is not None and self.cues not in (None, shape.cues):
+            raise ValueError(
+                f"cues: scenario {self.scenario} has {shape.cues} cues, not {self.cues}"
+            )
+        cues = self.cues or shape.cues or self.words or 2
+        words = self.words or shape.words or cues
+        actions = self.actions or shape.actions or max(2, cues)
+        if self.task is None and shape.solution is not None:
+            if actions <= max(shape.solution):
+                raise ValueError(
+                    f"actions: scenario {self.scenario} needs {max(shape.solution) + 1}"
+                )
+            object.__setattr__(
+                self,
+                "task",
+                Task(
+                    appropriate=tuple(
+                        tuple(action for _ in range(self.robots)) for action in shape.solution
+                    )
+                ),
+            )
         object.__setattr__(self, "cues", cues)
         object.__setattr__(self, "words", words)
         object.__setattr__(self, "actions", actions)
@@ -152,13 +226,21 @@ class GameSettings(StrictModel):
         return self.n_actions * self.n_words if self.leader == "pair" else self.n_actions
 
     @property
+    def contexts(self) -> int:
+        """How many situations a follower tells apart by its own sensors (1: none)."""
+        return SCENARIOS[self.scenario].contexts if self.context else 1
+
+    @property
     def follower_rows(self) -> int:
-        """One row per word and one for silence (no word heard whole)."""
-        return self.n_words + 1
+        """Per context, one row per word and one for silence (no word heard whole)."""
+        return self.contexts * (self.n_words + 1)
 
     @property
     def silence_row(self) -> int:
         return self.n_words
+
+    def follower_row(self, heard: int | None, context: int = 0) -> int:
+        return context * (self.n_words + 1) + (self.n_words if heard is None else heard)
 
     @property
     def first_task(self) -> Task:

@@ -20,6 +20,7 @@ from schemas.radio import RadioFaults
 from schemas.settings import GameSettings
 from world.convergence import batched_convergence_iteration
 from world.engine import robot_ids
+from world.model import needs_physics
 
 #: COMBINATIONS[v, i] = C(v, i), for ranking sets of packet values.
 COMBINATIONS = np.array(
@@ -42,6 +43,10 @@ class BatchedResult:
     heard: npt.NDArray[np.int64] | None
     convergence: IntArray
     relearning: IntArray | None
+
+
+def batchable(settings: GameSettings) -> bool:
+    return not needs_physics(settings)
 
 
 def batched_air(
@@ -92,7 +97,16 @@ def batched_air(
 
 
 def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = False) -> BatchedResult:
-    """Play `settings` once per seed (settings.seed is ignored)."""
+    """Play `settings` once per seed (settings.seed is ignored).
+
+    The paper's scenario only: where the world's bodies decide the outcome, each seed needs its
+    own physics, and deploy.sweep plays them on the scalar engine instead.
+    """
+    if not batchable(settings):
+        raise ValueError(
+            f"the batched engine cannot play scenario {settings.scenario} "
+            "(its outcome depends on physics)"
+        )
     seeds = np.asarray(seeds, dtype=np.int64)
     batch = len(seeds)
     decisions = BatchedDecisionSource(seeds)

@@ -10,9 +10,11 @@ import numpy as np
 from agents.brains import FollowerBrain, LeaderBrain, decode_pair
 from agents.radio import RadioLink, encode_word
 from agents.randomness import DecisionSource
+from agents.sensing import context_name, light_context
 from schemas.settings import GameSettings, action_name, word_name
 from world.convergence import convergence_iteration
-from world.task import draw_cue, task_reinforcement
+from world.model import WorldModel, needs_physics
+from world.physics import Pose
 
 
 def robot_ids(robots: int) -> list[str]:
@@ -87,6 +89,8 @@ class GameResult:
     settings: GameSettings
     troupe: Troupe
     records: list[IterationRecord] = field(default_factory=list)
+    #: Per iteration, each robot's pose after it (empty where the bodies were not moved).
+    poses: list[dict[str, Pose]] = field(default_factory=list)
 
     @property
     def convergence_iteration(self) -> int | None:
@@ -126,34 +130,47 @@ def relearning_iterations(settings: GameSettings, records: list[IterationRecord]
     return None if converged is None else converged - change
 
 
-def play_iteration(troupe: Troupe, decisions: DecisionSource, iteration: int) -> IterationRecord:
+def play_iteration(troupe: Troupe, world: WorldModel, iteration: int) -> IterationRecord:
     settings = troupe.settings
-    cue = draw_cue(decisions, iteration=iteration, cues=settings.n_cues)
+    cue, readings = world.begin(iteration)
     said = troupe.leader.decide(iteration, cue)
     packets = encode_word(said.word, words=settings.n_words)
     heard = tuple(
         link.receive(packets, iteration=iteration, words=settings.n_words) for link in troupe.links
     )
+    ids = robot_ids(settings.robots)
+    contexts = [
+        light_context(readings[robot_id].light_level, contexts=settings.contexts)
+        for robot_id in ids[1:]
+    ]
     follower_actions = tuple(
-        f.decide(iteration, h) for f, h in zip(troupe.followers, heard, strict=True)
+        f.decide(iteration, h, c) for f, h, c in zip(troupe.followers, heard, contexts, strict=True)
     )
-    reinforcement = task_reinforcement(
-        settings.task_at(iteration), cue, (said.action, *follower_actions)
-    )
+    chosen: dict[str, int | None] = dict(zip(ids, (said.action, *follower_actions), strict=True))
+    reinforcement = world.conclude(iteration, cue, chosen)
     troupe.leader.learn(cue, said, reinforcement)
-    for follower, h, action in zip(troupe.followers, heard, follower_actions, strict=True):
-        follower.learn(h, action, reinforcement)
+    for follower, h, c, action in zip(
+        troupe.followers, heard, contexts, follower_actions, strict=True
+    ):
+        follower.learn(follower.row(h, c), action, reinforcement)
     return IterationRecord(
         iteration, cue, said.action, said.word, follower_actions, reinforcement, heard
     )
 
 
-def play(settings: GameSettings) -> GameResult:
+def play(settings: GameSettings, *, physics: bool | None = None) -> GameResult:
+    """One run in this process. physics: move the bodies even where the outcome does not
+    depend on them (to compare trajectories); by default only where it does."""
     troupe = Troupe.build(settings)
-    decisions = DecisionSource(settings.seed)
+    ids = robot_ids(settings.robots)
+    world = WorldModel(
+        settings, ids, physics=needs_physics(settings) if physics is None else physics
+    )
     result = GameResult(settings=settings, troupe=troupe)
     for iteration in range(1, settings.iterations + 1):
-        result.records.append(play_iteration(troupe, decisions, iteration))
+        result.records.append(play_iteration(troupe, world, iteration))
+        poses = {r: world.pose(r) for r in ids}
+        result.poses.append({r: p for r, p in poses.items() if p is not None})
     return result
 
 
@@ -208,18 +225,21 @@ def lexicon_from_tables(
             {"cue": cue, "action": action_name(action), "word": word_name(word, words)}
         )
     follower_rows: dict[str, list[dict[str, Any]]] = {}
+    per_context = words + 1
     for robot_id, (successes, tries) in followers.items():
         rows = []
         for row in range(len(successes)):
-            if row >= words and not np.any(tries[row] > 0):
+            context, heard = divmod(row, per_context)
+            if heard >= words and not np.any(tries[row] > 0):
                 continue  # silence never happened
             act = learned_choice(successes[row], tries[row])
-            rows.append(
-                {
-                    "word": word_name(row, words) if row < words else "(silence)",
-                    "action": None if act is None else action_name(act),
-                }
-            )
+            entry = {
+                "word": word_name(heard, words) if heard < words else "(silence)",
+                "action": None if act is None else action_name(act),
+            }
+            if settings.contexts > 1:
+                entry["context"] = context_name(context, contexts=settings.contexts)
+            rows.append(entry)
         follower_rows[robot_id] = rows
     return {"leader": leader_rows, "followers": follower_rows}
 

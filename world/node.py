@@ -17,7 +17,6 @@ from typing import IO, Any
 
 import numpy as np
 
-from agents.randomness import DecisionSource
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
@@ -31,10 +30,9 @@ from schemas.messages import (
     TableSnapshot,
     Tick,
 )
-from schemas.settings import GameSettings, Task
+from schemas.settings import GameSettings
 from world.engine import IterationRecord, lexicon_from_tables, robot_ids
-from world.physics import Arena
-from world.task import draw_cue, task_reinforcement
+from world.model import WorldModel
 
 log = logging.getLogger("talkbots.world")
 START_RESEND_SECS = 0.5
@@ -92,12 +90,11 @@ class WorldNode:
         self.action_timeout_secs = action_timeout_secs
         self.pace_hz = pace_hz
         self.final_wait_secs = final_wait_secs
-        self.decisions = DecisionSource(settings.seed)
         self.troupe = Troupe(expected=robot_ids(settings.robots))
-        self.arena = Arena(self.troupe.expected, seed=settings.seed)
+        # The world process always moves the bodies: the log and the dashboard show them.
+        self.model = WorldModel(settings, self.troupe.expected, physics=True)
         self.counters: Counter[str] = Counter()
         self.iteration = 0
-        self.task_override: Task | None = None
         self.tables: dict[str, TableSnapshot] = {}
         self.radio_stats: dict[str, RadioStats] = {}
         #: Words a follower decoded as another word than the leader said (corruption).
@@ -232,7 +229,7 @@ class WorldNode:
         elif control.command == "resume":
             self._paused.clear()
         elif control.command == "change-task" and control.task is not None:
-            self.task_override = control.task
+            self.model.task_override = control.task
         with self._changed:
             self._changed.notify_all()
 
@@ -316,9 +313,6 @@ class WorldNode:
         self._changed.wait(remaining)
         return True
 
-    def task(self, iteration: int) -> Task:
-        return self.task_override or self.settings.task_at(iteration)
-
     def play(self) -> WorldOutcome:
         started = time.perf_counter()
         records: list[IterationRecord] = []
@@ -348,26 +342,13 @@ class WorldNode:
         )
 
     def play_iteration(self, iteration: int) -> IterationRecord:
-        settings = self.settings
         with self._changed:
             self.iteration = iteration
             self._actions = {}
-        cue = draw_cue(self.decisions, iteration=iteration, cues=settings.n_cues)
+        cue, readings = self.model.begin(iteration)
         for robot_id, send in self._send_sensors.items():
-            motion = self.arena.motion[robot_id]
-            send(
-                SensorReading(
-                    run=self.run,
-                    iteration=iteration,
-                    robot=robot_id,
-                    bump_front=motion.bump_front,
-                    bump_rear=motion.bump_rear,
-                    bump_left=motion.bump_left,
-                    bump_right=motion.bump_right,
-                    encoder_left_m=motion.encoder_left_m,
-                    encoder_right_m=motion.encoder_right_m,
-                )
-            )
+            values = readings[robot_id]
+            send(SensorReading(run=self.run, iteration=iteration, robot=robot_id, **vars(values)))
         self._send_tick(Tick(run=self.run, iteration=iteration))
         self._send_cue(Cue(run=self.run, iteration=iteration, cue=cue))
         deadline = time.monotonic() + self.action_timeout_secs
@@ -386,8 +367,7 @@ class WorldNode:
                 self.action_timeout_secs,
             )
         chosen = {r: (actions[r].action if r in actions else None) for r in expected}
-        self.arena.apply(chosen)
-        reinforcement = task_reinforcement(self.task(iteration), cue, [chosen[r] for r in expected])
+        reinforcement = self.model.conclude(iteration, cue, chosen)
         self._send_reinforcement(
             Reinforcement(
                 run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
@@ -419,7 +399,8 @@ class WorldNode:
         return record
 
     def _pose_json(self, robot_id: str) -> list[float]:
-        pose = self.arena.pose(robot_id)
+        pose = self.model.pose(robot_id)
+        assert pose is not None
         return [round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4)]
 
     def finish(self, *, wait_secs: float | None = None) -> None:

@@ -1,8 +1,10 @@
-"""The arena in pymunk: walls, robots of the paper's size with two driven wheels.
+"""The arena in pymunk: walls, a bookcase, lit and heated zones, and robots of the paper's size
+(about 9 x 6 inches) with two driven wheels.
 
 Each iteration every robot's action sets its wheel speeds for a fixed simulated interval at a
-fixed time step. The world reports what happened: pose, wheel travel (shaft encoders) and which
-sides bumped into something.
+fixed time step. The world reports what happened: pose, wheel travel (shaft encoders), which
+sides bumped into something, the light and heat where the robot stands and how many other
+robots its infra-red detector sees.
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ WHEEL_BASE_M = ROBOT_WIDTH_M
 ARENA_WIDTH_M = 3.0
 ARENA_HEIGHT_M = 2.0
 WALL_RADIUS_M = 0.02
+#: The bookcase: a static box (centre, size) against which robots bump.
+BOOKCASE_CENTRE_M = (2.65, 1.0)
+BOOKCASE_SIZE_M = (0.3, 0.6)
+INFRARED_RANGE_M = 0.5
+WHEEL_FORCE_N = 50.0
+WHEEL_TORQUE_NM = 5.0
 INTERVAL_SECS = 1.0
 TIME_STEP_SECS = 1.0 / 50.0
 WHEEL_SPEED_M_PER_S = 0.15
@@ -61,8 +69,51 @@ class Motion:
     bump_right: bool = False
 
 
+@dataclass(frozen=True)
+class Zone:
+    """An axis-aligned area with its light level and heat (0..1)."""
+
+    name: str
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+    light_level: float
+    heat_level: float
+
+    def contains(self, x_m: float, y_m: float) -> bool:
+        return self.x_min_m <= x_m < self.x_max_m and self.y_min_m <= y_m < self.y_max_m
+
+
+#: Three bands across the arena: bright, dark, warm (the paper's example: "when in the bright
+#: area, the robot moves to the dark area; after being in the dark area, ... to the warm area").
+ZONES = (
+    Zone("bright", 0.0, 1.0, 0.0, ARENA_HEIGHT_M, light_level=0.9, heat_level=0.2),
+    Zone("dark", 1.0, 2.0, 0.0, ARENA_HEIGHT_M, light_level=0.1, heat_level=0.2),
+    Zone("warm", 2.0, ARENA_WIDTH_M, 0.0, ARENA_HEIGHT_M, light_level=0.5, heat_level=0.9),
+)
+
+
+def zone_at(x_m: float, y_m: float) -> Zone | None:
+    return next((zone for zone in ZONES if zone.contains(x_m, y_m)), None)
+
+
+def zone_named(name: str) -> Zone:
+    return next(zone for zone in ZONES if zone.name == name)
+
+
+def column_poses(count: int, *, x_m: float, heading_rad: float) -> list[Pose]:
+    """Robots side by side in a column across the arena, all facing one way."""
+    margin = 0.2
+    span = ARENA_HEIGHT_M - 2 * margin
+    return [Pose(x_m, margin + span * (i + 0.5) / count, heading_rad) for i in range(count)]
+
+
 class Arena:
-    def __init__(self, robot_ids: list[str], *, seed: int) -> None:
+    def __init__(
+        self, robot_ids: list[str], *, seed: int, interval_secs: float = INTERVAL_SECS
+    ) -> None:
+        self.interval_secs = interval_secs
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         corners = [(0, 0), (ARENA_WIDTH_M, 0), (ARENA_WIDTH_M, ARENA_HEIGHT_M), (0, ARENA_HEIGHT_M)]
@@ -70,7 +121,15 @@ class Arena:
             wall = pymunk.Segment(self.space.static_body, a, b, WALL_RADIUS_M)
             wall.friction = 0.8
             self.space.add(wall)
+        bookcase = pymunk.Poly.create_box(self.space.static_body, BOOKCASE_SIZE_M)
+        bookcase_body_offset = pymunk.Transform.translation(*BOOKCASE_CENTRE_M)
+        bookcase = pymunk.Poly(
+            self.space.static_body, bookcase.get_vertices(), transform=bookcase_body_offset
+        )
+        bookcase.friction = 0.8
+        self.space.add(bookcase)
         self.bodies: dict[str, pymunk.Body] = {}
+        self.controls: dict[str, pymunk.Body] = {}
         self.motion: dict[str, Motion] = {robot_id: Motion() for robot_id in robot_ids}
         decisions = DecisionSource(seed)
         columns = max(1, math.ceil(math.sqrt(len(robot_ids) * 1.5)))
@@ -85,27 +144,59 @@ class Arena:
             body.angle = 2 * math.pi * decisions.uniform(WORLD, index, Purpose.PLACEMENT)
             shape = pymunk.Poly.create_box(body, (ROBOT_LENGTH_M, ROBOT_WIDTH_M))
             shape.friction = 0.8
-            self.space.add(body, shape)
+            # The wheels: a kinematic control body drags the robot through velocity-only
+            # joints of bounded force (pymunk's tank example), so walls can stop it.
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            control.position = body.position
+            pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+            pivot.max_bias, pivot.max_force = 0.0, WHEEL_FORCE_N
+            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+            gear.error_bias, gear.max_bias, gear.max_force = 0.0, 0.0, WHEEL_TORQUE_NM
+            self.space.add(body, shape, control, pivot, gear)
             self.bodies[robot_id] = body
+            self.controls[robot_id] = control
 
     def pose(self, robot_id: str) -> Pose:
         body = self.bodies[robot_id]
         x, y = body.position
         return Pose(float(x), float(y), float(body.angle))
 
+    def place(self, robot_id: str, pose: Pose) -> None:
+        body = self.bodies[robot_id]
+        body.position = (pose.x_m, pose.y_m)
+        body.angle = pose.heading_rad
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        control = self.controls[robot_id]
+        control.velocity, control.angular_velocity = (0.0, 0.0), 0.0
+
+    def zone_of(self, robot_id: str) -> Zone | None:
+        pose = self.pose(robot_id)
+        return zone_at(pose.x_m, pose.y_m)
+
+    def infrared_count(self, robot_id: str) -> int:
+        """Other robots within infra-red range."""
+        here = self.bodies[robot_id].position
+        return sum(
+            1
+            for other, body in self.bodies.items()
+            if other != robot_id and (body.position - here).length <= INFRARED_RANGE_M
+        )
+
     def apply(self, actions: dict[str, int | None]) -> None:
         """Drive every robot with its action's wheel speeds for one interval."""
-        for motion in self.motion.values():
-            motion.__init__()  # type: ignore[misc]
-        steps = round(INTERVAL_SECS / TIME_STEP_SECS)
+        for robot_id in self.motion:
+            self.motion[robot_id] = Motion()
+        steps = round(self.interval_secs / TIME_STEP_SECS)
         for _ in range(steps):
             for robot_id, body in self.bodies.items():
                 left, right = wheel_command(actions.get(robot_id))
                 left *= WHEEL_SPEED_M_PER_S
                 right *= WHEEL_SPEED_M_PER_S
-                forward = body.rotation_vector
-                body.velocity = forward * ((left + right) / 2)
-                body.angular_velocity = (right - left) / WHEEL_BASE_M
+                control = self.controls[robot_id]
+                control.velocity = body.rotation_vector * ((left + right) / 2)
+                control.angular_velocity = (right - left) / WHEEL_BASE_M
                 motion = self.motion[robot_id]
                 motion.encoder_left_m += abs(left) * TIME_STEP_SECS
                 motion.encoder_right_m += abs(right) * TIME_STEP_SECS

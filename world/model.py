@@ -1,0 +1,143 @@
+"""The world of one run, shared by the world process and the in-process engine.
+
+Each iteration: `begin` sets the scene (places bodies where the scenario says), picks the cue and
+reads every robot's sensors; `conclude` drives the bodies with the robots' actions for the
+interval and says what the reinforcement is. Both are pure functions of the seed and of the
+actions received, so a distributed run and an in-process run see the same world.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agents.randomness import WORLD, DecisionSource, Purpose
+from schemas.settings import GameSettings, Task
+from world.judge import observed_action
+from world.physics import INTERVAL_SECS, Arena, Pose, column_poses, zone_named
+from world.task import draw_cue, task_reinforcement
+
+#: bright-dark-warm: a longer interval, so one action can carry a robot into the next zone.
+ZONE_INTERVAL_SECS = 3.0
+START_X_M = {"bright": 0.7, "dark": 1.7}
+START_HEADING_RAD = {"bright": 0.0, "dark": math.pi}
+GOAL = {"bright": "dark", "dark": "warm"}
+#: context-words: the two behaviours (cues) of each zone.
+ZONE_CUES = {"bright": (0, 1), "dark": (2, 3)}
+
+
+@dataclass(frozen=True)
+class SensorValues:
+    bump_front: bool = False
+    bump_rear: bool = False
+    bump_left: bool = False
+    bump_right: bool = False
+    encoder_left_m: float = 0.0
+    encoder_right_m: float = 0.0
+    light_level: float = 0.0
+    heat_level: float = 0.0
+    infrared_robots: int = 0
+
+
+def needs_physics(settings: GameSettings) -> bool:
+    """Whether the game's outcome depends on the bodies (so the in-process engine must move
+    them too); the paper's instructor only looks at the choices."""
+    return settings.scenario != "paper" or any(
+        task.judge == "motion" for task in (settings.first_task, settings.new_task) if task
+    )
+
+
+class WorldModel:
+    def __init__(self, settings: GameSettings, robot_ids: list[str], *, physics: bool) -> None:
+        self.settings = settings
+        self.robot_ids = robot_ids
+        self.decisions = DecisionSource(settings.seed)
+        interval = ZONE_INTERVAL_SECS if settings.scenario == "bright-dark-warm" else INTERVAL_SECS
+        self.arena = (
+            Arena(robot_ids, seed=settings.seed, interval_secs=interval) if physics else None
+        )
+        self.zone = "bright"
+        self._before: dict[str, Pose] = {}
+        #: A task set by a change-task control message, in force from the next iteration.
+        self.task_override: Task | None = None
+
+    def begin(self, iteration: int) -> tuple[int, dict[str, SensorValues]]:
+        """Set the scene of an iteration: the cue and every robot's readings."""
+        settings = self.settings
+        if settings.scenario == "paper":
+            cue = draw_cue(self.decisions, iteration=iteration, cues=settings.n_cues)
+        elif settings.scenario == "context-words":
+            lit = self.decisions.uniform(WORLD, iteration, Purpose.PLACEMENT) < 0.5
+            self.zone = "bright" if lit else "dark"
+            self._place_troupe(x_m=0.5 if lit else 1.5, heading_rad=0.0)
+            pair = ZONE_CUES[self.zone]
+            cue = pair[min(int(self.decisions.uniform(WORLD, iteration, Purpose.CUE) * 2), 1)]
+        else:
+            self._place_troupe(x_m=START_X_M[self.zone], heading_rad=START_HEADING_RAD[self.zone])
+            cue = 0 if self.zone == "bright" else 1
+        if self.arena is not None:
+            self._before = {r: self.arena.pose(r) for r in self.robot_ids}
+        return cue, {r: self.read(r, iteration, index) for index, r in enumerate(self.robot_ids)}
+
+    def _place_troupe(self, *, x_m: float, heading_rad: float) -> None:
+        if self.arena is None:
+            return
+        poses = column_poses(len(self.robot_ids), x_m=x_m, heading_rad=heading_rad)
+        for robot_id, pose in zip(self.robot_ids, poses, strict=True):
+            self.arena.place(robot_id, pose)
+
+    def read(self, robot_id: str, iteration: int, index: int) -> SensorValues:
+        arena = self.arena
+        if arena is None:
+            return SensorValues()
+        motion = arena.motion[robot_id]
+        zone = arena.zone_of(robot_id)
+        light = zone.light_level if zone else 0.0
+        heat = zone.heat_level if zone else 0.0
+        if self.settings.sensor_noise > 0:
+            light += self.settings.sensor_noise * self._gaussian(index, iteration, 0)
+            heat += self.settings.sensor_noise * self._gaussian(index, iteration, 2)
+        return SensorValues(
+            bump_front=motion.bump_front,
+            bump_rear=motion.bump_rear,
+            bump_left=motion.bump_left,
+            bump_right=motion.bump_right,
+            encoder_left_m=motion.encoder_left_m,
+            encoder_right_m=motion.encoder_right_m,
+            light_level=light,
+            heat_level=heat,
+            infrared_robots=arena.infrared_count(robot_id),
+        )
+
+    def _gaussian(self, index: int, iteration: int, slot: int) -> float:
+        # Box-Muller from two counter-based uniforms.
+        u1 = self.decisions.uniform(index, iteration, Purpose.SENSOR_NOISE, slot)
+        u2 = self.decisions.uniform(index, iteration, Purpose.SENSOR_NOISE, slot + 1)
+        return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
+
+    def conclude(self, iteration: int, cue: int, chosen: dict[str, int | None]) -> int:
+        """Move the bodies with the chosen actions and judge the iteration: 1 or 0."""
+        arena = self.arena
+        if arena is not None:
+            arena.apply(chosen)
+        if self.settings.scenario == "bright-dark-warm":
+            assert arena is not None
+            goal = zone_named(GOAL[self.zone])
+            reached = all(arena.zone_of(r) == goal for r in self.robot_ids)
+            self.zone = "dark" if reached and self.zone == "bright" else "bright"
+            return int(reached)
+        task = self.task_override or self.settings.task_at(iteration)
+        actions = [chosen[r] for r in self.robot_ids]
+        if task.judge == "motion" and arena is not None:
+            actions = [
+                None
+                if chosen[r] is None
+                else observed_action(
+                    self._before[r], arena.pose(r), interval_secs=arena.interval_secs
+                )
+                for r in self.robot_ids
+            ]
+        return task_reinforcement(task, cue, actions)
+
+    def pose(self, robot_id: str) -> Pose | None:
+        return None if self.arena is None else self.arena.pose(robot_id)
