@@ -16,7 +16,7 @@ import numpy.typing as npt
 from agents.learners import Formula
 from deploy.sweep import convergence_statistics, sweep
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerName, LearnerSettings, Task
+from schemas.settings import GameSettings, LearnerName, LearnerSettings, ScenarioName, Task
 
 RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
 
@@ -35,6 +35,12 @@ SCALING_LEARNERS: tuple[tuple[LearnerName, Formula], ...] = (
 Z_VALUES = (0.25, 0.5, 1.0, 1.5, 1.96, 2.5, 3.0, 4.0)
 DROP_VALUES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
 CORRUPTION_VOCABULARIES = (2, 16, 40, 300)
+#: Scenarios whose outcome depends on physics run on the scalar engine, one seed at a time.
+SCENARIO_ITERATIONS: dict[ScenarioName, int] = {
+    "paper": 1000,
+    "bright-dark-warm": 1500,
+    "context-words": 1500,
+}
 # Section 4.2's change: on the second cue the leader now spins while the follower goes straight.
 PAPER_CHANGE = Task(appropriate=((0, 0), (0, 1)))
 SWAPPED = Task(appropriate=((1, 1), (0, 0)))
@@ -122,6 +128,17 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
                 robots=robots, words=2, iterations=1000, learner=LearnerSettings(z=z)
             )
             found.append(Experiment(f"z/{robots}/{z}", settings, seeds * 5))
+    scenario_seeds = max(3, seeds // 3)
+    for scenario, iterations in SCENARIO_ITERATIONS.items():
+        settings = GameSettings(scenario=scenario, robots=2, iterations=iterations)
+        found.append(Experiment(f"scenario/{scenario}/context", settings, scenario_seeds))
+    context_free = GameSettings(
+        scenario="context-words",
+        robots=2,
+        iterations=SCENARIO_ITERATIONS["context-words"],
+        context=False,
+    )
+    found.append(Experiment("scenario/context-words/no-context", context_free, scenario_seeds))
     for robots in (2, 3):
         for drop in DROP_VALUES:
             radio = RadioSettings(default=RadioFaults(drop=drop))
@@ -272,6 +289,20 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
     figure.tight_layout()
     figure.savefig(out / "convergence_vs_radio_loss.png", dpi=110)
     written.append("convergence_vs_radio_loss.png")
+
+    figure, ax = plt.subplots(figsize=(6, 4))
+    labels, converged = [], []
+    for key, label in (("context", "with context"), ("no-context", "--no-context")):
+        values = outcomes[f"scenario/context-words/{key}"].convergence
+        labels.append(label)
+        converged.append(100.0 * float(np.mean(values >= 0)))
+    ax.bar(labels, converged, color=["tab:green", "tab:red"])
+    ax.set(
+        ylabel="seeds converged (%)", ylim=(0, 100), title="context-words: 4 behaviours, 2 words"
+    )
+    figure.tight_layout()
+    figure.savefig(out / "context_words.png", dpi=110)
+    written.append("context_words.png")
     plt.close("all")
     return written
 
@@ -419,7 +450,26 @@ def markdown(outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float)
             lines.append(stats_row(f"{robots} robots, drop {drop:.0%}", stats))
     lines += ["", "![radio](convergence_vs_radio_loss.png)", ""]
     lines += corruption_section()
+    lines += scenario_section(outcomes)
     return "\n".join(lines) + "\n"
+
+
+def scenario_section(outcomes: dict[str, Outcome]) -> list[str]:
+    lines = [
+        "## Scenarios: reward from the world, context-dependent words",
+        "",
+        "2 robots, IE. `bright-dark-warm`: the world's own state is the cue and reaching the "
+        "next zone is the reward. `context-words`: 4 behaviours, 2 words; followers read the "
+        "word by the light they stand in (`--no-context`: they cannot).",
+        "",
+        STATS_HEADER,
+    ]
+    for scenario in SCENARIO_ITERATIONS:
+        lines.append(stats_row(scenario, outcomes[f"scenario/{scenario}/context"].stats))
+    lines.append(
+        stats_row("context-words --no-context", outcomes["scenario/context-words/no-context"].stats)
+    )
+    return [*lines, "", "![context](context_words.png)", ""]
 
 
 def corruption_section(*, probability: float = 0.1, transmissions: int = 20_000) -> list[str]:

@@ -63,12 +63,26 @@ def lexicon_tables(lexicon: dict[str, Any]) -> list[tuple[str, Table]]:
     tables = [("Leader: cue -> action and word", leader)]
     for robot_id, rows in lexicon["followers"].items():
         follower = Table()
+        with_context = any("context" in row for row in rows)
+        if with_context:
+            follower.add_column("context")
         follower.add_column("word")
         follower.add_column("action")
         for row in rows:
-            follower.add_row(row["word"], row["action"] or "(none yet)")
-        tables.append((f"Follower {robot_id}: word -> action", follower))
+            cells = [row["word"], row["action"] or "(none yet)"]
+            follower.add_row(*([row["context"]] if with_context else []), *cells)
+        title = f"Follower {robot_id}: " + ("(context, word)" if with_context else "word")
+        tables.append((f"{title} -> action", follower))
     return tables
+
+
+def lexicon_sentences(rows: list[dict[str, Any]]) -> list[str]:
+    """A context-dependent lexicon in words: "word low in the dark: spin; in the light: ..."."""
+    by_word: dict[str, list[str]] = {}
+    for row in rows:
+        if "context" in row and row["action"] is not None and row["word"] != "(silence)":
+            by_word.setdefault(row["word"], []).append(f"{row['context']}: {row['action']}")
+    return [f"word {word} " + "; ".join(meanings) for word, meanings in by_word.items()]
 
 
 def print_run(
@@ -99,3 +113,6 @@ def print_run(
     for title, table in lexicon_tables(lexicon):
         console.print(title)
         console.print(table)
+    for robot_id, rows in lexicon["followers"].items():
+        for sentence in lexicon_sentences(rows):
+            console.print(f"{robot_id}: {sentence}")

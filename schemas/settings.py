@@ -275,10 +275,10 @@ def load_task(path: Path, *, action_names: tuple[str, ...] = ACTION_NAMES) -> Ta
         raise ValueError(f"task file {path}: cannot read it ({error.strerror})") from error
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"task file {path}: not valid TOML ({error})") from error
-    unknown = set(document) - {"appropriate"}
+    unknown = set(document) - {"appropriate", "judge"}
     if unknown:
         raise ValueError(
-            f"task file {path}: unknown key {sorted(unknown)[0]!r} (known: appropriate)"
+            f"task file {path}: unknown key {sorted(unknown)[0]!r} (known: appropriate, judge)"
         )
     rows = document.get("appropriate")
     if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows):
@@ -298,4 +298,7 @@ def load_task(path: Path, *, action_names: tuple[str, ...] = ACTION_NAMES) -> Ta
                 entry = action_names.index(entry)
             actions.append(entry)
         resolved.append(tuple(actions))
-    return Task(appropriate=tuple(resolved))
+    judge = document.get("judge", "choice")
+    if judge not in ("choice", "motion"):
+        raise ValueError(f"task file {path}: judge must be 'choice' or 'motion', not {judge!r}")
+    return Task(appropriate=tuple(resolved), judge=judge)
