@@ -34,6 +34,7 @@ from schemas.messages import (
     SensorReading,
     Status,
     TableSnapshot,
+    Tick,
 )
 from schemas.settings import GameSettings
 
@@ -122,12 +123,15 @@ class RobotNode:
         self.awaiting: Awaiting | None = None
         self.ready_sent = False
         self.stop_after: int | None = None
+        self.ticked_at: dict[int, float] = {}
         self.stop_requested_at: float | None = None
         self.stopped = threading.Event()
         self._lock = threading.RLock()
         self.log = RobotLog(logging.getLogger("talkbots.robot"), run=run, robot=robot_id)
         self._send_action = bus.sender(keys.action(run, robot_id))
-        self._send_radio = bus.sender(keys.radio_tx(run, robot_id), lossy=True)
+        # The air is simulated by the receivers and loses packets by the seed; the bus itself
+        # must deliver every transmission, or runs would stop being reproducible.
+        self._send_radio = bus.sender(keys.radio_tx(run, robot_id))
         self._send_table = bus.sender(keys.table(run, robot_id), lossy=True)
         self._send_final_table = bus.sender(keys.table(run, robot_id))
         self._send_radio_stats = bus.sender(keys.radio_stats(run, robot_id), lossy=True)
@@ -147,6 +151,7 @@ class RobotNode:
             self.bus.subscribe(keys.cue(run), Cue, self.on_cue)
         else:
             self.bus.subscribe(keys.radio_tx(run, LEADER_ID), RadioFrame, self.on_radio)
+            self.bus.subscribe(keys.tick(run), Tick, self.on_tick)
         self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
         self.bus.declare_presence(keys.alive(run, self.robot_id) + f"/{self.instance}")
 
@@ -256,6 +261,28 @@ class RobotNode:
             self.pending.transmission[radio.iteration] = radio.packets
             self._pump()
 
+    def on_tick(self, tick: Tick) -> None:
+        if self._foreign(tick):
+            return
+        with self._lock:
+            if tick.iteration > self.learned_through:
+                self.ticked_at.setdefault(tick.iteration, time.monotonic())
+
+    def expire_silent_transmissions(self, *, timeout_secs: float) -> None:
+        """A follower whose iteration started timeout_secs ago without a transmission acts on
+        silence: the bus lost the transmission (the simulated air never does this), which is
+        counted apart, and the run goes on instead of hanging."""
+        with self._lock:
+            now = time.monotonic()
+            for iteration, started in sorted(self.ticked_at.items()):
+                overdue = now - started > timeout_secs
+                unheard = iteration not in self.pending.transmission
+                if overdue and unheard and iteration > self.learned_through:
+                    self.counters["transmissions_missing"] += 1
+                    self.log.warning("no transmission for iteration %d", iteration)
+                    self.pending.transmission[iteration] = ()
+            self._pump()
+
     def on_reinforcement(self, message: Reinforcement) -> None:
         if self._foreign(message):
             return
@@ -280,6 +307,7 @@ class RobotNode:
             self.log.iteration = iteration
             self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
             self.sensors.forget_through(iteration)
+            self.ticked_at = {i: t for i, t in self.ticked_at.items() if i > iteration}
             self.pending.transmission = {
                 i: t for i, t in self.pending.transmission.items() if i > iteration
             }

@@ -145,7 +145,12 @@ class RadioLink:
         return Delivery(tuple(arrived), dropped + late, late, duplicated, corrupted)
 
     def receive(self, packets: tuple[int, ...], *, iteration: int, words: int) -> int | None:
-        """Pass a transmission through the air, count it, and decode it."""
+        """Pass a transmission through the air, count it, and decode it. An empty transmission
+        is one the bus never delivered: its packets count as sent and dropped."""
+        if not packets:
+            sent = packets_per_word(words)
+            self.count(sent, Delivery((), dropped=sent), "lost")
+            return None
         delivery = self.transmit(packets, iteration=iteration)
         word, outcome = decode_packets(delivery.packets, words=words)
         self.count(len(packets), delivery, outcome)

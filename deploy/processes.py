@@ -25,6 +25,8 @@ EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
 #: A robot told to stop waits this long for the last reinforcement before it stops anyway.
 STOP_GRACE_SECS = 2.0
+#: A follower acts on silence when its iteration's transmission has not come in this long.
+RADIO_TIMEOUT_SECS = 2.0
 
 
 def new_instance() -> str:
@@ -80,6 +82,8 @@ def robot_main(
                 node.log.error("no start from the world within %.0f s", start_timeout_secs)
                 code = EXIT_FAILED
                 break
+            if node.role == "follower":
+                node.expire_silent_transmissions(timeout_secs=RADIO_TIMEOUT_SECS)
             if node.stop_overdue(grace_secs=STOP_GRACE_SECS):
                 node.force_stop()
             node.stopped.wait(0.2)

@@ -7,7 +7,7 @@ import pytest
 from agents.node import RobotNode
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
-from schemas.messages import Action, Cue, RadioFrame, Reinforcement
+from schemas.messages import Action, Cue, RadioFrame, Reinforcement, Tick
 from schemas.settings import GameSettings
 from world.engine import play, robot_ids
 from world.node import WorldNode
@@ -158,3 +158,22 @@ def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
     assert [a.iteration for a in actions] == [1]
     rewards(Reinforcement(run=RUN, iteration=1, reinforcement=0))
     assert [a.iteration for a in actions] == [1, 2]
+
+
+def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    follower = RobotNode(bus=FakeBus(network), run=RUN, robot_id="f1", role="follower",
+                         instance="f1-1")
+    follower.connect()
+    follower._start(settings, {"leader": "l1", "f1": "f1-1"})
+    actions = []
+    FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
+    follower.expire_silent_transmissions(timeout_secs=60.0)
+    assert actions == []
+    follower.expire_silent_transmissions(timeout_secs=0.0)
+    assert [(a.iteration, a.heard) for a in actions] == [(1, None)]
+    assert follower.counters["transmissions_missing"] == 1
+    assert follower.link.stats.words_lost == 1
+    assert follower.link.stats.packets_sent == follower.link.stats.packets_dropped == 1
