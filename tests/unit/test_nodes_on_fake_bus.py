@@ -163,8 +163,9 @@ def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
 def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
     settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
     network = FakeNetwork()
-    follower = RobotNode(bus=FakeBus(network), run=RUN, robot_id="f1", role="follower",
-                         instance="f1-1")
+    follower = RobotNode(
+        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
+    )
     follower.connect()
     follower._start(settings, {"leader": "l1", "f1": "f1-1"})
     actions = []
