@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest report bench clean
+.PHONY: run test lint typecheck pytest report bench clean browser-deps
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/talkbots run --robots 3 --words 2 --seed 7 --iterations 100
+	$(BIN)/talkbots run --robots 3 --words 2 --seed 7 --iterations 100 --dashboard save
 
 test: lint typecheck pytest
 
@@ -26,7 +26,14 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-pytest: $(STAMP)
+# The dashboard's browser test needs Debian's chromium (driven by Playwright) and tesseract
+# (to read the names the viewer draws into its canvas).
+browser-deps:
+	@command -v chromium >/dev/null && command -v tesseract >/dev/null || { \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		chromium tesseract-ocr >/dev/null; }
+
+pytest: $(STAMP) browser-deps
 	$(BIN)/pytest -n 2 tests
 
 report: $(STAMP)

@@ -47,6 +47,10 @@ def reinforcement(run: str) -> str:
     return world(run, "reinforcement")
 
 
+def state(run: str) -> str:
+    return world(run, "state")
+
+
 def control(run: str) -> str:
     return world(run, "control")
 

@@ -87,6 +87,14 @@ def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
     show_default=True,
     help="Seconds the world waits for each robot's action.",
 )
+@click.option(
+    "--dashboard",
+    type=click.Choice(["save", "spawn", "web", "none"]),
+    default="none",
+    show_default=True,
+    help="save: runs/<id>/run.rrd; spawn: the native viewer; web: a web viewer URL.",
+)
+@click.option("--dashboard-url", default=None, help="Send the dashboard to a running viewer.")
 @game_options(default_iterations=100)
 @pass_settings
 @click.pass_context
@@ -100,6 +108,8 @@ def run(
     run_id: str | None,
     pace_hz: float | None,
     action_timeout: float,
+    dashboard: str,
+    dashboard_url: str | None,
 ) -> None:
     """Run one experiment and print it as the paper's Table 1, then the learned lexicon.
 
@@ -130,6 +140,8 @@ def run(
             run_id=run_id,
             pace_hz=pace_hz,
             action_timeout=action_timeout,
+            dashboard="url" if dashboard_url else dashboard,
+            dashboard_url=dashboard_url,
         )
     )
 
@@ -222,6 +234,27 @@ def schemas(out: Path | None) -> None:
 
 
 @main.command()
+@click.option("--robots", type=click.IntRange(min=2), default=3, show_default=True)
+@click.option("--iterations", type=click.IntRange(min=10), default=1000, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
+def bench(robots: int, iterations: int, repeats: int, json_path: Path | None) -> None:
+    """Measure the dashboard's cost: iterations/s with and without it (best of N, alternated)."""
+    from deploy.bench import dashboard_cost, write
+
+    figures = {"dashboard": dashboard_cost(robots=robots, iterations=iterations, repeats=repeats)}
+    cost = figures["dashboard"]
+    click.echo(
+        f"{robots} robots, {iterations} iterations, best of {repeats}: "
+        f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without the "
+        f"dashboard, {cost['with_dashboard_iterations_per_second']:,.0f} with it, "
+        f"ratio {cost['ratio']:.2f}"
+    )
+    if json_path is not None:
+        write(json_path, figures)
+
+
+@main.command()
 def scenarios() -> None:
     """List the scenarios, a line each."""
     from schemas.settings import SCENARIOS
@@ -240,10 +273,11 @@ def learners() -> None:
 
 
 def _register_process_commands() -> None:
-    from deploy.commands import robot, world
+    from deploy.commands import dashboard, robot, world
 
     main.add_command(robot)
     main.add_command(world)
+    main.add_command(dashboard)
 
 
 _register_process_commands()

@@ -28,6 +28,8 @@ def run_distributed(
     run_id: str | None,
     pace_hz: float | None,
     action_timeout: float,
+    dashboard: str = "none",
+    dashboard_url: str | None = None,
 ) -> int:
     from deploy import launch
     from deploy.trace import print_run
@@ -41,14 +43,23 @@ def run_distributed(
         run_id=run_id,
         pace_hz=pace_hz,
         action_timeout_secs=action_timeout,
+        dashboard=dashboard,
+        dashboard_url=dashboard_url,
     )
     console.print(
         f"run {troupe.run_id}: world and {settings.robots} robot processes "
         f"(logs in {troupe.run_dir})"
     )
+    if dashboard == "web":
+        url = launch.dashboard_url(troupe)
+        console.print(f"dashboard: {url}" if url else "dashboard: no viewer URL (see its log)")
     with Progress(console=console, transient=True) as progress:
         bar = progress.add_task("iterations", total=settings.iterations)
-        launch.supervise(troupe, on_progress=lambda n: progress.update(bar, completed=n))
+        launch.supervise(
+            troupe,
+            on_progress=lambda n: progress.update(bar, completed=n),
+            keep_serving=dashboard == "web",
+        )
     summary = launch.finish_summary(troupe)
     records = launch.read_records(troupe.run_dir)
     if records and summary.get("lexicon") is not None:
@@ -68,6 +79,8 @@ def run_distributed(
     )
     if troupe.failure:
         console.print(f"stopped: {troupe.failure}")
+    if dashboard == "save":
+        console.print(f"dashboard: `rerun {troupe.run_dir / 'run.rrd'}` opens the recording")
     if json_path is not None:
         launch.write_run_json(json_path, summary, records)
     return launch.exit_code(troupe)
@@ -136,6 +149,13 @@ def robot(
 @click.option("--action-timeout", type=click.FloatRange(min=0.01), default=10.0, show_default=True)
 @click.option("--start-timeout", type=click.FloatRange(min=0.1), default=60.0, show_default=True)
 @click.option("--pace", "pace_hz", type=click.FloatRange(min=0, min_open=True), default=None)
+@click.option(
+    "--observers",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Dashboards to wait for before the first iteration.",
+)
 @transport_options
 @click.pass_context
 def world(
@@ -147,6 +167,7 @@ def world(
     action_timeout: float,
     start_timeout: float,
     pace_hz: float | None,
+    observers: int,
     **flags: Any,
 ) -> None:
     """The world process: iteration clock, physics, reinforcement, the run's log."""
@@ -169,5 +190,82 @@ def world(
             action_timeout_secs=action_timeout,
             start_timeout_secs=start_timeout,
             pace_hz=pace_hz,
+            observers=observers,
+        )
+    )
+
+
+@click.command()
+@click.option("--run", "run_id", required=True)
+@click.option(
+    "--settings",
+    "settings_path",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="The run's settings.json (default: RUNS_DIR/RUN/settings.json).",
+)
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option(
+    "--save",
+    "save_path",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Write the recording to this .rrd file.",
+)
+@click.option("--spawn", is_flag=True, help="Open the native rerun viewer.")
+@click.option("--web", is_flag=True, help="Serve the web viewer on 127.0.0.1 and print its URL.")
+@click.option("--url", default=None, help="Send to a running viewer (rerun+http://...).")
+@click.option("--web-port", type=int, default=None)
+@click.option("--grpc-port", type=int, default=None)
+@transport_options
+@click.pass_context
+def dashboard(
+    context: click.Context,
+    /,
+    run_id: str,
+    settings_path: Path | None,
+    runs_dir: Path,
+    save_path: Path | None,
+    spawn: bool,
+    web: bool,
+    url: str | None,
+    web_port: int | None,
+    grpc_port: int | None,
+    **flags: Any,
+) -> None:
+    """Watch a run on the bus and show it in rerun, live."""
+    import threading
+
+    from deploy.dashboard import dashboard_main
+    from deploy.launch import free_port
+    from deploy.processes import on_signals
+    from deploy.settings_cli import SettingsError
+
+    check_name(run_id, "--run")
+    chosen = [
+        m for m, on in (("save", save_path), ("spawn", spawn), ("web", web), ("url", url)) if on
+    ]
+    if len(chosen) != 1:
+        raise click.UsageError("give exactly one of --save PATH, --spawn, --web, --url URL")
+    path = settings_path or runs_dir / run_id / "settings.json"
+    try:
+        settings = GameSettings.model_validate_json(path.read_bytes())
+    except OSError as error:
+        raise SettingsError(f"{path}: cannot read the run's settings ({error.strerror})") from error
+    stop = threading.Event()
+    on_signals(stop.set)
+    context.exit(
+        dashboard_main(
+            run=run_id,
+            settings=settings,
+            transport=transport_from_flags(flags),
+            mode=chosen[0],
+            save_path=None if save_path is None else str(save_path),
+            url=url,
+            web_port=web_port or free_port(),
+            grpc_port=grpc_port or free_port(),
+            stop=stop,
         )
     )

@@ -98,6 +98,8 @@ def start_troupe(
     action_timeout_secs: float = 10.0,
     start_timeout_secs: float = 60.0,
     log_level: str = "INFO",
+    dashboard: str = "none",
+    dashboard_url: str | None = None,
 ) -> TroupeRun:
     run_id = run_id or new_run_id(settings.seed)
     run_dir = runs_dir / run_id
@@ -123,6 +125,8 @@ def start_troupe(
     ]
     if pace_hz:
         world += ["--pace", str(pace_hz)]
+    if dashboard != "none":
+        world += ["--observers", "1"]
     spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
     for robot_id in robot_ids(settings.robots):
         role = "leader" if robot_id == LEADER_ID else "follower"
@@ -140,6 +144,24 @@ def start_troupe(
             str(start_timeout_secs),
         ]
         spawn(troupe, robot_id, role, robot_id, cli_command(*robot, log_level=log_level))
+    if dashboard != "none":
+        viewer = {
+            "save": ["--save", str(run_dir / "run.rrd")],
+            "spawn": ["--spawn"],
+            "web": ["--web"],
+            "url": ["--url", str(dashboard_url)],
+        }[dashboard]
+        watch = [
+            "dashboard",
+            "--run",
+            run_id,
+            "--settings",
+            str(settings_path),
+            "--connect",
+            endpoint,
+            *viewer,
+        ]
+        spawn(troupe, "dashboard", "dashboard", None, cli_command(*watch, log_level=log_level))
     return troupe
 
 
@@ -163,8 +185,27 @@ def end_troupe(troupe: TroupeRun) -> None:
             return
 
 
-def supervise(troupe: TroupeRun, *, on_progress: Callable[[int], None] | None = None) -> None:
-    """Run until the world exits; a robot that dies early or Ctrl-C stops the whole troupe."""
+def dashboard_url(troupe: TroupeRun, *, timeout_secs: float = 30.0) -> str | None:
+    """The web viewer URL the dashboard child printed, once it has."""
+    child = next((c for c in troupe.children if c.role == "dashboard"), None)
+    deadline = time.monotonic() + timeout_secs
+    while child is not None and time.monotonic() < deadline and child.process.poll() is None:
+        for line in child.log_path.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("dashboard: http"):
+                return line.removeprefix("dashboard: ")
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            child.process.wait(timeout=POLL_SECS)
+    return None
+
+
+def supervise(
+    troupe: TroupeRun,
+    *,
+    on_progress: Callable[[int], None] | None = None,
+    keep_serving: bool = False,
+) -> None:
+    """Run until the world exits; a robot that dies early or Ctrl-C stops the whole troupe.
+    keep_serving: a web dashboard stays up after the run until Ctrl-C."""
     world = troupe.children[0]
     log_path = troupe.run_dir / "log.jsonl"
     seen_lines = 0
@@ -191,6 +232,14 @@ def supervise(troupe: TroupeRun, *, on_progress: Callable[[int], None] | None = 
                 on_progress(seen_lines)
             with contextlib.suppress(subprocess.TimeoutExpired):
                 world.process.wait(timeout=POLL_SECS)
+        serving = [c for c in troupe.children if c.role == "dashboard" and keep_serving]
+        if serving and not troupe.interrupted:
+            log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
+            while not troupe.interrupted and serving[0].process.poll() is None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    serving[0].process.wait(timeout=POLL_SECS)
+            troupe.interrupted = False  # a Ctrl-C that only closes the viewer is not a failure
+            signal_children(serving, signal.SIGTERM)
         end_troupe(troupe)
     finally:
         signal.signal(signal.SIGINT, previous)

@@ -99,6 +99,7 @@ def world_main(
     action_timeout_secs: float,
     start_timeout_secs: float,
     pace_hz: float | None,
+    observers: int = 0,
 ) -> int:
     from world.node import WorldNode
 
@@ -115,6 +116,7 @@ def world_main(
             log_file=log_file,
             action_timeout_secs=action_timeout_secs,
             pace_hz=pace_hz,
+            observers=observers,
         )
         interrupted = threading.Event()
 

@@ -107,6 +107,28 @@ class Reinforcement(Message):
     missing: tuple[Name, ...] = ()
 
 
+class RobotPose(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    x_m: Finite
+    y_m: Finite
+    heading_rad: Finite
+
+
+class WorldState(Message):
+    """World -> dashboards: what happened in an iteration, poses after it included."""
+
+    kind: Literal["state"] = "state"
+    iteration: Iteration
+    scenario: str
+    cue: Count
+    actions: dict[Name, Count | None]
+    word: Count | None
+    heard: dict[Name, Count | None]
+    reinforcement: Annotated[int, Field(ge=0, le=1)]
+    missing: tuple[Name, ...] = ()
+    poses: dict[Name, RobotPose]
+
+
 class TableSnapshot(Message):
     """Robot -> dashboard and world: the robot's learner table (rows x choices)."""
 
@@ -156,4 +178,5 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     TableSnapshot,
     Status,
     RunControl,
+    WorldState,
 )

@@ -24,11 +24,13 @@ from schemas.messages import (
     Cue,
     RadioStats,
     Reinforcement,
+    RobotPose,
     RunControl,
     SensorReading,
     Status,
     TableSnapshot,
     Tick,
+    WorldState,
 )
 from schemas.settings import GameSettings
 from world.engine import IterationRecord, lexicon_from_tables, robot_ids
@@ -36,6 +38,7 @@ from world.model import WorldModel
 
 log = logging.getLogger("talkbots.world")
 START_RESEND_SECS = 0.5
+OBSERVER_PREFIX = "dashboard-"
 WORLD_ID = "world"
 
 
@@ -81,6 +84,7 @@ class WorldNode:
         action_timeout_secs: float = 10.0,
         pace_hz: float | None = None,
         final_wait_secs: float = 5.0,
+        observers: int = 0,
     ) -> None:
         self.bus = bus
         self.settings = settings
@@ -90,6 +94,9 @@ class WorldNode:
         self.action_timeout_secs = action_timeout_secs
         self.pace_hz = pace_hz
         self.final_wait_secs = final_wait_secs
+        #: Dashboards to wait for before the first iteration, so they see the whole run.
+        self.observers = observers
+        self.observers_present: set[str] = set()
         self.troupe = Troupe(expected=robot_ids(settings.robots))
         # The world process always moves the bodies: the log and the dashboard show them.
         self.model = WorldModel(settings, self.troupe.expected, physics=True)
@@ -107,6 +114,7 @@ class WorldNode:
         self._send_tick = bus.sender(keys.tick(run))
         self._send_reinforcement = bus.sender(keys.reinforcement(run))
         self._send_control = bus.sender(keys.control(run))
+        self._send_state = bus.sender(keys.state(run), lossy=True)
         self._send_sensors = {
             rid: bus.sender(keys.sensors(run, rid)) for rid in self.troupe.expected
         }
@@ -130,6 +138,11 @@ class WorldNode:
         parts = key.split("/")
         robot_id, instance = parts[-2], parts[-1]
         if robot_id == WORLD_ID:
+            return
+        if robot_id.startswith(OBSERVER_PREFIX):
+            with self._changed:
+                (self.observers_present.add if alive else self.observers_present.discard)(instance)
+                self._changed.notify_all()
             return
         with self._changed:
             troupe = self.troupe
@@ -283,7 +296,9 @@ class WorldNode:
         ready. False if the troupe is not complete in time (or a stop was requested)."""
         deadline = time.monotonic() + timeout_secs
         with self._changed:
-            while not all(self.troupe.present.get(r) for r in self.troupe.expected):
+            while not all(self.troupe.present.get(r) for r in self.troupe.expected) or (
+                len(self.observers_present) < self.observers
+            ):
                 if self._stop_requested.is_set() or not self._wait_until(deadline):
                     return False
             for robot_id in self.troupe.expected:
@@ -389,6 +404,25 @@ class WorldNode:
             ),
             reinforcement=reinforcement,
             heard=heard,
+        )
+        poses = {r: self.model.pose(r) for r in expected}
+        self._send_state(
+            WorldState(
+                run=self.run,
+                iteration=iteration,
+                scenario=self.settings.scenario,
+                cue=cue,
+                actions=chosen,
+                word=None if leader is None else leader.word,
+                heard=dict(zip(expected[1:], heard, strict=True)),
+                reinforcement=reinforcement,
+                missing=missing,
+                poses={
+                    r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
+                    for r, p in poses.items()
+                    if p is not None
+                },
+            )
         )
         if self.log_file is not None:
             line = record.as_json()

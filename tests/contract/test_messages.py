@@ -11,11 +11,13 @@ from schemas.messages import (
     RadioFrame,
     RadioStats,
     Reinforcement,
+    RobotPose,
     RunControl,
     SensorReading,
     Status,
     TableSnapshot,
     Tick,
+    WorldState,
 )
 from schemas.settings import GameSettings
 
@@ -52,6 +54,18 @@ EXAMPLES = [
     ),
     Status(run="r1", robot="f1", instance="abc", role="follower", pid=12, state="ready"),
     RunControl(run="r1", command="start", settings=GameSettings(robots=3), roster={"f1": "a"}),
+    WorldState(
+        run="r1",
+        iteration=3,
+        scenario="paper",
+        cue=1,
+        actions={"leader": 1, "f1": None},
+        word=0,
+        heard={"f1": None},
+        reinforcement=0,
+        missing=("f1",),
+        poses={"leader": RobotPose(x_m=1.0, y_m=0.5, heading_rad=0.1)},
+    ),
 ]
 
 

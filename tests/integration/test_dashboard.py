@@ -1,0 +1,75 @@
+"""The dashboard's recording, read back with rerun's own dataframe API."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.integration
+
+
+def read_recording(path):
+    import rerun as rr
+
+    with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as server:
+        dataset = server.client().get_dataset("run")
+        return dataset.reader(index="iteration").to_arrow_table().to_pylist()
+
+
+@pytest.mark.timeout(180)
+def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(tmp_path):
+    completed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "deploy.cli",
+            "run",
+            "--robots",
+            "3",
+            "--words",
+            "2",
+            "--seed",
+            "7",
+            "--iterations",
+            "60",
+            "--runs-dir",
+            str(tmp_path),
+            "--dashboard",
+            "save",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert completed.returncode == 0, completed.stderr
+    (run_dir,) = list(tmp_path.iterdir())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert {p["role"] for p in summary["processes"]} >= {"dashboard"}
+    assert all(p["exit_code"] == 0 for p in summary["processes"])
+    rows = read_recording(run_dir / "run.rrd")
+    by_iteration = {}
+    for row in rows:
+        by_iteration.setdefault(row["iteration"], {}).update(
+            {k: v for k, v in row.items() if v is not None}
+        )
+    logged = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    for entry in logged:
+        shown = by_iteration[entry["iteration"]]
+        labels = shown["/arena/robots:Points2D:labels"]
+        positions = dict(zip(labels, shown["/arena/robots:Points2D:positions"], strict=True))
+        for robot_id, (x, y, _) in entry["poses"].items():
+            assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
+        assert shown["/metrics/reinforcement:Scalars:scalars"] == [float(entry["reinforcement"])]
+    last = {}
+    for iteration in sorted(by_iteration):
+        last.update(by_iteration[iteration])
+    for robot_id, table in summary["tables"].items():
+        for name in ("successes", "tries"):
+            (tensor,) = last[f"/tables/{robot_id}/{name}:Tensor:data"]
+            shape = tensor["shape"]
+            shown = np.array(tensor["buffer"]).reshape(shape)
+            assert shown.tolist() == table[name]
+    texts = [t for row in rows for t in (row.get("/radio/log:TextLog:text") or [])]
+    assert len(texts) == 60 and texts[0].startswith("it 1: cue ")
