@@ -28,9 +28,12 @@ BOOKCASE_CENTRE_M = (2.65, 1.0)
 BOOKCASE_SIZE_M = (0.3, 0.6)
 INFRARED_RANGE_M = 0.5
 WHEEL_FORCE_N = 50.0
+#: Bump switches are read every this many steps (10 times a second), not every step: reading
+#: contacts costs more than stepping, and a bump lasts longer than a tenth of a second.
+BUMP_SAMPLE_STEPS = 2
 WHEEL_TORQUE_NM = 5.0
 INTERVAL_SECS = 1.0
-TIME_STEP_SECS = 1.0 / 50.0
+TIME_STEP_SECS = 1.0 / 20.0
 WHEEL_SPEED_M_PER_S = 0.15
 
 #: (left, right) wheel speeds as fractions of WHEEL_SPEED_M_PER_S, by action index.
@@ -189,7 +192,7 @@ class Arena:
         for robot_id in self.motion:
             self.motion[robot_id] = Motion()
         steps = round(self.interval_secs / TIME_STEP_SECS)
-        for _ in range(steps):
+        for step in range(steps):
             for robot_id, body in self.bodies.items():
                 left, right = wheel_command(actions.get(robot_id))
                 left *= WHEEL_SPEED_M_PER_S
@@ -201,8 +204,9 @@ class Arena:
                 motion.encoder_left_m += abs(left) * TIME_STEP_SECS
                 motion.encoder_right_m += abs(right) * TIME_STEP_SECS
             self.space.step(TIME_STEP_SECS)
-            for robot_id, body in self.bodies.items():
-                self._record_bumps(robot_id, body)
+            if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
+                for robot_id, body in self.bodies.items():
+                    self._record_bumps(robot_id, body)
 
     def _record_bumps(self, robot_id: str, body: pymunk.Body) -> None:
         motion = self.motion[robot_id]
