@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
 import threading
 import time
 from collections import Counter
@@ -443,6 +444,7 @@ class RobotNode:
             self._send_final_radio_stats(self.radio_stats(final=True))
         rejected = sum(self.bus.counters.rejected.values())
         self.counters["rejected_payloads"] = rejected
+        self.counters["peak_rss_kib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         self._send_status(self._status("stopping"))
         self.log.info("stopping after iteration %d", self.learned_through)
         self.stopped.set()

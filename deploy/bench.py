@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -21,6 +23,95 @@ def distributed_rate(settings: GameSettings, *, dashboard: str, runs_dir: Path) 
     if launch.exit_code(troupe) != 0 or not summary.get("iterations_per_second"):
         raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
     return float(summary["iterations_per_second"])
+
+
+def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
+    """The bare zenoh chain: one world and `robots` robot processes of bus/chain.py."""
+    port = launch.free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    command = [sys.executable, "-m", "bus.chain"]
+    world = subprocess.Popen(
+        [
+            *command,
+            "world",
+            "--endpoint",
+            endpoint,
+            "--robots",
+            str(robots),
+            "--iterations",
+            str(iterations),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    launch.wait_for_listener(port)
+    children = [
+        subprocess.Popen(
+            [*command, "robot", "--endpoint", endpoint, "--index", str(i)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        for i in range(robots)
+    ]
+    try:
+        out, err = world.communicate(timeout=600)
+        if world.returncode != 0:
+            raise RuntimeError(f"bare chain failed: {err.strip().splitlines()[-1:]}")
+        figures: dict[str, float] = json.loads(out.strip().splitlines()[-1])
+        return figures
+    finally:
+        processes: list[subprocess.Popen[Any]] = [world, *children]
+        for child in processes:
+            try:
+                child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+
+
+def talkbots_chain(*, robots: int, iterations: int, runs_dir: Path) -> dict[str, Any]:
+    """One distributed talkbots run: rate, latency, start-up time and robots' peak RSS."""
+    settings = GameSettings(robots=robots, words=2, iterations=iterations, seed=1)
+    troupe = launch.start_troupe(settings, runs_dir=runs_dir, log_level="WARNING")
+    launch.supervise(troupe)
+    summary = launch.finish_summary(troupe)
+    if launch.exit_code(troupe) != 0:
+        raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
+    rss = [c.get("peak_rss_kib", 0) for c in summary["robot_counters"].values()]
+    return {
+        "iterations_per_second": summary["iterations_per_second"],
+        "latency_p50_ms": summary["iteration_latency_ms"]["p50"],
+        "latency_p99_ms": summary["iteration_latency_ms"]["p99"],
+        "startup_seconds": summary["startup_seconds"],
+        "robot_peak_rss_mib_max": max(rss) / 1024 if rss else None,
+    }
+
+
+def engines(*, seeds: int, iterations: int) -> dict[str, float]:
+    """Game-iterations per second: the batched engine against the scalar one (2 robots,
+    2 words)."""
+    import time
+
+    import numpy as np
+
+    from world.batched import play_batched
+    from world.engine import play
+
+    settings = GameSettings(robots=2, words=2, iterations=iterations)
+    started = time.perf_counter()
+    play_batched(settings, np.arange(seeds))
+    batched = seeds * iterations / (time.perf_counter() - started)
+    scalar_seeds = max(1, seeds // 500)
+    started = time.perf_counter()
+    for seed in range(scalar_seeds):
+        play(settings.model_copy(update={"seed": seed}))
+    scalar = scalar_seeds * iterations / (time.perf_counter() - started)
+    return {
+        "batched_game_iterations_per_second": batched,
+        "scalar_game_iterations_per_second": scalar,
+        "ratio": batched / scalar,
+    }
 
 
 def dashboard_cost(*, robots: int, iterations: int, repeats: int) -> dict[str, Any]:
@@ -47,3 +138,52 @@ def dashboard_cost(*, robots: int, iterations: int, repeats: int) -> dict[str, A
 def write(path: Path, figures: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(figures, indent=1) + "\n", encoding="utf-8")
+
+
+def chains(*, robot_counts: list[int], iterations: int, runs_dir: Path) -> list[dict[str, Any]]:
+    """Bare zenoh against talkbots, side by side, for each troupe size."""
+    rows = []
+    for robots in robot_counts:
+        bare = bare_chain(robots=robots, iterations=iterations)
+        ours = talkbots_chain(robots=robots, iterations=iterations, runs_dir=runs_dir)
+        rows.append(
+            {
+                "robots": robots,
+                "bare": bare,
+                "talkbots": ours,
+                "ratio": ours["iterations_per_second"] / bare["iterations_per_second"],
+            }
+        )
+    return rows
+
+
+def plot(rows: list[dict[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    robots = [row["robots"] for row in rows]
+    figure, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(
+        robots, [r["bare"]["iterations_per_second"] for r in rows], "o-", label="bare zenoh chain"
+    )
+    ax.plot(
+        robots,
+        [r["talkbots"]["iterations_per_second"] for r in rows],
+        "s-",
+        label="talkbots (distributed)",
+    )
+    ax.axhline(100, color="grey", lw=0.8, ls="--", label="target for 32 robots")
+    ax.set(
+        xscale="log",
+        yscale="log",
+        xlabel="robots (processes)",
+        ylabel="iterations/s",
+        title="Distributed iteration rate on 2 cores",
+    )
+    ax.set_xticks(robots, [str(r) for r in robots])
+    ax.legend()
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)

@@ -6,14 +6,16 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
-from rich.console import Console
-from rich.progress import Progress
 
 from deploy.settings_cli import game_options, pass_settings
 from schemas.settings import GameSettings
+
+if TYPE_CHECKING:
+    # Robot processes start through this module: rich is imported only where it is used.
+    from rich.console import Console
 
 log = logging.getLogger("talkbots")
 
@@ -36,6 +38,8 @@ def main(log_level: str) -> None:
 
 def wide_console() -> Console:
     """A console at least as wide as the trace table, so a piped run does not fold its rows."""
+    from rich.console import Console
+
     return Console(width=max(Console().width, 120))
 
 
@@ -153,6 +157,9 @@ def run(
 @pass_settings
 def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
     """Convergence over seeds 0..N-1 on the batched engine."""
+    from rich.console import Console
+    from rich.progress import Progress
+
     from deploy.sweep import sweep as run_sweep
 
     console = Console(stderr=True)
@@ -203,6 +210,9 @@ def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 def report(out: Path, seeds: int, max_words: int, workers: int) -> None:
     """Run the paper's experiments and write report.md with its plots."""
+    from rich.console import Console
+    from rich.progress import Progress
+
     from deploy.report import build_report, experiments
 
     console = Console(stderr=True)
@@ -234,24 +244,65 @@ def schemas(out: Path | None) -> None:
 
 
 @main.command()
-@click.option("--robots", type=click.IntRange(min=2), default=3, show_default=True)
-@click.option("--iterations", type=click.IntRange(min=10), default=1000, show_default=True)
-@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option(
+    "--robots",
+    "robot_counts",
+    type=click.IntRange(min=2),
+    multiple=True,
+    default=(2, 3, 8, 32),
+    show_default=True,
+    help="Troupe sizes (repeatable).",
+)
+@click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
+@click.option("--dashboard-repeats", type=click.IntRange(min=1), default=3, show_default=True)
 @click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
-def bench(robots: int, iterations: int, repeats: int, json_path: Path | None) -> None:
-    """Measure the dashboard's cost: iterations/s with and without it (best of N, alternated)."""
-    from deploy.bench import dashboard_cost, write
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None)
+def bench(
+    robot_counts: tuple[int, ...],
+    iterations: int,
+    dashboard_repeats: int,
+    json_path: Path | None,
+    plot_path: Path | None,
+) -> None:
+    """Side by side in one run: bare zenoh chain against talkbots, engines, memory, start-up,
+    and the dashboard's cost."""
+    import tempfile
 
-    figures = {"dashboard": dashboard_cost(robots=robots, iterations=iterations, repeats=repeats)}
-    cost = figures["dashboard"]
+    from deploy import bench as measure
+
+    with tempfile.TemporaryDirectory() as folder:
+        rows = measure.chains(
+            robot_counts=list(robot_counts), iterations=iterations, runs_dir=Path(folder)
+        )
     click.echo(
-        f"{robots} robots, {iterations} iterations, best of {repeats}: "
-        f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without the "
-        f"dashboard, {cost['with_dashboard_iterations_per_second']:,.0f} with it, "
-        f"ratio {cost['ratio']:.2f}"
+        "robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms | "
+        "start-up s | robot peak RSS MiB"
     )
+    for row in rows:
+        ours, bare = row["talkbots"], row["bare"]
+        click.echo(
+            f"{row['robots']:6} | {bare['iterations_per_second']:9,.0f} | "
+            f"{ours['iterations_per_second']:13,.0f} | {row['ratio']:5.2f} | "
+            f"{ours['latency_p50_ms']:6.2f} / {ours['latency_p99_ms']:6.2f} | "
+            f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f}"
+        )
+    engines = measure.engines(seeds=10_000, iterations=200)
+    click.echo(
+        f"engines: batched {engines['batched_game_iterations_per_second']:,.0f} "
+        f"game-iterations/s, scalar {engines['scalar_game_iterations_per_second']:,.0f} "
+        f"(x{engines['ratio']:.0f})"
+    )
+    cost = measure.dashboard_cost(robots=3, iterations=iterations, repeats=dashboard_repeats)
+    click.echo(
+        f"dashboard (3 robots, best of {dashboard_repeats}): "
+        f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without, "
+        f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}"
+    )
+    figures = {"chains": rows, "engines": engines, "dashboard": cost}
     if json_path is not None:
-        write(json_path, figures)
+        measure.write(json_path, figures)
+    if plot_path is not None:
+        measure.plot(rows, plot_path)
 
 
 @main.command()

@@ -6,8 +6,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.console import Console
-from rich.progress import Progress
 
 from bus.keys import is_valid_chunk
 from bus.transport import transport_from_flags, transport_options
@@ -31,6 +29,9 @@ def run_distributed(
     dashboard: str = "none",
     dashboard_url: str | None = None,
 ) -> int:
+    from rich.console import Console
+    from rich.progress import Progress
+
     from deploy import launch
     from deploy.trace import print_run
 

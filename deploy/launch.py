@@ -37,6 +37,22 @@ def free_port() -> int:
         return int(probe.getsockname()[1])
 
 
+def wait_for_listener(port: int, *, timeout_secs: float = 30.0) -> bool:
+    """Whether something accepts TCP connections on 127.0.0.1:port within the timeout.
+
+    Peers that connect before the world listens retry on a backoff of up to 4 s, and in our
+    measurements some never joined the troupe's gossip; starting them after is cheaper.
+    """
+    deadline = time.monotonic() + timeout_secs
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+            probe.settimeout(0.5)
+            if probe.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.05)  # a retry pause between connection attempts, not a wait for a result
+    return False
+
+
 def new_run_id(seed: int) -> str:
     return f"{datetime.now(UTC):%Y%m%d-%H%M%S}-s{seed}-{uuid.uuid4().hex[:4]}"
 
@@ -61,6 +77,8 @@ class TroupeRun:
     children: list[Child] = field(default_factory=list)
     interrupted: bool = False
     failure: str | None = None
+    #: Epoch seconds when the first child was started.
+    started_at: float = field(default_factory=time.time)
 
     def alive(self) -> list[Child]:
         return [c for c in self.children if c.process.poll() is None]
@@ -106,7 +124,8 @@ def start_troupe(
     run_dir.mkdir(parents=True, exist_ok=True)
     settings_path = run_dir / "settings.json"
     settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir)
     world = [
         "world",
@@ -128,6 +147,8 @@ def start_troupe(
     if dashboard != "none":
         world += ["--observers", "1"]
     spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
+    if not wait_for_listener(port):
+        log.error("the world is not listening on %s after 30 s", endpoint)
     for robot_id in robot_ids(settings.robots):
         role = "leader" if robot_id == LEADER_ID else "follower"
         robot = [
@@ -274,6 +295,8 @@ def finish_summary(troupe: TroupeRun) -> dict[str, Any]:
         }
         for c in troupe.children
     ]
+    ready_at = summary.get("troupe_ready_at")
+    summary["startup_seconds"] = None if ready_at is None else ready_at - troupe.started_at
     summary["failure"] = troupe.failure
     summary["interrupted"] = troupe.interrupted
     path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")

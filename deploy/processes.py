@@ -149,6 +149,17 @@ def world_main(
     return exit_now_if_stuck(bus, code)
 
 
+def latency_percentiles(latencies: list[float]) -> dict[str, float] | None:
+    if not latencies:
+        return None
+    ordered = sorted(latencies)
+    return {
+        "p50": 1000 * ordered[len(ordered) // 2],
+        "p99": 1000 * ordered[int(0.99 * (len(ordered) - 1))],
+        "max": 1000 * ordered[-1],
+    }
+
+
 def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reason: str) -> None:
     from world.engine import first_convergence, relearning_iterations, tables_json
 
@@ -171,6 +182,8 @@ def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reas
         "messages": {"world": bus.counters.as_dict()},
         "robot_counters": {r: dict(s.counters) for r, s in node.troupe.statuses.items()},
         "radio": {"links": node.radio_links()},
+        "troupe_ready_at": node.ready_at,
+        "iteration_latency_ms": latency_percentiles(node.latencies),
     }
     path = run_dir / "summary.json"
     path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")

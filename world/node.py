@@ -97,6 +97,9 @@ class WorldNode:
         #: Dashboards to wait for before the first iteration, so they see the whole run.
         self.observers = observers
         self.observers_present: set[str] = set()
+        #: Seconds each iteration took, and when (epoch seconds) the troupe was ready.
+        self.latencies: list[float] = []
+        self.ready_at: float | None = None
         self.troupe = Troupe(expected=robot_ids(settings.robots))
         # The world process always moves the bodies: the log and the dashboard show them.
         self.model = WorldModel(settings, self.troupe.expected, physics=True)
@@ -318,6 +321,7 @@ class WorldNode:
                     self._send_control(start)
                     resend_at = now + START_RESEND_SECS
                 self._wait_until(min(deadline, resend_at))
+        self.ready_at = time.time()
         log.info("[run %s world it 0] troupe of %d ready", self.run, len(self.troupe.expected))
         return True
 
@@ -342,6 +346,7 @@ class WorldNode:
                     self._changed.wait(0.5)
             begun = time.perf_counter()
             records.append(self.play_iteration(iteration))
+            self.latencies.append(time.perf_counter() - begun)
             if period:
                 self._stop_requested.wait(max(0.0, period - (time.perf_counter() - begun)))
         wall = time.perf_counter() - started
