@@ -19,6 +19,7 @@ from bus.transport import zenoh_config
 from schemas.transport import TransportSettings
 
 PREFIX = "talkbots-bench"
+WARM_UP_ITERATIONS = 20
 
 
 def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> dict[str, float]:
@@ -46,15 +47,25 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
         if not ready.wait(60):
             raise SystemExit("bench chain: robots did not come")
         cue = session.declare_publisher(f"{PREFIX}/cue", express=True)
+
+        def one_iteration(iteration: int, timeout_secs: float) -> bool:
+            with lock:
+                count[0] = 0
+                arrived.clear()
+            cue.put(iteration.to_bytes(4, "little", signed=True))
+            return arrived.wait(timeout_secs)
+
+        # Warm-up, untimed: peers that joined last may not have met each other yet (the
+        # leader's words reach a follower only once they are directly connected).
+        deadline = time.monotonic() + 60
+        while not all(one_iteration(-1, 1.0) for _ in range(WARM_UP_ITERATIONS)):
+            if time.monotonic() > deadline:
+                raise SystemExit("bench chain: the troupe never completed an iteration")
         latencies = []
         started = time.perf_counter()
         for iteration in range(iterations):
             begun = time.perf_counter()
-            with lock:
-                count[0] = 0
-                arrived.clear()
-            cue.put(iteration.to_bytes(4, "little"))
-            if not arrived.wait(10):
+            if not one_iteration(iteration, 10.0):
                 raise SystemExit(f"bench chain: iteration {iteration} timed out")
             latencies.append(time.perf_counter() - begun)
         wall = time.perf_counter() - started

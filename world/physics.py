@@ -31,6 +31,7 @@ WHEEL_FORCE_N = 50.0
 #: Bump switches are read every this many steps (10 times a second), not every step: reading
 #: contacts costs more than stepping, and a bump lasts longer than a tenth of a second.
 BUMP_SAMPLE_STEPS = 2
+ROBOT_COLLISION_TYPE = 1
 WHEEL_TORQUE_NM = 5.0
 INTERVAL_SECS = 1.0
 TIME_STEP_SECS = 1.0 / 20.0
@@ -133,6 +134,14 @@ class Arena:
         self.space.add(bookcase)
         self.bodies: dict[str, pymunk.Body] = {}
         self.controls: dict[str, pymunk.Body] = {}
+        self.robot_of_shape: dict[pymunk.Shape, str] = {}
+        #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
+        self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
+        # Contacts are read when they begin and end, not every step: callbacks per step cost
+        # more than the step itself in a crowded arena.
+        self.space.on_collision(
+            ROBOT_COLLISION_TYPE, None, begin=self._on_touch, separate=self._on_part
+        )
         self.motion: dict[str, Motion] = {robot_id: Motion() for robot_id in robot_ids}
         decisions = DecisionSource(seed)
         columns = max(1, math.ceil(math.sqrt(len(robot_ids) * 1.5)))
@@ -147,6 +156,8 @@ class Arena:
             body.angle = 2 * math.pi * decisions.uniform(WORLD, index, Purpose.PLACEMENT)
             shape = pymunk.Poly.create_box(body, (ROBOT_LENGTH_M, ROBOT_WIDTH_M))
             shape.friction = 0.8
+            shape.collision_type = ROBOT_COLLISION_TYPE
+            self.robot_of_shape[shape] = robot_id
             # The wheels: a kinematic control body drags the robot through velocity-only
             # joints of bounded force (pymunk's tank example), so walls can stop it.
             control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -205,23 +216,31 @@ class Arena:
                 motion.encoder_right_m += abs(right) * TIME_STEP_SECS
             self.space.step(TIME_STEP_SECS)
             if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
-                for robot_id, body in self.bodies.items():
-                    self._record_bumps(robot_id, body)
+                self._record_bumps()
 
-    def _record_bumps(self, robot_id: str, body: pymunk.Body) -> None:
-        motion = self.motion[robot_id]
-
-        def on_contact(arbiter: pymunk.Arbiter) -> None:
+    def _on_touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        """A robot's switch closes when a contact begins; it stays closed until it separates."""
+        sides = []
+        for shape in arbiter.shapes:
+            robot_id = self.robot_of_shape.get(shape)
+            if robot_id is None:
+                continue
+            body = self.bodies[robot_id]
             for point in arbiter.contact_point_set.points:
-                local = body.world_to_local(point.point_a)
-                if abs(local.x) >= abs(local.y) * ROBOT_LENGTH_M / ROBOT_WIDTH_M:
-                    if local.x > 0:
-                        motion.bump_front = True
-                    else:
-                        motion.bump_rear = True
-                elif local.y > 0:
-                    motion.bump_left = True
-                else:
-                    motion.bump_right = True
+                sides.append((robot_id, bump_side(body.world_to_local(point.point_a))))
+        self.touching[arbiter.shapes] = sides
 
-        body.each_arbiter(on_contact)
+    def _on_part(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.touching.pop(arbiter.shapes, None)
+
+    def _record_bumps(self) -> None:
+        for sides in self.touching.values():
+            for robot_id, side in sides:
+                setattr(self.motion[robot_id], side, True)
+
+
+def bump_side(local: pymunk.Vec2d) -> str:
+    """Which of the four bump switches a contact point (in the robot's frame) presses."""
+    if abs(local.x) >= abs(local.y) * ROBOT_LENGTH_M / ROBOT_WIDTH_M:
+        return "bump_front" if local.x > 0 else "bump_rear"
+    return "bump_left" if local.y > 0 else "bump_right"
