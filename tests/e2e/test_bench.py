@@ -1,0 +1,42 @@
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from deploy.cli import main
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+@pytest.mark.timeout(300)
+def test_bench_prints_and_writes_every_figure(tmp_path):
+    # Figures are printed, never asserted against targets: the machine is shared and noisy.
+    path = tmp_path / "bench.json"
+    result = CliRunner().invoke(
+        main,
+        [
+            "bench",
+            "--robots",
+            "2",
+            "--iterations",
+            "20",
+            "--dashboard-repeats",
+            "1",
+            "--json",
+            str(path),
+            "--plot",
+            str(tmp_path / "plot.png"),
+        ],
+        catch_exceptions=False,
+    )
+    assert result.exit_code == 0
+    assert "robots | bare it/s | talkbots it/s" in result.output
+    figures = json.loads(path.read_text())
+    (row,) = figures["chains"]
+    assert row["robots"] == 2
+    assert row["bare"]["iterations_per_second"] > 0
+    assert row["talkbots"]["iterations_per_second"] > 0
+    assert row["talkbots"]["robot_peak_rss_mib_max"] > 0
+    assert figures["engines"]["batched_game_iterations_per_second"] > 0
+    assert figures["dashboard"]["ratio"] > 0
+    assert (tmp_path / "plot.png").stat().st_size > 5_000
