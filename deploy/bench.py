@@ -159,6 +159,7 @@ def chains(*, robot_counts: list[int], iterations: int, runs_dir: Path) -> list[
 
 def plot(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -183,6 +184,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
         title="Distributed iteration rate on 2 cores",
     )
     ax.set_xticks(robots, [str(r) for r in robots])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.legend()
     figure.tight_layout()
     figure.savefig(path, dpi=110)
