@@ -224,25 +224,28 @@ class RobotNode:
             self.ready_sent = True
             self._send_status(self._status("ready"))
 
+    def _stale(self, iteration: int) -> bool:
+        """An input for an iteration already learned from is dropped (and counted)."""
+        if iteration <= self.learned_through:
+            self.counters["stale"] += 1
+            return True
+        return False
+
     def on_reading(self, reading: SensorReading) -> None:
         if self._foreign(reading):
             return
         with self._lock:
-            if reading.iteration <= self.learned_through:
-                self.counters["stale"] += 1
-                return
-            self.sensors.on_reading(reading)
-            self._pump()
+            if not self._stale(reading.iteration):
+                self.sensors.on_reading(reading)
+                self._pump()
 
     def on_cue(self, cue: Cue) -> None:
         if self._foreign(cue):
             return
         with self._lock:
-            if cue.iteration <= self.learned_through:
-                self.counters["stale"] += 1
-                return
-            self.pending.cue[cue.iteration] = cue.cue
-            self._pump()
+            if not self._stale(cue.iteration):
+                self.pending.cue[cue.iteration] = cue.cue
+                self._pump()
 
     def on_radio(self, radio: RadioFrame) -> None:
         if self._foreign(radio):
@@ -253,8 +256,10 @@ class RobotNode:
                 self.counters["radio_from_impostor"] += 1
                 self.log.warning("ignored radio from %s instance %s", radio.sender, radio.instance)
                 return
-            if radio.iteration <= self.learned_through or self.settings is None:
-                self.counters["stale"] += 1
+            if self.settings is None:
+                self.counters["before_start"] += 1
+                return
+            if self._stale(radio.iteration):
                 return
             if radio.iteration in self.pending.transmission:
                 self.counters["duplicate_transmission"] += 1
@@ -289,8 +294,7 @@ class RobotNode:
             return
         with self._lock:
             iteration = message.iteration
-            if iteration <= self.learned_through:
-                self.counters["stale"] += 1
+            if self._stale(iteration):
                 return
             if iteration != self.learned_through + 1:
                 self.log.warning(
