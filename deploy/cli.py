@@ -99,6 +99,13 @@ def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
     help="save: runs/<id>/run.rrd; spawn: the native viewer; web: a web viewer URL.",
 )
 @click.option("--dashboard-url", default=None, help="Send the dashboard to a running viewer.")
+@click.option(
+    "--topology",
+    type=click.Choice(["peer", "router"]),
+    default="peer",
+    show_default=True,
+    help="peer: robots mesh with the world; router: all clients of a router child.",
+)
 @game_options(default_iterations=100)
 @pass_settings
 @click.pass_context
@@ -114,6 +121,7 @@ def run(
     action_timeout: float,
     dashboard: str,
     dashboard_url: str | None,
+    topology: str,
 ) -> None:
     """Run one experiment and print it as the paper's Table 1, then the learned lexicon.
 
@@ -146,6 +154,7 @@ def run(
             action_timeout=action_timeout,
             dashboard="url" if dashboard_url else dashboard,
             dashboard_url=dashboard_url,
+            topology=topology,
         )
     )
 
@@ -324,8 +333,9 @@ def learners() -> None:
 
 
 def _register_process_commands() -> None:
-    from deploy.commands import dashboard, robot, world
+    from deploy.commands import dashboard, robot, router, world
 
+    main.add_command(router)
     main.add_command(robot)
     main.add_command(world)
     main.add_command(dashboard)

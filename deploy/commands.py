@@ -28,6 +28,7 @@ def run_distributed(
     action_timeout: float,
     dashboard: str = "none",
     dashboard_url: str | None = None,
+    topology: str = "peer",
 ) -> int:
     from rich.console import Console
     from rich.progress import Progress
@@ -46,6 +47,7 @@ def run_distributed(
         action_timeout_secs=action_timeout,
         dashboard=dashboard,
         dashboard_url=dashboard_url,
+        topology=topology,
     )
     console.print(
         f"run {troupe.run_id}: world and {settings.robots} robot processes "
@@ -270,3 +272,25 @@ def dashboard(
             stop=stop,
         )
     )
+
+
+@click.command()
+@transport_options
+@click.pass_context
+def router(context: click.Context, /, **flags: Any) -> None:
+    """A zenoh router (a Python session in router mode; no separate binary): robots and worlds
+    on other machines connect to it as clients or peers. Runs until Ctrl-C."""
+    import threading
+
+    from bus.session import ZenohBus
+    from deploy.processes import on_signals
+
+    transport = transport_from_flags(flags).model_copy(update={"mode": "router"})
+    if not transport.listen:
+        raise click.UsageError("give --listen ENDPOINT, e.g. --listen tcp/0.0.0.0:7447")
+    stop = threading.Event()
+    on_signals(stop.set)
+    with ZenohBus(transport):
+        click.echo(f"router listening on {', '.join(transport.listen)}", err=True)
+        stop.wait()
+    context.exit(0)

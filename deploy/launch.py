@@ -118,6 +118,7 @@ def start_troupe(
     log_level: str = "INFO",
     dashboard: str = "none",
     dashboard_url: str | None = None,
+    topology: str = "peer",
 ) -> TroupeRun:
     run_id = run_id or new_run_id(settings.seed)
     run_dir = runs_dir / run_id
@@ -127,6 +128,23 @@ def start_troupe(
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir)
+    # peer: robots connect to the world and mesh by gossip. router: a router child in the
+    # middle, every other process a client of it (one link each, however many robots).
+    if topology == "router":
+        spawn(
+            troupe,
+            "router",
+            "router",
+            None,
+            cli_command("router", "--listen", endpoint, log_level=log_level),
+        )
+        if not wait_for_listener(port):
+            log.error("the router is not listening on %s after 30 s", endpoint)
+        world_transport = ["--mode", "client", "--connect", endpoint]
+        robot_transport = ["--mode", "client", "--connect", endpoint]
+    else:
+        world_transport = ["--listen", endpoint]
+        robot_transport = ["--connect", endpoint]
     world = [
         "world",
         "--run",
@@ -135,8 +153,7 @@ def start_troupe(
         str(settings_path),
         "--runs-dir",
         str(runs_dir),
-        "--listen",
-        endpoint,
+        *world_transport,
         "--action-timeout",
         str(action_timeout_secs),
         "--start-timeout",
@@ -147,7 +164,7 @@ def start_troupe(
     if dashboard != "none":
         world += ["--observers", "1"]
     spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
-    if not wait_for_listener(port):
+    if topology == "peer" and not wait_for_listener(port):
         log.error("the world is not listening on %s after 30 s", endpoint)
     for robot_id in robot_ids(settings.robots):
         role = "leader" if robot_id == LEADER_ID else "follower"
@@ -159,8 +176,7 @@ def start_troupe(
             role,
             "--run",
             run_id,
-            "--connect",
-            endpoint,
+            *robot_transport,
             "--start-timeout",
             str(start_timeout_secs),
         ]
@@ -178,8 +194,7 @@ def start_troupe(
             run_id,
             "--settings",
             str(settings_path),
-            "--connect",
-            endpoint,
+            *robot_transport,
             *viewer,
         ]
         spawn(troupe, "dashboard", "dashboard", None, cli_command(*watch, log_level=log_level))
@@ -227,7 +242,7 @@ def supervise(
 ) -> None:
     """Run until the world exits; a robot that dies early or Ctrl-C stops the whole troupe.
     keep_serving: a web dashboard stays up after the run until Ctrl-C."""
-    world = troupe.children[0]
+    world = next(c for c in troupe.children if c.role == "world")
     log_path = troupe.run_dir / "log.jsonl"
     seen_lines = 0
 
@@ -240,7 +255,9 @@ def supervise(
             if troupe.interrupted:
                 signal_children([world], signal.SIGTERM)
                 break
-            for child in troupe.children[1:]:
+            for child in troupe.children:
+                if child is world:
+                    continue
                 code = child.process.poll()
                 # A robot exits 0 only when the world told it to stop; anything else is a death.
                 if code not in (None, 0) and troupe.failure is None:

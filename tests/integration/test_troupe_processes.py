@@ -163,3 +163,42 @@ def test_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
         assert summary["failure"].startswith(f"f1 (pid {f1}) exited with -9")
     finally:
         kill_quietly(launcher.pid, signal.SIGKILL)
+
+
+@pytest.mark.timeout(180)
+def test_a_troupe_of_clients_through_a_router_equals_the_in_process_run(tmp_path):
+    out = tmp_path / "run.json"
+    completed = subprocess.run(
+        talkbots(
+            "run",
+            "--robots",
+            "3",
+            "--words",
+            "2",
+            "--seed",
+            "5",
+            "--iterations",
+            "60",
+            "--topology",
+            "router",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+            "--json",
+            str(out),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert completed.returncode == 0, completed.stderr
+    expected = play(GameSettings(robots=3, words=2, seed=5, iterations=60))
+    assert json.loads(out.read_text())["records"] == [r.as_json() for r in expected.records]
+    summary = json.loads((run_dir_of(tmp_path / "runs") / "summary.json").read_text())
+    assert [p["role"] for p in summary["processes"]][:2] == ["router", "world"]
+    assert not pids_alive([p["pid"] for p in summary["processes"]])
+
+
+def test_a_router_needs_somewhere_to_listen():
+    completed = subprocess.run(talkbots("router"), capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 2
+    assert "give --listen ENDPOINT" in completed.stderr
