@@ -16,6 +16,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
+CLIENT_CONNECT_TIMEOUT_MS = 60_000
 
 
 def transport_options(command: F) -> F:
@@ -83,6 +84,10 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
         # multicast, so a test troupe stays on loopback and apart from every other troupe.
         config.insert_json5("scouting/multicast/enabled", "false")
         config.insert_json5("transport/link/tx/lease", str(transport.lease_ms))
+        if transport.mode == "client":
+            # A client started before its router keeps trying for a while rather than fail:
+            # the processes of a launch plan start on their hosts in no particular order.
+            config.insert_json5("connect/timeout_ms", str(CLIENT_CONNECT_TIMEOUT_MS))
     if transport.connect:
         config.insert_json5("connect/endpoints", json.dumps(list(transport.connect)))
     listen = transport.listen or (DEFAULT_PEER_LISTEN if transport.mode == "peer" else ())

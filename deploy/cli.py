@@ -333,8 +333,9 @@ def learners() -> None:
 
 
 def _register_process_commands() -> None:
-    from deploy.commands import dashboard, robot, router, world
+    from deploy.commands import dashboard, launch, robot, router, world
 
+    main.add_command(launch)
     main.add_command(router)
     main.add_command(robot)
     main.add_command(world)

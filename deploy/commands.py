@@ -294,3 +294,46 @@ def router(context: click.Context, /, **flags: Any) -> None:
         click.echo(f"router listening on {', '.join(transport.listen)}", err=True)
         stop.wait()
     context.exit(0)
+
+
+@click.command()
+@click.argument("plan_path", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--host", "host_name", required=True, help="This machine's name in the plan.")
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option(
+    "--presence-timeout",
+    type=click.FloatRange(min=1),
+    default=120.0,
+    show_default=True,
+    help="Seconds to wait for the whole troupe.",
+)
+@click.pass_context
+def launch(
+    context: click.Context,
+    /,
+    plan_path: Path,
+    host_name: str,
+    runs_dir: Path,
+    presence_timeout: float,
+) -> None:
+    """Start this host's share of the troupe a plan describes; wait until all are present."""
+    from deploy.plan_launch import start_host, supervise_host, wait_for_troupe
+    from deploy.settings_cli import SettingsError
+    from schemas.plan import load_plan
+
+    try:
+        plan = load_plan(plan_path)
+        host = plan.host(host_name)
+    except ValueError as error:
+        raise SettingsError(str(error)) from error
+    troupe = start_host(plan, host, runs_dir=runs_dir, log_level="INFO")
+    shares = ", ".join(c.name for c in troupe.children) or "nothing"
+    click.echo(f"{host.name}: started {shares} for run {plan.run}", err=True)
+    missing = wait_for_troupe(plan, host, timeout_secs=presence_timeout)
+    if missing:
+        click.echo(f"{host.name}: troupe incomplete, missing {', '.join(missing)}", err=True)
+    else:
+        click.echo(f"{host.name}: the whole troupe is present", err=True)
+    context.exit(supervise_host(troupe))

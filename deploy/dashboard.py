@@ -22,9 +22,8 @@ import rerun.blueprint as rrb
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import RadioStats, RunControl, TableSnapshot, WorldState
-from schemas.settings import GameSettings, action_name, word_name
+from schemas.settings import GameSettings, action_name, robot_ids, word_name
 from world.convergence import convergence_iteration
-from world.engine import robot_ids
 from world.physics import (
     ARENA_HEIGHT_M,
     ARENA_WIDTH_M,

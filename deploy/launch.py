@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import IO, Any
 
 from agents.node import LEADER_ID
-from schemas.settings import GameSettings
-from world.engine import IterationRecord, robot_ids
+from schemas.settings import GameSettings, robot_ids
+from world.engine import IterationRecord
 
 log = logging.getLogger("talkbots.launch")
 

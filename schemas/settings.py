@@ -68,6 +68,11 @@ MAX_RADIO_WORDS = 12_870
 TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
 
 
+def robot_ids(robots: int) -> list[str]:
+    """Robot ids by index: the leader first, then followers f1, f2, ..."""
+    return ["leader", *(f"f{i}" for i in range(1, robots))]
+
+
 def action_name(action: int) -> str:
     return ACTION_NAMES[action] if action < len(ACTION_NAMES) else f"action-{action}"
 

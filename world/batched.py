@@ -17,9 +17,8 @@ from agents.learners import TableState
 from agents.radio import DRAWS_PER_PACKET, PACKET_BITS, PACKET_VALUES, encode_word, link_robot
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
 from schemas.radio import RadioFaults
-from schemas.settings import GameSettings
+from schemas.settings import GameSettings, robot_ids
 from world.convergence import batched_convergence_iteration
-from world.engine import robot_ids
 from world.model import needs_physics
 
 #: COMBINATIONS[v, i] = C(v, i), for ranking sets of packet values.

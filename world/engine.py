@@ -11,15 +11,10 @@ from agents.brains import FollowerBrain, LeaderBrain, decode_pair
 from agents.radio import RadioLink, encode_word
 from agents.randomness import DecisionSource
 from agents.sensing import context_name, light_context
-from schemas.settings import GameSettings, action_name, word_name
+from schemas.settings import GameSettings, action_name, robot_ids, word_name
 from world.convergence import convergence_iteration
 from world.model import WorldModel, needs_physics
 from world.physics import Pose
-
-
-def robot_ids(robots: int) -> list[str]:
-    """Robot ids by index: the leader first, then followers f1, f2, ..."""
-    return ["leader", *(f"f{i}" for i in range(1, robots))]
 
 
 @dataclass(frozen=True)

@@ -32,8 +32,8 @@ from schemas.messages import (
     Tick,
     WorldState,
 )
-from schemas.settings import GameSettings
-from world.engine import IterationRecord, lexicon_from_tables, robot_ids
+from schemas.settings import GameSettings, robot_ids
+from world.engine import IterationRecord, lexicon_from_tables
 from world.model import WorldModel
 
 log = logging.getLogger("talkbots.world")

@@ -1,0 +1,100 @@
+"""Launch plans: which host runs which processes of one troupe, and how they reach each other."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from schemas.settings import GameSettings, robot_ids
+
+Name = str
+
+
+class HostPlan(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    #: Where this host listens (its router, or its world in peer mode).
+    listen: tuple[str, ...] = ()
+    #: Where this host's processes connect.
+    connect: tuple[str, ...] = ()
+    ssh: str | None = None
+    router: bool = False
+    world: bool = False
+    dashboard: bool = False
+    robots: tuple[str, ...] = ()
+
+
+class LaunchPlan(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    run: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    game: GameSettings
+    hosts: tuple[HostPlan, ...]
+
+    @model_validator(mode="after")
+    def _one_troupe(self) -> LaunchPlan:
+        names = [h.name for h in self.hosts]
+        for name in names:
+            if names.count(name) > 1:
+                raise ValueError(f"host {name!r} is named twice")
+        worlds = [h.name for h in self.hosts if h.world]
+        if not worlds:
+            raise ValueError("no host runs the world (set world = true on one)")
+        if len(worlds) > 1:
+            raise ValueError(f"hosts {', '.join(worlds)} all run a world; one troupe has one")
+        expected = robot_ids(self.game.robots)
+        placed: dict[str, str] = {}
+        for host in self.hosts:
+            for robot in host.robots:
+                if robot not in expected:
+                    raise ValueError(
+                        f"host {host.name!r} runs robot {robot!r}, which a troupe of "
+                        f"{self.game.robots} does not have ({', '.join(expected)})"
+                    )
+                if robot in placed:
+                    raise ValueError(
+                        f"robot {robot!r} is on both {placed[robot]!r} and {host.name!r}"
+                    )
+                placed[robot] = host.name
+        missing = [r for r in expected if r not in placed]
+        if missing:
+            raise ValueError(f"no host runs robot(s) {', '.join(missing)}")
+        for host in self.hosts:
+            if (host.router or host.world) and not (host.listen or host.connect):
+                raise ValueError(f"host {host.name!r} needs listen or connect endpoints")
+        return self
+
+    def host(self, name: str) -> HostPlan:
+        for host in self.hosts:
+            if host.name == name:
+                return host
+        raise ValueError(
+            f"plan has no host {name!r} (hosts: {', '.join(h.name for h in self.hosts)})"
+        )
+
+
+def load_plan(path: Path) -> LaunchPlan:
+    """Read a plan from TOML; a bad plan raises ValueError with one line naming the problem."""
+    try:
+        document: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ValueError(f"plan {path}: cannot read it ({error.strerror})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"plan {path}: not valid TOML ({error})") from error
+    try:
+        game = document.pop("game", {})
+        return LaunchPlan.model_validate(
+            {
+                **document,
+                "game": GameSettings.model_validate(game, strict=False),
+            }
+        )
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        message = str(first["msg"]).removeprefix("Value error, ")
+        raise ValueError(f"plan {path}: {where + ': ' if where else ''}{message}") from error

@@ -1,0 +1,104 @@
+"""Launch plans: each host's share started by its own `talkbots launch`, here all on 127.0.0.1."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from deploy.launch import free_port
+from schemas.settings import GameSettings
+from world.engine import play
+
+pytestmark = pytest.mark.integration
+PLANS = Path(__file__).resolve().parents[2] / "deploy" / "plans"
+
+
+def talkbots(*args: str) -> list[str]:
+    return [sys.executable, "-m", "deploy.cli", *args]
+
+
+def plan_on_a_free_port(tmp_path: Path) -> Path:
+    text = (PLANS / "two-hosts.toml").read_text().replace("7447", str(free_port()))
+    path = tmp_path / "plan.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.timeout(180)
+def test_two_hosts_run_one_troupe_that_equals_the_in_process_run(tmp_path):
+    plan = plan_on_a_free_port(tmp_path)
+    beta = subprocess.Popen(
+        talkbots("launch", str(plan), "--host", "beta", "--runs-dir", str(tmp_path / "beta")),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        alpha = subprocess.run(
+            talkbots("launch", str(plan), "--host", "alpha", "--runs-dir", str(tmp_path / "alpha")),
+            capture_output=True,
+            text=True,
+            timeout=150,
+        )
+        _, beta_err = beta.communicate(timeout=60)
+    finally:
+        beta.kill()
+    assert alpha.returncode == 0, alpha.stderr
+    assert beta.returncode == 0, beta_err
+    assert (
+        "the whole troupe is present" in alpha.stderr and "the whole troupe is present" in beta_err
+    )
+    run_dir = tmp_path / "alpha" / "two-hosts"
+    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    expected = play(GameSettings(robots=3, words=2, seed=7, iterations=200))
+    assert [
+        {
+            k: r[k]
+            for k in (
+                "iteration",
+                "cue",
+                "leader_action",
+                "word",
+                "follower_actions",
+                "heard",
+                "reinforcement",
+            )
+        }
+        for r in records
+    ] == [r.as_json() for r in expected.records]
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t, "plan has no host 'gamma' (hosts: alpha, beta)"),
+        (
+            lambda t: t.replace('robots = ["f1", "f2"]', 'robots = ["f1", "leader"]'),
+            "robot 'leader' is on both 'alpha' and 'beta'",
+        ),
+        (
+            lambda t: t.replace("world = true", "world = false"),
+            "no host runs the world (set world = true on one)",
+        ),
+        (
+            lambda t: t.replace('robots = ["f1", "f2"]', 'robots = ["f1"]'),
+            "no host runs robot(s) f2",
+        ),
+        (
+            lambda t: t.replace('robots = ["f1", "f2"]', 'robots = ["f1", "f2", "f7"]'),
+            "host 'beta' runs robot 'f7', which a troupe of 3 does not have (leader, f1, f2)",
+        ),
+    ],
+)
+def test_bad_plans_are_refused_with_a_line_naming_the_problem(tmp_path, edit, message):
+    path = tmp_path / "plan.toml"
+    path.write_text(edit((PLANS / "two-hosts.toml").read_text()))
+    host = "gamma" if "gamma" in message else "alpha"
+    completed = subprocess.run(
+        talkbots("launch", str(path), "--host", host), capture_output=True, text=True, timeout=60
+    )
+    assert completed.returncode == 2
+    assert completed.stderr.strip().endswith(message), completed.stderr
+    assert len(completed.stderr.strip().splitlines()) == 1
