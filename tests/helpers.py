@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 
 def wait_until(condition: Callable[[], bool], *, timeout_secs: float, what: str) -> None:
@@ -56,3 +61,43 @@ def pids_alive(pids: list[int]) -> list[int]:
 def kill_quietly(pid: int, signum: int) -> None:
     with contextlib.suppress(ProcessLookupError):
         os.kill(pid, signum)
+
+
+@dataclass
+class TroupeResult:
+    """What `talkbots run` (distributed) left behind: its --json document and summary.json."""
+
+    document: dict[str, Any]
+    summary: dict[str, Any]
+    run_dir: Path
+    stdout: str
+
+
+def run_troupe(tmp_path: Path, *flags: str, timeout_secs: float = 150) -> TroupeResult:
+    """Run a whole troupe as a user would, in its own runs folder under tmp_path."""
+    out = tmp_path / "run.json"
+    runs = tmp_path / "runs"
+    completed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "deploy.cli",
+            "run",
+            *flags,
+            "--runs-dir",
+            str(runs),
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout_secs,
+    )
+    assert completed.returncode == 0, completed.stderr
+    (run_dir,) = list(runs.iterdir())
+    return TroupeResult(
+        document=json.loads(out.read_text()),
+        summary=json.loads((run_dir / "summary.json").read_text()),
+        run_dir=run_dir,
+        stdout=completed.stdout,
+    )

@@ -1,12 +1,11 @@
 """Radio faults injected into real robot processes: same air as in-process, every packet counted."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from schemas.settings import GameSettings
+from tests.helpers import run_troupe
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -24,32 +23,8 @@ CASES = {
 
 
 def run(tmp_path, *args):
-    out = tmp_path / "run.json"
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            "--robots",
-            "3",
-            "--seed",
-            "4",
-            "--iterations",
-            "60",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-            "--json",
-            str(out),
-            *args,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=150,
-    )
-    assert completed.returncode == 0, completed.stderr
-    (run_dir,) = list((tmp_path / "runs").iterdir())
-    return json.loads(out.read_text()), json.loads((run_dir / "summary.json").read_text())
+    troupe = run_troupe(tmp_path, "--robots", "3", "--seed", "4", "--iterations", "60", *args)
+    return troupe.document, troupe.summary
 
 
 @pytest.mark.timeout(180)

@@ -1,12 +1,11 @@
 """Scenarios through real processes: same records and same trajectories as in-process."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from schemas.settings import GameSettings
+from tests.helpers import run_troupe
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -15,36 +14,13 @@ pytestmark = pytest.mark.integration
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("scenario", ["paper", "bright-dark-warm", "context-words"])
 def test_scenario_in_processes_equals_in_process(tmp_path, scenario):
-    out = tmp_path / "run.json"
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            "--scenario",
-            scenario,
-            "--robots",
-            "3",
-            "--seed",
-            "6",
-            "--iterations",
-            "60",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=150,
+    run = run_troupe(
+        tmp_path, "--scenario", scenario, "--robots", "3", "--seed", "6", "--iterations", "60"
     )
-    assert completed.returncode == 0, completed.stderr
-    document = json.loads(out.read_text())
+    document, run_dir = run.document, run.run_dir
     settings = GameSettings.model_validate_json(json.dumps(document["settings"]))
     expected = play(settings, physics=True)
     assert document["records"] == [r.as_json() for r in expected.records]
-    (run_dir,) = list((tmp_path / "runs").iterdir())
     logged = [
         json.loads(line)["poses"] for line in (run_dir / "log.jsonl").read_text().splitlines()
     ]

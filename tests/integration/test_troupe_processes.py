@@ -9,7 +9,14 @@ from pathlib import Path
 import pytest
 
 from schemas.settings import GameSettings
-from tests.helpers import children_of, kill_quietly, line_count, pids_alive, wait_until
+from tests.helpers import (
+    children_of,
+    kill_quietly,
+    line_count,
+    pids_alive,
+    run_troupe,
+    wait_until,
+)
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -27,33 +34,13 @@ def run_dir_of(runs: Path) -> Path:
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("robots", [2, 3, 5])
 def test_distributed_run_equals_the_in_process_run(tmp_path, robots):
-    out = tmp_path / "run.json"
-    completed = subprocess.run(
-        talkbots(
-            "run",
-            "--robots",
-            str(robots),
-            "--words",
-            "3",
-            "--seed",
-            "11",
-            "--iterations",
-            "80",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-            "--json",
-            str(out),
-        ),
-        capture_output=True,
-        text=True,
-        timeout=150,
+    run = run_troupe(
+        tmp_path, "--robots", str(robots), "--words", "3", "--seed", "11", "--iterations", "80"
     )
-    assert completed.returncode == 0, completed.stderr
-    document = json.loads(out.read_text())
+    document, summary, completed = run.document, run.summary, run
     expected = play(GameSettings(robots=robots, words=3, seed=11, iterations=80))
     assert document["records"] == [r.as_json() for r in expected.records]
     assert document["convergence_iteration"] == expected.convergence_iteration
-    summary = json.loads((run_dir_of(tmp_path / "runs") / "summary.json").read_text())
     assert summary["outcome"] == "completed"
     assert [p["exit_code"] for p in summary["processes"]] == [0] * (robots + 1)
     assert {p["role"] for p in summary["processes"]} == {"world", "leader", "follower"}
@@ -66,30 +53,20 @@ def test_distributed_run_equals_the_in_process_run(tmp_path, robots):
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_sixteen_robot_processes(tmp_path):
-    completed = subprocess.run(
-        talkbots(
-            "run",
-            "--robots",
-            "16",
-            "--words",
-            "2",
-            "--seed",
-            "2",
-            "--iterations",
-            "40",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-            "--json",
-            str(tmp_path / "run.json"),
-        ),
-        capture_output=True,
-        text=True,
-        timeout=280,
+    run = run_troupe(
+        tmp_path,
+        "--robots",
+        "16",
+        "--words",
+        "2",
+        "--seed",
+        "2",
+        "--iterations",
+        "40",
+        timeout_secs=280,
     )
-    assert completed.returncode == 0, completed.stderr
-    document = json.loads((tmp_path / "run.json").read_text())
     expected = play(GameSettings(robots=16, words=2, seed=2, iterations=40))
-    assert document["records"] == [r.as_json() for r in expected.records]
+    assert run.document["records"] == [r.as_json() for r in expected.records]
 
 
 def start_paced_run(tmp_path: Path) -> subprocess.Popen[bytes]:
@@ -167,35 +144,23 @@ def test_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
 
 @pytest.mark.timeout(180)
 def test_a_troupe_of_clients_through_a_router_equals_the_in_process_run(tmp_path):
-    out = tmp_path / "run.json"
-    completed = subprocess.run(
-        talkbots(
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--seed",
-            "5",
-            "--iterations",
-            "60",
-            "--topology",
-            "router",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-            "--json",
-            str(out),
-        ),
-        capture_output=True,
-        text=True,
-        timeout=150,
+    run = run_troupe(
+        tmp_path,
+        "--robots",
+        "3",
+        "--words",
+        "2",
+        "--seed",
+        "5",
+        "--iterations",
+        "60",
+        "--topology",
+        "router",
     )
-    assert completed.returncode == 0, completed.stderr
     expected = play(GameSettings(robots=3, words=2, seed=5, iterations=60))
-    assert json.loads(out.read_text())["records"] == [r.as_json() for r in expected.records]
-    summary = json.loads((run_dir_of(tmp_path / "runs") / "summary.json").read_text())
-    assert [p["role"] for p in summary["processes"]][:2] == ["router", "world"]
-    assert not pids_alive([p["pid"] for p in summary["processes"]])
+    assert run.document["records"] == [r.as_json() for r in expected.records]
+    assert [p["role"] for p in run.summary["processes"]][:2] == ["router", "world"]
+    assert not pids_alive([p["pid"] for p in run.summary["processes"]])
 
 
 def test_a_router_needs_somewhere_to_listen():
