@@ -1,0 +1,85 @@
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agents.checkpoint import checkpoint_path, load_checkpoint, remove_orphans, save_checkpoint
+from agents.learners import TableState
+from tests.helpers import wait_until
+
+
+def table(seed: int) -> TableState:
+    rng = np.random.default_rng(seed)
+    state = TableState.zeros(rows=3, choices=4)
+    state.successes[:] = rng.integers(0, 5, (3, 4))
+    state.tries[:] = state.successes + rng.integers(0, 5, (3, 4))
+    state.current[:] = rng.integers(0, 4, 3)
+    return state
+
+
+def test_a_checkpoint_round_trips(tmp_path):
+    path = checkpoint_path(tmp_path, "f1")
+    state = table(1)
+    save_checkpoint(path, learned_through=42, state=state)
+    loaded = load_checkpoint(path)
+    assert loaded is not None and loaded.learned_through == 42
+    for name in ("successes", "tries", "current", "strikes"):
+        assert np.array_equal(getattr(loaded.state, name), getattr(state, name))
+
+
+def test_no_checkpoint_is_none(tmp_path):
+    assert load_checkpoint(checkpoint_path(tmp_path, "f1")) is None
+
+
+def test_orphaned_temporary_files_are_removed(tmp_path):
+    (tmp_path / ".f1.npz.123.tmp").write_bytes(b"half a file")
+    save_checkpoint(checkpoint_path(tmp_path, "f1"), learned_through=1, state=table(0))
+    assert [p.name for p in remove_orphans(tmp_path)] == [".f1.npz.123.tmp"]
+    assert [p.name for p in tmp_path.iterdir()] == ["f1.npz"]
+
+
+WRITER = """
+import sys
+from pathlib import Path
+import numpy as np
+from agents.checkpoint import save_checkpoint
+from agents.learners import TableState
+path = Path(sys.argv[1])
+state = TableState.zeros(rows=200, choices=200)
+iteration = 0
+while True:
+    iteration += 1
+    state.tries[:] = iteration
+    save_checkpoint(path, learned_through=iteration, state=state)
+    if iteration == 3:
+        print("writing", flush=True)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_a_writer_killed_at_any_moment_leaves_a_readable_checkpoint(tmp_path):
+    path = checkpoint_path(tmp_path, "leader")
+    for _ in range(20):
+        writer = subprocess.Popen(
+            [sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True
+        )
+        assert writer.stdout is not None
+        assert writer.stdout.readline().strip() == "writing"
+        before = load_checkpoint(path)
+        assert before is not None
+        wait_until(
+            lambda b=before: (
+                (c := load_checkpoint(path)) is not None and c.learned_through > b.learned_through
+            ),
+            timeout_secs=30,
+            what="the writer to move on",
+        )
+        writer.send_signal(signal.SIGKILL)
+        writer.wait(timeout=30)
+        loaded = load_checkpoint(path)
+        assert loaded is not None
+        assert np.all(loaded.state.tries == loaded.learned_through)
+        remove_orphans(tmp_path)
