@@ -315,6 +315,41 @@ def bench(
 
 
 @main.command()
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
+def lexicon(run_dir: Path) -> None:
+    """Print a run's learned language (runs/<id>) as tables, with its language metrics."""
+    from deploy.language_metrics import all_metrics
+    from deploy.settings_cli import SettingsError
+    from deploy.trace import lexicon_sentences, lexicon_tables
+
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
+        records = [json.loads(line) for line in lines]
+    except (OSError, json.JSONDecodeError) as error:
+        raise SettingsError(f"{run_dir}: not a finished run ({error})") from error
+    if summary.get("lexicon") is None:
+        raise SettingsError(f"{run_dir}: the run has no learned lexicon (it did not finish)")
+    console = wide_console()
+    for title, table in lexicon_tables(summary["lexicon"]):
+        console.print(title)
+        console.print(table)
+    for robot_id, rows in summary["lexicon"]["followers"].items():
+        for sentence in lexicon_sentences(rows):
+            console.print(f"{robot_id}: {sentence}")
+    converged = summary.get("convergence_iteration")
+    window = [r for r in records if converged is None or r["iteration"] > converged] or records
+    meanings = [(r["cue"],) for r in window]
+    messages = [(r["word"],) for r in window]
+    metrics = {"communicative_success": sum(r["reinforcement"] for r in window) / len(window)}
+    metrics.update(all_metrics(meanings, messages))
+    span = "after convergence" if converged is not None and window is not records else "all"
+    console.print(f"Language metrics over {len(window)} exchanges ({span}, leader's cue -> word):")
+    for name, value in metrics.items():
+        console.print(f"  {name:32} {value:.3f}")
+
+
+@main.command()
 def scenarios() -> None:
     """List the scenarios, a line each."""
     from schemas.settings import SCENARIOS

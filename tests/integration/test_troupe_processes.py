@@ -167,3 +167,32 @@ def test_a_router_needs_somewhere_to_listen():
     completed = subprocess.run(talkbots("router"), capture_output=True, text=True, timeout=60)
     assert completed.returncode == 2
     assert "give --listen ENDPOINT" in completed.stderr
+
+
+@pytest.mark.timeout(180)
+def test_lexicon_prints_a_runs_language_and_its_metrics(tmp_path):
+    run = run_troupe(
+        tmp_path, "--robots", "2", "--words", "2", "--seed", "7", "--iterations", "100"
+    )
+    completed = subprocess.run(
+        talkbots("lexicon", str(run.run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "Leader: cue -> action and word" in completed.stdout
+    for metric in (
+        "communicative_success",
+        "topographic_similarity",
+        "context_independence",
+        "mutual_information_bits",
+    ):
+        assert metric in completed.stdout
+    assert "communicative_success            1.000" in completed.stdout
+
+
+def test_lexicon_of_something_that_is_not_a_run_is_one_line(tmp_path):
+    completed = subprocess.run(
+        talkbots("lexicon", str(tmp_path)), capture_output=True, text=True, timeout=60
+    )
+    assert completed.returncode == 2
+    assert completed.stderr.startswith(f"talkbots: error: {tmp_path}: not a finished run")
+    assert len(completed.stderr.strip().splitlines()) == 1
