@@ -243,6 +243,12 @@ class RobotNode:
         if self._foreign(cue):
             return
         with self._lock:
+            if self.settings is not None and cue.cue >= self.settings.n_cues:
+                self.counters["invalid_cue"] += 1
+                self.log.warning(
+                    "dropped cue %d of a game with %d cues", cue.cue, self.settings.n_cues
+                )
+                return
             if not self._stale(cue.iteration):
                 self.pending.cue[cue.iteration] = cue.cue
                 self._pump()
