@@ -127,6 +127,8 @@ def start_troupe(
     settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
+    # Where another process (a late dashboard, a test's fuzzer) can join this troupe.
+    (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir)
     # peer: robots connect to the world and mesh by gossip. router: a router child in the
     # middle, every other process a client of it (one link each, however many robots).

@@ -1,0 +1,85 @@
+"""Garbage on every key of a live troupe over zenoh: counted as rejected, run unchanged."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bus import keys
+from bus.session import ZenohBus
+from schemas.settings import GameSettings
+from schemas.transport import TransportSettings
+from tests.helpers import line_count, wait_until
+from world.engine import play
+
+pytestmark = pytest.mark.integration
+
+GARBAGE = [b"", b"{", b"\xff\xfe", b'{"kind": "cue"}', b"[1, 2, 3]", b"x" * 200_000]
+
+
+@pytest.mark.timeout(180)
+def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
+    runs = tmp_path / "runs"
+    launcher = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "deploy.cli",
+            "run",
+            "--robots",
+            "3",
+            "--words",
+            "2",
+            "--seed",
+            "9",
+            "--iterations",
+            "80",
+            "--pace",
+            "40",
+            "--runs-dir",
+            str(runs),
+            "--run-id",
+            "fuzz",
+            "--json",
+            str(tmp_path / "run.json"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        run_dir = runs / "fuzz"
+        wait_until(
+            lambda: line_count(run_dir / "log.jsonl") >= 5,
+            timeout_secs=60,
+            what="the run to be live",
+        )
+        endpoint = (run_dir / "endpoint").read_text().strip()
+        targets = [
+            keys.cue("fuzz"),
+            keys.tick("fuzz"),
+            keys.reinforcement("fuzz"),
+            keys.control("fuzz"),
+            *(keys.sensors("fuzz", r) for r in ("leader", "f1")),
+            *(keys.action("fuzz", r) for r in ("leader", "f1", "f2")),
+            keys.radio_tx("fuzz", "leader"),
+            keys.status("fuzz", "f1"),
+            keys.table("fuzz", "f2"),
+            keys.radio_stats("fuzz", "f1"),
+        ]
+        with ZenohBus(TransportSettings(connect=(endpoint,))) as fuzzer:
+            for key in targets:
+                for payload in GARBAGE:
+                    fuzzer.put_raw(key, payload)
+        _, err = launcher.communicate(timeout=120)
+        assert launcher.returncode == 0, err
+    finally:
+        launcher.kill()
+    document = json.loads((tmp_path / "run.json").read_text())
+    expected = play(GameSettings(robots=3, words=2, seed=9, iterations=80))
+    assert document["records"] == [r.as_json() for r in expected.records]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert sum(summary["messages"]["world"]["rejected"].values()) > 0
+    robots_rejected = sum(c.get("rejected_payloads", 0) for c in summary["robot_counters"].values())
+    assert robots_rejected > 0
