@@ -73,22 +73,40 @@ class TroupeResult:
     stdout: str
 
 
+def talkbots(*args: str) -> list[str]:
+    """The argv that runs the talkbots CLI with this interpreter."""
+    return [sys.executable, "-m", "deploy.cli", *args]
+
+
+def start_paced_troupe(runs: Path, *flags: str) -> subprocess.Popen[str]:
+    """A 3-robot troupe at a pace a test can watch, running until it is stopped."""
+    return subprocess.Popen(
+        talkbots(
+            "run",
+            "--robots",
+            "3",
+            "--words",
+            "2",
+            "--pace",
+            "10",
+            "--iterations",
+            "100000",
+            "--runs-dir",
+            str(runs),
+            *flags,
+        ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
 def run_troupe(tmp_path: Path, *flags: str, timeout_secs: float = 150) -> TroupeResult:
     """Run a whole troupe as a user would, in its own runs folder under tmp_path."""
     out = tmp_path / "run.json"
     runs = tmp_path / "runs"
     completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            *flags,
-            "--runs-dir",
-            str(runs),
-            "--json",
-            str(out),
-        ],
+        talkbots("run", *flags, "--runs-dir", str(runs), "--json", str(out)),
         capture_output=True,
         text=True,
         timeout=timeout_secs,

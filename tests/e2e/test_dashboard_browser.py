@@ -4,12 +4,11 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from tests.helpers import kill_quietly, line_count, wait_until
+from tests.helpers import kill_quietly, line_count, start_paced_troupe, wait_until
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "images" / "dashboard.png"
@@ -60,29 +59,7 @@ def test_the_web_viewer_shows_the_arena_of_a_live_run(tmp_path):
     from playwright.sync_api import sync_playwright
 
     runs = tmp_path / "runs"
-    launcher = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--iterations",
-            "100000",
-            "--pace",
-            "10",
-            "--runs-dir",
-            str(runs),
-            "--dashboard",
-            "web",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    launcher = start_paced_troupe(runs, "--dashboard", "web")
     try:
         wait_until(
             lambda: runs.exists() and any(runs.iterdir()), timeout_secs=60, what="the run folder"

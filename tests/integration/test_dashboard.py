@@ -1,11 +1,11 @@
 """The dashboard's recording, read back with rerun's own dataframe API."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
+from tests.helpers import run_troupe
 
 pytestmark = pytest.mark.integration
 
@@ -20,32 +20,20 @@ def read_recording(path):
 
 @pytest.mark.timeout(180)
 def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(tmp_path):
-    completed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--seed",
-            "7",
-            "--iterations",
-            "60",
-            "--runs-dir",
-            str(tmp_path),
-            "--dashboard",
-            "save",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=150,
+    run = run_troupe(
+        tmp_path,
+        "--robots",
+        "3",
+        "--words",
+        "2",
+        "--seed",
+        "7",
+        "--iterations",
+        "60",
+        "--dashboard",
+        "save",
     )
-    assert completed.returncode == 0, completed.stderr
-    (run_dir,) = list(tmp_path.iterdir())
-    summary = json.loads((run_dir / "summary.json").read_text())
+    run_dir, summary = run.run_dir, run.summary
     assert {p["role"] for p in summary["processes"]} >= {"dashboard"}
     assert all(p["exit_code"] == 0 for p in summary["processes"])
     rows = read_recording(run_dir / "run.rrd")

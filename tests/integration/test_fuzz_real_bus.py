@@ -1,8 +1,6 @@
 """Garbage on every key of a live troupe over zenoh: counted as rejected, run unchanged."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -10,7 +8,7 @@ from bus import keys
 from bus.session import ZenohBus
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
-from tests.helpers import line_count, wait_until
+from tests.helpers import line_count, start_paced_troupe, wait_until
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -21,32 +19,18 @@ GARBAGE = [b"", b"{", b"\xff\xfe", b'{"kind": "cue"}', b"[1, 2, 3]", b"x" * 200_
 @pytest.mark.timeout(180)
 def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
     runs = tmp_path / "runs"
-    launcher = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "deploy.cli",
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--seed",
-            "9",
-            "--iterations",
-            "80",
-            "--pace",
-            "40",
-            "--runs-dir",
-            str(runs),
-            "--run-id",
-            "fuzz",
-            "--json",
-            str(tmp_path / "run.json"),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
+    launcher = start_paced_troupe(
+        runs,
+        "--seed",
+        "9",
+        "--iterations",
+        "80",
+        "--pace",
+        "40",
+        "--run-id",
+        "fuzz",
+        "--json",
+        str(tmp_path / "run.json"),
     )
     try:
         run_dir = runs / "fuzz"

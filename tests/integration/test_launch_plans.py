@@ -2,21 +2,17 @@
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from deploy.launch import free_port
 from schemas.settings import GameSettings
+from tests.helpers import talkbots
 from world.engine import play
 
 pytestmark = pytest.mark.integration
 PLANS = Path(__file__).resolve().parents[2] / "deploy" / "plans"
-
-
-def talkbots(*args: str) -> list[str]:
-    return [sys.executable, "-m", "deploy.cli", *args]
 
 
 def plan_on_a_free_port(tmp_path: Path) -> Path:

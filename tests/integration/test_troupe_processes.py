@@ -3,7 +3,6 @@
 import json
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,15 +14,12 @@ from tests.helpers import (
     line_count,
     pids_alive,
     run_troupe,
+    talkbots,
     wait_until,
 )
 from world.engine import play
 
 pytestmark = pytest.mark.integration
-
-
-def talkbots(*args: str) -> list[str]:
-    return [sys.executable, "-m", "deploy.cli", *args]
 
 
 def run_dir_of(runs: Path) -> Path:
