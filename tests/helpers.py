@@ -79,26 +79,29 @@ def talkbots(*args: str) -> list[str]:
 
 
 def start_paced_troupe(runs: Path, *flags: str) -> subprocess.Popen[str]:
-    """A 3-robot troupe at a pace a test can watch, running until it is stopped."""
-    return subprocess.Popen(
-        talkbots(
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--pace",
-            "10",
-            "--iterations",
-            "100000",
-            "--runs-dir",
-            str(runs),
-            *flags,
-        ),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    """A 3-robot troupe at a pace a test can watch, running until it is stopped. Its stderr
+    goes to launcher.err beside `runs` (a pipe nobody reads could fill and stall it)."""
+    runs.parent.mkdir(parents=True, exist_ok=True)
+    with (runs.parent / "launcher.err").open("w") as errors:
+        return subprocess.Popen(
+            talkbots(
+                "run",
+                "--robots",
+                "3",
+                "--words",
+                "2",
+                "--pace",
+                "10",
+                "--iterations",
+                "100000",
+                "--runs-dir",
+                str(runs),
+                *flags,
+            ),
+            stdout=subprocess.DEVNULL,
+            stderr=errors,
+            text=True,
+        )
 
 
 def run_troupe(tmp_path: Path, *flags: str, timeout_secs: float = 150) -> TroupeResult:

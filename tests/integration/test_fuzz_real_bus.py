@@ -1,6 +1,7 @@
 """Garbage on every key of a live troupe over zenoh: counted as rejected, run unchanged."""
 
 import json
+import threading
 
 import pytest
 
@@ -53,11 +54,21 @@ def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
             keys.radio_stats("fuzz", "f1"),
         ]
         with ZenohBus(TransportSettings(connect=(endpoint,))) as fuzzer:
+            # Seeing every robot's token means this peer has met them, so its puts reach them.
+            seen: set[str] = set()
+            everyone = threading.Event()
+
+            def on_presence(key: str, alive: bool) -> None:
+                seen.add(key.split("/")[-2])
+                if seen >= {"leader", "f1", "f2"}:
+                    everyone.set()
+
+            fuzzer.watch_presence(keys.alive("fuzz", keys.ANY) + "/*", on_presence)
+            assert everyone.wait(30), f"the fuzzer only met {sorted(seen)}"
             for key in targets:
                 for payload in GARBAGE:
                     fuzzer.put_raw(key, payload)
-        _, err = launcher.communicate(timeout=120)
-        assert launcher.returncode == 0, err
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
     finally:
         launcher.kill()
     document = json.loads((tmp_path / "run.json").read_text())

@@ -14,6 +14,7 @@ from tests.helpers import (
     line_count,
     pids_alive,
     run_troupe,
+    start_paced_troupe,
     talkbots,
     wait_until,
 )
@@ -65,27 +66,7 @@ def test_sixteen_robot_processes(tmp_path):
     assert run.document["records"] == [r.as_json() for r in expected.records]
 
 
-def start_paced_run(tmp_path: Path) -> subprocess.Popen[bytes]:
-    return subprocess.Popen(
-        talkbots(
-            "run",
-            "--robots",
-            "3",
-            "--words",
-            "2",
-            "--iterations",
-            "100000",
-            "--pace",
-            "20",
-            "--runs-dir",
-            str(tmp_path / "runs"),
-        ),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-
-
-def wait_for_iterations(tmp_path: Path, launcher: subprocess.Popen[bytes], count: int) -> Path:
+def wait_for_iterations(tmp_path: Path, launcher: subprocess.Popen[str], count: int) -> Path:
     wait_until(
         lambda: (tmp_path / "runs").exists() and any((tmp_path / "runs").iterdir()),
         timeout_secs=30,
@@ -102,7 +83,7 @@ def wait_for_iterations(tmp_path: Path, launcher: subprocess.Popen[bytes], count
 
 @pytest.mark.timeout(120)
 def test_ctrl_c_ends_every_process(tmp_path):
-    launcher = start_paced_run(tmp_path)
+    launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20")
     try:
         run_dir = wait_for_iterations(tmp_path, launcher, 3)
         children = children_of(launcher.pid)
@@ -119,7 +100,7 @@ def test_ctrl_c_ends_every_process(tmp_path):
 
 @pytest.mark.timeout(120)
 def test_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
-    launcher = start_paced_run(tmp_path)
+    launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20")
     try:
         run_dir = wait_for_iterations(tmp_path, launcher, 3)
         summary_pids = children_of(launcher.pid)
