@@ -13,7 +13,7 @@ import numpy as np
 
 from agents.learners import Rule, TableLearner, make_rule
 from agents.randomness import DecisionSource, Purpose
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.settings import STRUCTURED_LEARNERS, GameSettings, LearnerSettings
 
 LEADER_INDEX = 0
 
@@ -25,8 +25,9 @@ MAX_PATIENCE = 1_000_000
 def rule_for_robot(settings: GameSettings, index: int) -> Rule:
     """The rule robot `index` learns with; only the sweep learner depends on the index."""
     learner: LearnerSettings = settings.learner
+    # The compositional scenario's two learners differ in their tables, not in their rule.
     return make_rule(
-        learner.name,
+        "ie" if learner.name in STRUCTURED_LEARNERS else learner.name,
         z=learner.z,
         formula=learner.formula,
         forgetting=learner.forgetting,
@@ -42,9 +43,12 @@ def decode_pair(choice: int, actions: int) -> tuple[int, int]:
     return choice % actions, choice // actions
 
 
-def bound_word_map(decisions: DecisionSource, *, actions: int, words: int) -> tuple[int, ...]:
-    """Bound mode's one-to-one action -> word mapping, drawn once when the run starts."""
-    draws = decisions.uniforms(LEADER_INDEX, 0, Purpose.WORD_MAP, words)
+def bound_word_map(
+    decisions: DecisionSource, *, actions: int, words: int, part: int = 0
+) -> tuple[int, ...]:
+    """Bound mode's one-to-one action -> word mapping, drawn once when the run starts (one per
+    part of an utterance: the part takes the place of the iteration in the draw)."""
+    draws = decisions.uniforms(LEADER_INDEX, part, Purpose.WORD_MAP, words)
     return tuple(int(w) for w in np.argsort(draws, kind="stable")[:actions])
 
 
@@ -86,6 +90,10 @@ class LeaderBrain:
     def learn(self, cue: int, decision: LeaderDecision, reinforcement: int) -> None:
         self.learner.update(cue, decision.choice, reinforcement)
 
+    @property
+    def tables(self) -> tuple[TableLearner, ...]:
+        return (self.learner,)
+
 
 class FollowerBrain:
     """(context, word) -> action: per context, one table row per word and one for silence."""
@@ -102,15 +110,158 @@ class FollowerBrain:
         )
         self.settings = settings
 
-    def row(self, heard: int | None, context: int = 0) -> int:
-        """The table row for what was heard (the word, or silence) in a context."""
-        return self.settings.follower_row(heard, context)
+    def row(self, heard: tuple[int | None, ...], context: int = 0) -> int:
+        """The table row for the words heard (the utterance, or silence) in a context."""
+        return self.settings.follower_row(self.settings.utterance(heard), context)
 
-    def decide(self, iteration: int, heard: int | None, context: int = 0) -> int:
+    def decide(self, iteration: int, row: int) -> int:
         noise = self.decisions.uniforms(
             self.index, iteration, Purpose.CHOICE, self.learner.noise_width
         )
-        return self.learner.choose(self.row(heard, context), noise)
+        return self.learner.choose(row, noise)
 
     def learn(self, row: int, action: int, reinforcement: int) -> None:
         self.learner.update(row, action, reinforcement)
+
+    @property
+    def tables(self) -> tuple[TableLearner, ...]:
+        return (self.learner,)
+
+
+def make_leader(settings: GameSettings, decisions: DecisionSource) -> Leader:
+    if settings.compositional:
+        return CompositionalLeaderBrain(settings, decisions)
+    return LeaderBrain(settings, decisions)
+
+
+def make_follower(settings: GameSettings, decisions: DecisionSource, *, index: int) -> Follower:
+    if settings.compositional:
+        return CompositionalFollowerBrain(settings, decisions, index=index)
+    return FollowerBrain(settings, decisions, index=index)
+
+
+def _split_noise(noise: np.ndarray, first: TableLearner) -> tuple[np.ndarray, np.ndarray]:
+    return noise[: first.noise_width], noise[first.noise_width :]
+
+
+class CompositionalLeaderBrain:
+    """Learns each concept once: a verb table (verb cue -> motion and verb word) and a modifier
+    table (manner cue -> speed and modifier word); an utterance is the two words in order.
+
+    One reinforcement, for the whole utterance, updates both tables: a right verb said with a
+    wrong modifier fails, but the right verb still succeeds more often than a wrong one.
+    """
+
+    def __init__(self, settings: GameSettings, decisions: DecisionSource) -> None:
+        assert settings.composition is not None
+        self.settings = settings
+        self.decisions = decisions
+        self.verbs, self.modifiers = settings.composition
+        pair = settings.leader == "pair"
+        rule = rule_for_robot(settings, LEADER_INDEX)
+        self.verb_table = TableLearner(
+            rule, rows=self.verbs, choices=self.verbs * (self.verbs if pair else 1)
+        )
+        self.modifier_table = TableLearner(
+            rule, rows=self.modifiers, choices=self.modifiers * (self.modifiers if pair else 1)
+        )
+        self.part_maps = (
+            (
+                bound_word_map(decisions, actions=self.verbs, words=self.verbs, part=0),
+                bound_word_map(decisions, actions=self.modifiers, words=self.modifiers, part=1),
+            )
+            if not pair
+            else None
+        )
+
+    @property
+    def word_map(self) -> tuple[int, ...] | None:
+        """Bound mode: the verb map followed by the modifier map."""
+        return None if self.part_maps is None else self.part_maps[0] + self.part_maps[1]
+
+    @property
+    def tables(self) -> tuple[TableLearner, ...]:
+        return (self.verb_table, self.modifier_table)
+
+    def _part(self, part: int, choice: int) -> tuple[int, int]:
+        """A part's choice -> (action part, word)."""
+        size = (self.verbs, self.modifiers)[part]
+        if self.part_maps is None:
+            return decode_pair(choice, size)
+        return choice, self.part_maps[part][choice]
+
+    def decide(self, iteration: int, cue: int) -> LeaderDecision:
+        width = self.verb_table.noise_width + self.modifier_table.noise_width
+        noise = self.decisions.uniforms(LEADER_INDEX, iteration, Purpose.CHOICE, width)
+        verb_noise, modifier_noise = _split_noise(noise, self.verb_table)
+        verb_cue, manner_cue = divmod(cue, self.modifiers)
+        verb_choice = self.verb_table.choose(verb_cue, verb_noise)
+        modifier_choice = self.modifier_table.choose(manner_cue, modifier_noise)
+        motion, verb_word = self._part(0, verb_choice)
+        manner, modifier_word = self._part(1, modifier_choice)
+        return LeaderDecision(
+            action=motion * self.modifiers + manner,
+            word=verb_word * self.modifiers + modifier_word,
+            choice=verb_choice * self.modifier_table.state.choices + modifier_choice,
+        )
+
+    def learn(self, cue: int, decision: LeaderDecision, reinforcement: int) -> None:
+        verb_cue, manner_cue = divmod(cue, self.modifiers)
+        verb_choice, modifier_choice = divmod(decision.choice, self.modifier_table.state.choices)
+        self.verb_table.update(verb_cue, verb_choice, reinforcement)
+        self.modifier_table.update(manner_cue, modifier_choice, reinforcement)
+
+
+class CompositionalFollowerBrain:
+    """A verb table (verb word or silence -> motion) and a modifier table (modifier word or
+    silence -> speed); its row is the pair of the two tables' rows."""
+
+    def __init__(self, settings: GameSettings, decisions: DecisionSource, *, index: int) -> None:
+        assert settings.composition is not None
+        if not 1 <= index < settings.robots:
+            raise ValueError(f"follower index must be in 1..{settings.robots - 1}, got {index}")
+        self.index = index
+        self.settings = settings
+        self.decisions = decisions
+        self.verbs, self.modifiers = settings.composition
+        rule = rule_for_robot(settings, index)
+        self.verb_table = TableLearner(rule, rows=self.verbs + 1, choices=self.verbs)
+        self.modifier_table = TableLearner(rule, rows=self.modifiers + 1, choices=self.modifiers)
+
+    @property
+    def tables(self) -> tuple[TableLearner, ...]:
+        return (self.verb_table, self.modifier_table)
+
+    def row(self, heard: tuple[int | None, ...], context: int = 0) -> int:
+        verb, modifier = heard
+        verb_row = self.verbs if verb is None else verb
+        modifier_row = self.modifiers if modifier is None else modifier
+        return verb_row * (self.modifiers + 1) + modifier_row
+
+    def decide(self, iteration: int, row: int) -> int:
+        width = self.verb_table.noise_width + self.modifier_table.noise_width
+        noise = self.decisions.uniforms(self.index, iteration, Purpose.CHOICE, width)
+        verb_noise, modifier_noise = _split_noise(noise, self.verb_table)
+        verb_row, modifier_row = divmod(row, self.modifiers + 1)
+        motion = self.verb_table.choose(verb_row, verb_noise)
+        manner = self.modifier_table.choose(modifier_row, modifier_noise)
+        return motion * self.modifiers + manner
+
+    def learn(self, row: int, action: int, reinforcement: int) -> None:
+        verb_row, modifier_row = divmod(row, self.modifiers + 1)
+        motion, manner = divmod(action, self.modifiers)
+        self.verb_table.update(verb_row, motion, reinforcement)
+        self.modifier_table.update(modifier_row, manner, reinforcement)
+
+
+Leader = LeaderBrain | CompositionalLeaderBrain
+Follower = FollowerBrain | CompositionalFollowerBrain
+LEADER_BRAINS = (LeaderBrain, CompositionalLeaderBrain)
+
+
+def table_memory(brain: Leader | Follower) -> dict[str, int]:
+    """What a brain's tables hold: cells, and bytes of every array its rule keeps."""
+    return {
+        "table_cells": sum(t.state.rows * t.state.choices for t in brain.tables),
+        "bytes": sum(t.table_bytes() for t in brain.tables),
+    }

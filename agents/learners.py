@@ -88,6 +88,10 @@ class TableState:
     def choices(self) -> int:
         return int(self.tries.shape[-1])
 
+    @property
+    def rows(self) -> int:
+        return int(self.tries.shape[-2])
+
 
 Index = tuple[Any, ...]
 

@@ -18,8 +18,15 @@ from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from agents.brains import FollowerBrain, LeaderBrain, LeaderDecision
-from agents.radio import RadioLink, encode_word
+from agents.brains import (
+    LEADER_BRAINS,
+    Follower,
+    Leader,
+    LeaderDecision,
+    make_follower,
+    make_leader,
+)
+from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from agents.sensing import light_context
 from bus import keys
@@ -118,7 +125,7 @@ class RobotNode:
         self.settings: GameSettings | None = None
         self.roster: dict[str, str] = {}
         self.present: dict[str, set[str]] = {}
-        self.brain: LeaderBrain | FollowerBrain | None = None
+        self.brain: Leader | Follower | None = None
         self.learned_through = 0
         self.pending = Pending()
         self.awaiting: Awaiting | None = None
@@ -204,9 +211,9 @@ class RobotNode:
         self.roster = roster
         decisions = DecisionSource(settings.seed)
         if self.role == "leader":
-            self.brain = LeaderBrain(settings, decisions)
+            self.brain = make_leader(settings, decisions)
         else:
-            self.brain = FollowerBrain(settings, decisions, index=self.index)
+            self.brain = make_follower(settings, decisions, index=self.index)
             faults = settings.radio.faults(LEADER_ID, self.robot_id)
             self.link = RadioLink(faults, decisions, 0, self.index)
         self.log.info(
@@ -336,7 +343,7 @@ class RobotNode:
         next_iteration = self.learned_through + 1
         if self.awaiting is not None or self.brain is None or self.settings is None:
             return
-        if isinstance(self.brain, LeaderBrain):
+        if isinstance(self.brain, LEADER_BRAINS):
             if next_iteration not in self.pending.cue:
                 return
             cue = self.pending.cue.pop(next_iteration)
@@ -348,7 +355,7 @@ class RobotNode:
                     iteration=next_iteration,
                     sender=self.robot_id,
                     instance=self.instance,
-                    packets=encode_word(decision.word, words=self.settings.n_words),
+                    packets=say(self.settings, decision.word),
                 )
             )
             self._send_action(
@@ -370,9 +377,10 @@ class RobotNode:
                 return  # the context comes from this iteration's readings
             context = light_context(reading.light_level, contexts=contexts) if reading else 0
             packets = self.pending.transmission.pop(next_iteration)
-            word = self.link.receive(packets, iteration=next_iteration, words=self.settings.n_words)
-            action = self.brain.decide(next_iteration, word, context)
-            self.awaiting = (next_iteration, self.brain.row(word, context), action)
+            words = hear(self.link, self.settings, packets, iteration=next_iteration)
+            row = self.brain.row(words, context)
+            action = self.brain.decide(next_iteration, row)
+            self.awaiting = (next_iteration, row, action)
             self._send_action(
                 Action(
                     run=self.run,
@@ -380,7 +388,7 @@ class RobotNode:
                     robot=self.robot_id,
                     instance=self.instance,
                     action=action,
-                    heard=word,
+                    heard=self.settings.utterance(words),
                 )
             )
         self.counters["decisions"] += 1
@@ -388,10 +396,10 @@ class RobotNode:
     def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
         _, row, decided = awaiting
         brain = self.brain
-        if isinstance(brain, LeaderBrain):
+        if isinstance(brain, LEADER_BRAINS):
             assert isinstance(decided, LeaderDecision)
             brain.learn(row, decided, reinforcement)
-        elif isinstance(brain, FollowerBrain):
+        elif brain is not None:
             assert isinstance(decided, int)
             brain.learn(row, decided, reinforcement)
         self.counters["updates"] += 1
@@ -399,16 +407,17 @@ class RobotNode:
     # -- outputs --------------------------------------------------------------------------------
     def snapshot(self, *, final: bool) -> TableSnapshot:
         assert self.brain is not None
-        learner = self.brain.learner
-        word_map = self.brain.word_map if isinstance(self.brain, LeaderBrain) else None
+        tables = self.brain.tables
+        word_map = self.brain.word_map if isinstance(self.brain, LEADER_BRAINS) else None
         return TableSnapshot(
             run=self.run,
             iteration=self.learned_through,
             robot=self.robot_id,
             role=self.role,
-            successes=tuple(tuple(row) for row in learner.successes.tolist()),
-            tries=tuple(tuple(row) for row in learner.tries.tolist()),
+            successes=tuple(tuple(row) for t in tables for row in t.successes.tolist()),
+            tries=tuple(tuple(row) for t in tables for row in t.tries.tolist()),
             word_map=word_map,
+            parts=tuple(t.state.rows for t in tables) if len(tables) > 1 else (),
             final=final,
         )
 

@@ -8,6 +8,11 @@ contains another's, no pattern of drops, duplicates and reordering can yield a w
 a missing one; a corrupted bit can (its rate is measured). Cost: 4k bits per word against
 ceil(log2 V) bits of information.
 
+Utterances. A sequence of n words (the compositional scenario's verb, then modifier) splits the 16
+values into n equal alphabets, one per position: the verb's packets are values 0..7, the
+modifier's 8..15, each word framed as above within its alphabet. So a receiver tells which word
+it heard by the values alone, whatever the air drops or reorders, and hears each word or not.
+
 The air. The sender's transmission reaches each receiver's radio module whole over the bus;
 there the receiver's link applies the faults packet by packet, each fault a pure function of
 (seed, link, iteration, packet), so the in-process engines simulate exactly the same air.
@@ -21,6 +26,7 @@ from math import comb
 
 from agents.randomness import DecisionSource, Purpose
 from schemas.radio import RadioFaults
+from schemas.settings import GameSettings
 
 PACKET_BITS = 4
 PACKET_VALUES = 1 << PACKET_BITS
@@ -31,18 +37,19 @@ DRAWS_PER_PACKET = 8
 LINK_ROBOT_BASE = 0x10000
 
 
-def packets_per_word(words: int) -> int:
-    """k: the fewest distinct 4-bit values whose k-subsets number at least `words`."""
-    if not 1 <= words <= MAX_WORDS:
-        raise ValueError(f"a radio vocabulary holds 1..{MAX_WORDS} words, not {words}")
-    return next(k for k in range(1, PACKET_VALUES + 1) if comb(PACKET_VALUES, k) >= words)
+def packets_per_word(words: int, alphabet: int = PACKET_VALUES) -> int:
+    """k: the fewest distinct values of the alphabet whose k-subsets number at least `words`."""
+    most = comb(alphabet, alphabet // 2)
+    if not 1 <= words <= most:
+        raise ValueError(f"a radio vocabulary holds 1..{most} words, not {words}")
+    return next(k for k in range(1, alphabet + 1) if comb(alphabet, k) >= words)
 
 
-def encode_word(word: int, *, words: int) -> tuple[int, ...]:
+def encode_word(word: int, *, words: int, alphabet: int = PACKET_VALUES) -> tuple[int, ...]:
     """The word's k packet values, ascending."""
     if not 0 <= word < words:
         raise ValueError(f"word {word} is not in the vocabulary 0..{words - 1}")
-    k = packets_per_word(words)
+    k = packets_per_word(words, alphabet)
     values, rank = [], word
     for position in range(k, 0, -1):
         value = position - 1
@@ -53,9 +60,11 @@ def encode_word(word: int, *, words: int) -> tuple[int, ...]:
     return tuple(sorted(values))
 
 
-def decode_packets(packets: tuple[int, ...], *, words: int) -> tuple[int | None, str]:
+def decode_packets(
+    packets: tuple[int, ...], *, words: int, alphabet: int = PACKET_VALUES
+) -> tuple[int | None, str]:
     """(word, outcome): outcome is "heard", "lost" (too few distinct values) or "garbled"."""
-    k = packets_per_word(words)
+    k = packets_per_word(words, alphabet)
     distinct = sorted(set(packets))
     if len(distinct) < k:
         return None, "lost"
@@ -63,6 +72,36 @@ def decode_packets(packets: tuple[int, ...], *, words: int) -> tuple[int | None,
         return None, "garbled"
     word = sum(comb(value, position) for position, value in enumerate(distinct, start=1))
     return (word, "heard") if word < words else (None, "garbled")
+
+
+def encode_utterance(words: tuple[int, ...], vocabularies: tuple[int, ...]) -> tuple[int, ...]:
+    """An utterance's packets: each word framed in its position's alphabet, in order."""
+    if len(words) != len(vocabularies):
+        raise ValueError(f"an utterance of {len(vocabularies)} words, not {len(words)}")
+    alphabet = PACKET_VALUES // len(vocabularies)
+    packets: list[int] = []
+    for position, (word, vocabulary) in enumerate(zip(words, vocabularies, strict=True)):
+        framed = encode_word(word, words=vocabulary, alphabet=alphabet)
+        packets.extend(position * alphabet + value for value in framed)
+    return tuple(packets)
+
+
+def decode_utterance(
+    packets: tuple[int, ...], vocabularies: tuple[int, ...]
+) -> tuple[tuple[int | None, str], ...]:
+    """Per position, (word, outcome) as decode_packets says."""
+    alphabet = PACKET_VALUES // len(vocabularies)
+    decoded = []
+    for position, vocabulary in enumerate(vocabularies):
+        low = position * alphabet
+        mine = tuple(p - low for p in packets if low <= p < low + alphabet)
+        decoded.append(decode_packets(mine, words=vocabulary, alphabet=alphabet))
+    return tuple(decoded)
+
+
+def utterance_packets(vocabularies: tuple[int, ...]) -> int:
+    alphabet = PACKET_VALUES // len(vocabularies)
+    return sum(packets_per_word(v, alphabet) for v in vocabularies)
 
 
 def link_robot(sender_index: int, receiver_index: int) -> int:
@@ -145,18 +184,24 @@ class RadioLink:
         return Delivery(tuple(arrived), dropped + late, late, duplicated, corrupted)
 
     def receive(self, packets: tuple[int, ...], *, iteration: int, words: int) -> int | None:
-        """Pass a transmission through the air, count it, and decode it. An empty transmission
-        is one the bus never delivered: its packets count as sent and dropped."""
-        if not packets:
-            sent = packets_per_word(words)
-            self.count(sent, Delivery((), dropped=sent), "lost")
-            return None
-        delivery = self.transmit(packets, iteration=iteration)
-        word, outcome = decode_packets(delivery.packets, words=words)
-        self.count(len(packets), delivery, outcome)
-        return word
+        """Pass a one-word transmission through the air, count it, and decode it."""
+        return self.receive_utterance(packets, iteration=iteration, vocabularies=(words,))[0]
 
-    def count(self, sent: int, delivery: Delivery, outcome: str) -> None:
+    def receive_utterance(
+        self, packets: tuple[int, ...], *, iteration: int, vocabularies: tuple[int, ...]
+    ) -> tuple[int | None, ...]:
+        """The same for an utterance of several words: each word is heard or not. An empty
+        transmission is one the bus never delivered: its packets count as sent and dropped."""
+        if not packets:
+            sent = utterance_packets(vocabularies)
+            self.count(sent, Delivery((), dropped=sent), ["lost"] * len(vocabularies))
+            return (None,) * len(vocabularies)
+        delivery = self.transmit(packets, iteration=iteration)
+        decoded = decode_utterance(delivery.packets, vocabularies)
+        self.count(len(packets), delivery, [outcome for _, outcome in decoded])
+        return tuple(word for word, _ in decoded)
+
+    def count(self, sent: int, delivery: Delivery, outcomes: list[str]) -> None:
         stats = self.stats
         stats.packets_sent += sent
         stats.packets_dropped += delivery.dropped
@@ -164,9 +209,23 @@ class RadioLink:
         stats.packets_duplicated += delivery.duplicated
         stats.packets_corrupted += delivery.corrupted
         stats.packets_late += delivery.late
-        stats.words_sent += 1
-        outcomes = Counter({"heard": 0, "lost": 0, "garbled": 0})
-        outcomes[outcome] += 1
-        stats.words_heard += outcomes["heard"]
-        stats.words_lost += outcomes["lost"]
-        stats.words_garbled += outcomes["garbled"]
+        stats.words_sent += len(outcomes)
+        tally = Counter({"heard": 0, "lost": 0, "garbled": 0})
+        tally.update(outcomes)
+        stats.words_heard += tally["heard"]
+        stats.words_lost += tally["lost"]
+        stats.words_garbled += tally["garbled"]
+
+
+def say(settings: GameSettings, word: int) -> tuple[int, ...]:
+    """The packets of a game's word (an utterance, in the compositional scenario)."""
+    return encode_utterance(settings.utterance_words(word), settings.radio_vocabularies)
+
+
+def hear(
+    link: RadioLink, settings: GameSettings, packets: tuple[int, ...], *, iteration: int
+) -> tuple[int | None, ...]:
+    """What a receiver hears of a transmission: each word of the utterance, or None."""
+    return link.receive_utterance(
+        packets, iteration=iteration, vocabularies=settings.radio_vocabularies
+    )

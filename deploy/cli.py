@@ -339,11 +339,15 @@ def lexicon(run_dir: Path) -> None:
             console.print(f"{robot_id}: {sentence}")
     converged = summary.get("convergence_iteration")
     window = [r for r in records if converged is None or r["iteration"] > converged] or records
-    meanings = [(r["cue"],) for r in window]
-    messages = [(r["word"],) for r in window]
+    settings = GameSettings.model_validate_json(json.dumps(summary["settings"]))
+    # Compositional meanings are (verb, manner) and messages (verb word, modifier word).
+    meanings = [settings.utterance_words(r["cue"]) for r in window]
+    messages = [settings.utterance_words(r["word"]) for r in window]
     metrics = {"communicative_success": sum(r["reinforcement"] for r in window) / len(window)}
     metrics.update(all_metrics(meanings, messages))
     span = "after convergence" if converged is not None and window is not records else "all"
+    if "held_out_success" in summary["lexicon"]:
+        metrics["held_out_success"] = summary["lexicon"]["held_out_success"]
     console.print(f"Language metrics over {len(window)} exchanges ({span}, leader's cue -> word):")
     for name, value in metrics.items():
         console.print(f"  {name:32} {value:.3f}")
@@ -364,7 +368,11 @@ def learners() -> None:
     from agents.learners import RULES
 
     for name, rule in RULES.items():
-        click.echo(f"{name:10} {rule.summary}")
+        click.echo(f"{name:13} {rule.summary}")
+    click.echo(f"{'holistic':13} compositional scenario: ie, a table row per whole utterance")
+    click.echo(
+        f"{'compositional':13} compositional scenario: ie, a verb table and a modifier table"
+    )
 
 
 def _register_process_commands() -> None:

@@ -22,7 +22,7 @@ import rerun.blueprint as rrb
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import RadioStats, RunControl, TableSnapshot, WorldState
-from schemas.settings import GameSettings, action_name, robot_ids, word_name
+from schemas.settings import MANNERS, GameSettings, action_name, robot_ids
 from world.convergence import convergence_iteration
 from world.physics import (
     ARENA_HEIGHT_M,
@@ -167,14 +167,13 @@ class Dashboard:
         for robot_id, position in zip(ids, positions, strict=True):
             self.trails[robot_id].append((position[0], position[1]))
         self.recent.append(state.reinforcement)
-        words = self.settings.n_words
-        said = "nothing" if state.word is None else word_name(state.word, words)
+        label_word, label_action = self.settings.word_label, self.settings.action_label
+        said = "nothing" if state.word is None else label_word(state.word)
         heard = ", ".join(
-            f"{r} heard {'nothing' if w is None else word_name(w, words)}"
-            for r, w in state.heard.items()
+            f"{r} heard {'nothing' if w is None else label_word(w)}" for r, w in state.heard.items()
         )
         acts = ", ".join(
-            f"{r} {'-' if a is None else action_name(a)}" for r, a in state.actions.items()
+            f"{r} {'-' if a is None else label_action(a)}" for r, a in state.actions.items()
         )
         clean = all(w == state.word for w in state.heard.values())
         self.pending.append(
@@ -290,16 +289,36 @@ class Dashboard:
                 self.final_tables.add(snapshot.robot)
 
     def _log_table(self, snapshot: TableSnapshot) -> None:
-        rows, columns = self.table_labels(snapshot)
+        path = f"tables/{snapshot.robot}"
+        if not snapshot.parts:
+            rows, columns = self.table_labels(snapshot)
+            self._log_grid(path, snapshot.successes, snapshot.tries, rows, columns)
+            return
+        # A compositional robot's tables: the verb table, then the modifier table.
+        start = 0
+        for part, size in enumerate(snapshot.parts):
+            rows, columns = self.part_labels(snapshot, part, size)
+            grid = slice(start, start + size)
+            name = ("verbs", "modifiers")[part] if len(snapshot.parts) == 2 else f"part{part}"
+            self._log_grid(
+                f"{path}/{name}", snapshot.successes[grid], snapshot.tries[grid], rows, columns
+            )
+            start += size
+
+    def _log_grid(
+        self,
+        path: str,
+        successes: tuple[tuple[float, ...], ...],
+        tries: tuple[tuple[float, ...], ...],
+        rows: list[str],
+        columns: list[str],
+    ) -> None:
         rates = [
             [s / n if n > 0 else 0.0 for s, n in zip(srow, nrow, strict=True)]
-            for srow, nrow in zip(snapshot.successes, snapshot.tries, strict=True)
+            for srow, nrow in zip(successes, tries, strict=True)
         ]
-        path = f"tables/{snapshot.robot}"
-        self.rec.log(
-            f"{path}/successes", rr.Tensor(list(snapshot.successes), dim_names=["row", "choice"])
-        )
-        self.rec.log(f"{path}/tries", rr.Tensor(list(snapshot.tries), dim_names=["row", "choice"]))
+        self.rec.log(f"{path}/successes", rr.Tensor(list(successes), dim_names=["row", "choice"]))
+        self.rec.log(f"{path}/tries", rr.Tensor(list(tries), dim_names=["row", "choice"]))
         if len(rows) * len(columns) > MAX_LABELLED_CELLS:
             return
         # One pixel per cell (rows down, choices across), labelled beside and inside.
@@ -309,14 +328,14 @@ class Dashboard:
                     cell_colour(rate) if n else (50, 50, 50)
                     for rate, n in zip(rrow, nrow, strict=True)
                 ]
-                for rrow, nrow in zip(rates, snapshot.tries, strict=True)
+                for rrow, nrow in zip(rates, tries, strict=True)
             ],
             dtype=np.uint8,
         )
         self.rec.log(f"{path}/heatmap", rr.Image(pixels))
         centres = [[j + 0.5, i + 0.5] for i in range(len(rows)) for j in range(len(columns))]
         values = [
-            f"{rates[i][j]:.2f} ({snapshot.tries[i][j]:g})"
+            f"{rates[i][j]:.2f} ({tries[i][j]:g})"
             for i in range(len(rows))
             for j in range(len(columns))
         ]
@@ -332,28 +351,47 @@ class Dashboard:
             ),
         )
 
+    def part_labels(
+        self, snapshot: TableSnapshot, part: int, size: int
+    ) -> tuple[list[str], list[str]]:
+        """Labels of one of a compositional robot's tables (0: verbs, 1: modifiers)."""
+        names = (
+            [action_name(m) for m in range(size)] if part == 0 else [n for n, _ in MANNERS[:size]]
+        )
+        prefix = "vm"[part]
+        if snapshot.role == "follower":
+            words = size - 1
+            return [f"{prefix}{w}" for w in range(words)] + ["(silence)"], names[:words]
+        if snapshot.word_map is None:
+            columns = [f"{names[c % size]}/{prefix}{c // size}" for c in range(size * size)]
+        else:
+            offset = 0 if part == 0 else len(snapshot.word_map) - size
+            columns = [f"{names[a]}/{prefix}{snapshot.word_map[offset + a]}" for a in range(size)]
+        return names, columns
+
     def table_labels(self, snapshot: TableSnapshot) -> tuple[list[str], list[str]]:
-        settings, words = self.settings, self.settings.n_words
+        settings = self.settings
+        label_action, label_word = settings.action_label, settings.word_label
         if snapshot.role == "leader":
             rows = [f"cue {c}" for c in range(len(snapshot.tries))]
             if snapshot.word_map is None:
                 columns = [
-                    f"{action_name(c % settings.n_actions)}/"
-                    f"{word_name(c // settings.n_actions, words)}"
+                    f"{label_action(c % settings.n_actions)}/{label_word(c // settings.n_actions)}"
                     for c in range(settings.leader_choices)
                 ]
             else:
                 columns = [
-                    f"{action_name(a)}/{word_name(snapshot.word_map[a], words)}"
+                    f"{label_action(a)}/{label_word(snapshot.word_map[a])}"
                     for a in range(settings.n_actions)
                 ]
             return rows, columns
         rows = []
+        words = settings.n_words
         for row in range(len(snapshot.tries)):
             context, heard = divmod(row, words + 1)
-            name = word_name(heard, words) if heard < words else "(silence)"
+            name = label_word(heard) if heard < words else "(silence)"
             rows.append(name if settings.contexts == 1 else f"{name} c{context}")
-        return rows, [action_name(a) for a in range(settings.n_actions)]
+        return rows, [label_action(a) for a in range(settings.n_actions)]
 
     def on_radio_stats(self, stats: RadioStats) -> None:
         if stats.run != self.run:

@@ -15,7 +15,16 @@ from schemas.settings import SCENARIOS, GameSettings, LearnerSettings, Task, loa
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-LEARNER_CHOICES = ["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
+LEARNER_CHOICES = [
+    "ie",
+    "ie-stay",
+    "ie-forget",
+    "ucb1",
+    "thompson",
+    "sweep",
+    "holistic",
+    "compositional",
+]
 
 
 class SettingsError(click.ClickException):
@@ -111,6 +120,19 @@ def game_options(*, default_iterations: int) -> Callable[[F], F]:
                 default=0.0,
                 show_default=True,
                 help="Std of Gaussian noise on light and heat.",
+            ),
+            click.option(
+                "--verbs", type=int, default=None, help="Compositional: motions (default 3)."
+            ),
+            click.option(
+                "--modifiers", type=int, default=None, help="Compositional: speeds (default 2)."
+            ),
+            click.option(
+                "--held-out",
+                type=int,
+                default=0,
+                show_default=True,
+                help="Compositional: verb x modifier combinations never cued while learning.",
             ),
         ]
         for option in reversed(options):
@@ -225,6 +247,9 @@ def build_settings(*, seed: int = 0, **flags: Any) -> GameSettings:
             scenario=flags["scenario"],
             context=not flags["no_context"],
             sensor_noise=flags["sensor_noise"],
+            verbs=flags["verbs"],
+            modifiers=flags["modifiers"],
+            held_out=flags["held_out"],
         )
     except ValidationError as error:
         raise SettingsError(describe_validation_error(error)) from error
@@ -253,6 +278,9 @@ def pass_settings(command: F) -> F:
             "scenario",
             "no_context",
             "sensor_noise",
+            "verbs",
+            "modifiers",
+            "held_out",
         )
         flags = {name: kwargs.pop(name) for name in names}
         kwargs["settings"] = build_settings(seed=kwargs.get("seed") or 0, **flags)

@@ -10,9 +10,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from schemas.settings import GameSettings
+from agents.brains import table_memory
+from schemas.settings import GameSettings, robot_ids
 from world.batched import batchable, play_batched
-from world.engine import play
+from world.batched_compositional import compositional_batchable, play_compositional_batched
+from world.engine import GameResult, Troupe, brain_tables, play
+from world.lexicon import held_out_success
 
 #: Seeds per batched call: large enough to amortise numpy's per-call cost, small enough that the
 #: per-iteration logs (iterations x seeds) stay in cache-friendly sizes.
@@ -43,6 +46,8 @@ class SweepResult:
     convergence: npt.NDArray[np.int64]
     relearning: npt.NDArray[np.int64] | None
     wall_seconds: float
+    #: Per seed, the share of held-out combinations the learned language solves.
+    generalisation: list[float] | None = None
 
     @property
     def game_iterations_per_second(self) -> float:
@@ -57,6 +62,8 @@ class SweepResult:
             }
             if self.relearning is not None:
                 entry["relearning_iterations"] = _or_none(self.relearning[i])
+            if self.generalisation is not None:
+                entry["held_out_success"] = self.generalisation[i]
             per_seed.append(entry)
         document: dict[str, Any] = {
             "settings": self.settings.model_dump(mode="json", exclude={"seed"}),
@@ -64,10 +71,34 @@ class SweepResult:
             "per_seed": per_seed,
             "wall_seconds": self.wall_seconds,
             "game_iterations_per_second": self.game_iterations_per_second,
+            "memory": memory_by_robot(self.settings),
         }
         if self.relearning is not None:
             document["relearning"] = convergence_statistics(self.relearning)
+        if self.generalisation is not None:
+            document["held_out_success"] = float(np.mean(self.generalisation))
         return document
+
+
+def memory_by_robot(settings: GameSettings) -> dict[str, dict[str, int]]:
+    """Each robot's learner tables: cells, and bytes of the arrays its brain holds."""
+    troupe = Troupe.build(settings)
+    brains = [troupe.leader, *troupe.followers]
+    return {
+        robot_id: table_memory(brain)
+        for robot_id, brain in zip(robot_ids(settings.robots), brains, strict=True)
+    }
+
+
+def generalisation_of(result: GameResult) -> float | None:
+    troupe = result.troupe
+    followers = dict(zip(robot_ids(result.settings.robots)[1:], troupe.followers, strict=True))
+    return held_out_success(
+        result.settings,
+        leader=brain_tables(troupe.leader),
+        word_map=troupe.leader.word_map,
+        followers={r: brain_tables(f) for r, f in followers.items()},
+    )
 
 
 def _or_minus_one(value: int | None) -> int:
@@ -88,13 +119,25 @@ def sweep(
     all_seeds = np.arange(seeds, dtype=np.int64)
     convergence: list[npt.NDArray[np.int64]] = []
     relearning: list[npt.NDArray[np.int64]] = []
+    generalisation: list[float] = []
     started = time.perf_counter()
-    if not batchable(settings):
+    if compositional_batchable(settings):
+        for begin in range(0, seeds, CHUNK_SEEDS):
+            batched = play_compositional_batched(settings, all_seeds[begin : begin + CHUNK_SEEDS])
+            convergence.append(batched.convergence)
+            if batched.relearning is not None:
+                relearning.append(batched.relearning)
+            generalisation.extend(batched.generalisation or [])
+            if on_progress is not None:
+                on_progress(begin + len(batched.seeds))
+    elif not batchable(settings):
         for seed in all_seeds:
             played = play(settings.model_copy(update={"seed": int(seed)}))
             convergence.append(np.array([_or_minus_one(played.convergence_iteration)]))
             if settings.task_change_at is not None:
                 relearning.append(np.array([_or_minus_one(played.relearning_iterations)]))
+            if settings.held_out_cues:
+                generalisation.append(generalisation_of(played) or 0.0)
             if on_progress is not None:
                 on_progress(int(seed) + 1)
     for begin in range(0, seeds if batchable(settings) else 0, CHUNK_SEEDS):
@@ -111,4 +154,5 @@ def sweep(
         convergence=np.concatenate(convergence),
         relearning=np.concatenate(relearning) if relearning else None,
         wall_seconds=time.perf_counter() - started,
+        generalisation=generalisation or None,
     )

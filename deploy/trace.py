@@ -56,10 +56,18 @@ def trace_table(
 
 def lexicon_tables(lexicon: dict[str, Any]) -> list[tuple[str, Table]]:
     leader = Table()
-    for column in ("cue", "action", "word"):
+    # The compositional scenario names each cue by its meaning and marks the held-out ones.
+    named = any("meaning" in row for row in lexicon["leader"])
+    for column in ("cue", *(["meaning"] if named else []), "action", "word"):
         leader.add_column(column)
     for row in lexicon["leader"]:
-        leader.add_row(str(row["cue"]), row["action"] or "(none yet)", row["word"] or "")
+        meaning = [row.get("meaning", "") + (" (held out)" if row.get("held_out") else "")]
+        leader.add_row(
+            str(row["cue"]),
+            *(meaning if named else []),
+            row["action"] or "(none yet)",
+            row["word"] or "",
+        )
     tables = [("Leader: cue -> action and word", leader)]
     for robot_id, rows in lexicon["followers"].items():
         follower = Table()

@@ -139,6 +139,9 @@ class TableSnapshot(Message):
     successes: tuple[tuple[Finite, ...], ...]
     tries: tuple[tuple[Finite, ...], ...]
     word_map: tuple[Count, ...] | None = None
+    #: Row counts of the robot's tables, in order, when it has more than one (compositional:
+    #: the verb table, then the modifier table); empty for one table.
+    parts: tuple[Count, ...] = ()
     final: bool = False
 
 

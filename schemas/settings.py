@@ -11,7 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.radio import RadioSettings
 
-ScenarioName = Literal["paper", "bright-dark-warm", "context-words"]
+ScenarioName = Literal["paper", "bright-dark-warm", "context-words", "compositional"]
 
 
 @dataclass(frozen=True)
@@ -53,19 +53,47 @@ SCENARIOS: dict[str, ScenarioShape] = {
         2,
         None,
     ),
+    "compositional": ScenarioShape(
+        "cues are verb x modifier (a motion and its speed); the leader says a two-word utterance "
+        "and everyone must make that motion at that speed",
+        None,
+        None,
+        None,
+        1,
+        None,
+    ),
 }
 
-LearnerName = Literal["ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep"]
+LearnerName = Literal[
+    "ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep", "holistic", "compositional"
+]
+#: The compositional scenario's learners: both interval estimation, over different tables.
+STRUCTURED_LEARNERS = ("holistic", "compositional")
 LeaderMode = Literal["pair", "bound"]
 
 #: The paper's two actions first; larger action sets continue with the world's other motions.
 ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop")
+
+DEFAULT_VERBS = 3
+DEFAULT_MODIFIERS = 2
 
 #: The radio's framing sends a word as distinct 4-bit values: at most C(16, 8) words.
 MAX_RADIO_WORDS = 12_870
 
 #: Two float64 counters per table cell; refuse games whose tables could not fit in memory.
 TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
+
+
+#: The compositional scenario's modifiers: a manner, as a factor of the wheels' usual speed.
+MANNERS: tuple[tuple[str, float], ...] = (
+    ("slowly", 0.5),
+    ("quickly", 1.5),
+    ("briskly", 1.0),
+    ("very-slowly", 0.25),
+    ("very-quickly", 2.0),
+    ("gently", 0.75),
+)
+MAX_VERBS = len(ACTION_NAMES)
 
 
 def robot_ids(robots: int) -> list[str]:
@@ -130,9 +158,22 @@ class GameSettings(StrictModel):
     context: bool = True
     #: Standard deviation of the Gaussian noise on light and heat readings (0: none).
     sensor_noise: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.0
+    #: The compositional scenario's verbs (motions) and modifiers (manners: speeds).
+    verbs: Annotated[int, Field(ge=1, le=MAX_VERBS)] | None = None
+    modifiers: Annotated[int, Field(ge=1, le=len(MANNERS))] | None = None
+    #: Compositional: this many verb x modifier combinations are never cued while learning.
+    held_out: Annotated[int, Field(ge=0, le=MAX_VERBS)] = 0
 
     @model_validator(mode="after")
     def _fill_and_check(self) -> Self:
+        if self.scenario == "compositional":
+            self._fill_composition()
+        elif self.verbs is not None or self.modifiers is not None or self.held_out:
+            raise ValueError(
+                "verbs: --verbs, --modifiers and --held-out belong to --scenario compositional"
+            )
+        if self.learner.name == "compositional" and self.scenario != "compositional":
+            raise ValueError("learner: the compositional learner needs --scenario compositional")
         shape = SCENARIOS[self.scenario]
         if shape.cues is not None and self.cues not in (None, shape.cues):
             raise ValueError(
@@ -193,6 +234,32 @@ class GameSettings(StrictModel):
             )
         return self
 
+    def _fill_composition(self) -> None:
+        verbs = self.verbs or DEFAULT_VERBS
+        modifiers = self.modifiers or DEFAULT_MODIFIERS
+        combinations = verbs * modifiers
+        for name in ("cues", "words", "actions"):
+            given = getattr(self, name)
+            if given not in (None, combinations):
+                raise ValueError(
+                    f"{name}: the compositional scenario has verbs x modifiers = "
+                    f"{verbs} x {modifiers} = {combinations} {name}, not {given}"
+                )
+            object.__setattr__(self, name, combinations)
+        object.__setattr__(self, "verbs", verbs)
+        object.__setattr__(self, "modifiers", modifiers)
+        if self.held_out and (verbs < 2 or modifiers < 2 or self.held_out > verbs):
+            raise ValueError(
+                f"held_out: at most one combination per verb can be held out, with at least 2 "
+                f"verbs and 2 modifiers ({self.held_out} of {verbs} x {modifiers})"
+            )
+        for task in (self.task, self.new_task):
+            if task is not None and task.judge != "choice":
+                raise ValueError(
+                    "task: the compositional scenario judges choices (a motion judge cannot "
+                    "tell the speeds apart)"
+                )
+
     def _check_task(self, field: str, task: Task | None) -> None:
         assert task is not None
         rows = task.appropriate
@@ -252,11 +319,89 @@ class GameSettings(StrictModel):
         assert self.task is not None
         return self.task
 
+    # -- the compositional scenario ---------------------------------------------------------
+    @property
+    def composition(self) -> tuple[int, int] | None:
+        """(verbs, modifiers) in the compositional scenario. Cues, actions and utterances are
+        all numbered verb * modifiers + modifier."""
+        if self.scenario != "compositional":
+            return None
+        assert self.verbs is not None and self.modifiers is not None
+        return self.verbs, self.modifiers
+
+    @property
+    def compositional(self) -> bool:
+        """Whether the robots learn each word once (else one table row per whole utterance)."""
+        return self.learner.name == "compositional"
+
+    @property
+    def radio_vocabularies(self) -> tuple[int, ...]:
+        """The vocabulary of each word of an utterance, in the order they are said."""
+        return self.composition or (self.n_words,)
+
+    def utterance_words(self, word: int) -> tuple[int, ...]:
+        """An utterance's words: (verb word, modifier word), or the single word."""
+        composition = self.composition
+        return divmod(word, composition[1]) if composition else (word,)
+
+    def utterance(self, words: tuple[int | None, ...]) -> int | None:
+        """The utterance index of the words heard; None unless every word was heard."""
+        if any(w is None for w in words):
+            return None
+        composition = self.composition
+        if composition is None:
+            return words[0]
+        verb, modifier = words
+        assert verb is not None and modifier is not None
+        return verb * composition[1] + modifier
+
+    @property
+    def held_out_cues(self) -> tuple[int, ...]:
+        """Verb v's combination with modifier v+1 (mod modifiers), for the first held_out
+        verbs: every verb and every modifier is still cued in some other combination."""
+        composition = self.composition
+        if composition is None:
+            return ()
+        modifiers = composition[1]
+        return tuple(v * modifiers + (v + 1) % modifiers for v in range(self.held_out))
+
+    @property
+    def training_cues(self) -> tuple[int, ...]:
+        held = set(self.held_out_cues)
+        return tuple(c for c in range(self.n_cues) if c not in held)
+
+    def action_label(self, action: int) -> str:
+        composition = self.composition
+        if composition is None:
+            return action_name(action)
+        motion, manner = divmod(action, composition[1])
+        return f"{action_name(motion)} {MANNERS[manner][0]}"
+
+    def word_label(self, word: int) -> str:
+        if self.composition is None:
+            return word_name(word, self.n_words)
+        verb, modifier = self.utterance_words(word)
+        return f"v{verb} m{modifier}"
+
+    # -- memory ------------------------------------------------------------------------------
+    def table_cells_by_robot(self) -> dict[str, int]:
+        """Learner table cells (each two float64 counters) per robot."""
+        composition = self.composition
+        if self.compositional and composition is not None:
+            verbs, modifiers = composition
+            pair = self.leader == "pair"
+            leader = verbs * verbs * (verbs if pair else 1) + modifiers * modifiers * (
+                modifiers if pair else 1
+            )
+            follower = (verbs + 1) * verbs + (modifiers + 1) * modifiers
+        else:
+            leader = self.n_cues * self.leader_choices
+            follower = self.follower_rows * self.n_actions
+        ids = robot_ids(self.robots)
+        return {ids[0]: leader, **dict.fromkeys(ids[1:], follower)}
+
     def table_cells(self) -> int:
-        return (
-            self.n_cues * self.leader_choices
-            + (self.robots - 1) * self.follower_rows * self.n_actions
-        )
+        return sum(self.table_cells_by_robot().values())
 
     def table_bytes(self) -> int:
         return 2 * 8 * self.table_cells()

@@ -45,7 +45,8 @@ class BatchedResult:
 
 
 def batchable(settings: GameSettings) -> bool:
-    return not needs_physics(settings)
+    """The batched engine plays the paper's game (whose world needs no bodies)."""
+    return settings.scenario == "paper" and not needs_physics(settings)
 
 
 def batched_air(

@@ -25,15 +25,17 @@ def convergence_iteration(
     n_cues: int,
     start: int = 0,
     clean: Sequence[bool] | None = None,
+    never_cued: frozenset[int] = frozenset(),
 ) -> int | None:
     """Convergence over iterations start+1 .. start+len(reinforcements); returns an iteration
-    number on that same scale (so relearning time is the result minus `start`)."""
+    number on that same scale (so relearning time is the result minus `start`). Cues held out
+    of learning (never_cued) are not waited for."""
     counts = clean if clean is not None else [True] * len(reinforcements)
     last_failure = 0
     for offset, (reinforcement, counted) in enumerate(zip(reinforcements, counts, strict=True), 1):
         if reinforcement == 0 and counted:
             last_failure = offset
-    unseen = set(range(n_cues))
+    unseen = set(range(n_cues)) - never_cued
     for offset in range(last_failure + 1, len(cues) + 1):
         if counts[offset - 1]:
             unseen.discard(cues[offset - 1])
@@ -48,6 +50,7 @@ def batched_convergence_iteration(
     *,
     n_cues: int,
     clean: npt.NDArray[np.bool_] | None = None,
+    never_cued: frozenset[int] = frozenset(),
 ) -> npt.NDArray[np.int64]:
     """The same over arrays of shape (iterations, seeds); -1 where a seed did not converge.
 
@@ -62,7 +65,7 @@ def batched_convergence_iteration(
     after = (numbers > last_failure[None, :]) & counted
     converged_at = np.zeros(seeds, dtype=np.int64)
     seen_all = np.ones(seeds, dtype=bool)
-    for cue in range(n_cues):
+    for cue in sorted(set(range(n_cues)) - never_cued):
         shown = (cues == cue) & after
         seen = shown.any(axis=0)
         first = np.argmax(shown, axis=0) + 1

@@ -5,14 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from agents.brains import FollowerBrain, LeaderBrain, decode_pair
-from agents.radio import RadioLink, encode_word
+from agents.brains import Follower, Leader, make_follower, make_leader
+from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
-from agents.sensing import context_name, light_context
-from schemas.settings import GameSettings, action_name, robot_ids, word_name
+from agents.sensing import light_context
+from schemas.settings import GameSettings, robot_ids
 from world.convergence import convergence_iteration
+from world.lexicon import Table, lexicon_from_tables
 from world.model import WorldModel, needs_physics
 from world.physics import Pose
 
@@ -58,8 +57,8 @@ class Troupe:
     """The brains of one run, built exactly as robot processes build theirs."""
 
     settings: GameSettings
-    leader: LeaderBrain
-    followers: list[FollowerBrain]
+    leader: Leader
+    followers: list[Follower]
     links: list[RadioLink]
 
     @classmethod
@@ -68,9 +67,9 @@ class Troupe:
         ids = robot_ids(settings.robots)
         return cls(
             settings=settings,
-            leader=LeaderBrain(settings, decisions),
+            leader=make_leader(settings, decisions),
             followers=[
-                FollowerBrain(settings, decisions, index=i) for i in range(1, settings.robots)
+                make_follower(settings, decisions, index=i) for i in range(1, settings.robots)
             ],
             links=[
                 RadioLink(settings.radio.faults(ids[0], ids[i]), decisions, 0, i)
@@ -108,6 +107,7 @@ def _converge(settings: GameSettings, records: list[IterationRecord], start: int
         n_cues=settings.n_cues,
         start=start,
         clean=[clean_radio(r) for r in records],
+        never_cued=frozenset(settings.held_out_cues),
     )
 
 
@@ -129,25 +129,24 @@ def play_iteration(troupe: Troupe, world: WorldModel, iteration: int) -> Iterati
     settings = troupe.settings
     cue, readings = world.begin(iteration)
     said = troupe.leader.decide(iteration, cue)
-    packets = encode_word(said.word, words=settings.n_words)
-    heard = tuple(
-        link.receive(packets, iteration=iteration, words=settings.n_words) for link in troupe.links
-    )
+    packets = say(settings, said.word)
+    heard_words = [hear(link, settings, packets, iteration=iteration) for link in troupe.links]
     ids = robot_ids(settings.robots)
-    contexts = [
-        light_context(readings[robot_id].light_level, contexts=settings.contexts)
-        for robot_id in ids[1:]
+    rows = [
+        follower.row(
+            words, light_context(readings[robot_id].light_level, contexts=settings.contexts)
+        )
+        for follower, words, robot_id in zip(troupe.followers, heard_words, ids[1:], strict=True)
     ]
     follower_actions = tuple(
-        f.decide(iteration, h, c) for f, h, c in zip(troupe.followers, heard, contexts, strict=True)
+        f.decide(iteration, row) for f, row in zip(troupe.followers, rows, strict=True)
     )
     chosen: dict[str, int | None] = dict(zip(ids, (said.action, *follower_actions), strict=True))
     reinforcement = world.conclude(iteration, cue, chosen)
     troupe.leader.learn(cue, said, reinforcement)
-    for follower, h, c, action in zip(
-        troupe.followers, heard, contexts, follower_actions, strict=True
-    ):
-        follower.learn(follower.row(h, c), action, reinforcement)
+    for follower, row, action in zip(troupe.followers, rows, follower_actions, strict=True):
+        follower.learn(row, action, reinforcement)
+    heard = tuple(settings.utterance(words) for words in heard_words)
     return IterationRecord(
         iteration, cue, said.action, said.word, follower_actions, reinforcement, heard
     )
@@ -169,87 +168,34 @@ def play(settings: GameSettings, *, physics: bool | None = None) -> GameResult:
     return result
 
 
-def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
-    """The choice a table has learned for one row: the best success rate among tried choices,
-    more successes breaking ties; None while nothing in the row has ever succeeded."""
-    if not np.any(successes > 0):
-        return None
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.where(tries > 0, successes / tries, -1.0)
-    best = np.flatnonzero(rate >= rate.max() - 1e-12)
-    return int(best[np.argmax(successes[best])])
-
-
-Table = tuple[np.ndarray, np.ndarray]
+def brain_tables(brain: Leader | Follower) -> list[Table]:
+    return [(t.successes, t.tries) for t in brain.tables]
 
 
 def lexicon(troupe: Troupe) -> dict[str, Any]:
     """The learned language: cue -> (action, word) for the leader, word -> action per follower."""
     followers = {
-        robot_id: (f.learner.successes, f.learner.tries)
+        robot_id: brain_tables(f)
         for robot_id, f in zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True)
     }
-    leader = troupe.leader
     return lexicon_from_tables(
         troupe.settings,
-        leader=(leader.learner.successes, leader.learner.tries),
-        word_map=leader.word_map,
+        leader=brain_tables(troupe.leader),
+        word_map=troupe.leader.word_map,
         followers=followers,
     )
 
 
-def lexicon_from_tables(
-    settings: GameSettings,
-    *,
-    leader: Table,
-    word_map: tuple[int, ...] | None,
-    followers: dict[str, Table],
-) -> dict[str, Any]:
-    words = settings.n_words
-    leader_rows: list[dict[str, Any]] = []
-    for cue in range(settings.n_cues):
-        choice = learned_choice(leader[0][cue], leader[1][cue])
-        if choice is None:
-            leader_rows.append({"cue": cue, "action": None, "word": None})
-            continue
-        if word_map is None:
-            action, word = decode_pair(choice, settings.n_actions)
-        else:
-            action, word = choice, word_map[choice]
-        leader_rows.append(
-            {"cue": cue, "action": action_name(action), "word": word_name(word, words)}
-        )
-    follower_rows: dict[str, list[dict[str, Any]]] = {}
-    per_context = words + 1
-    for robot_id, (successes, tries) in followers.items():
-        rows = []
-        for row in range(len(successes)):
-            context, heard = divmod(row, per_context)
-            if heard >= words and not np.any(tries[row] > 0):
-                continue  # silence never happened
-            act = learned_choice(successes[row], tries[row])
-            entry = {
-                "word": word_name(heard, words) if heard < words else "(silence)",
-                "action": None if act is None else action_name(act),
-            }
-            if settings.contexts > 1:
-                entry["context"] = context_name(context, contexts=settings.contexts)
-            rows.append(entry)
-        follower_rows[robot_id] = rows
-    return {"leader": leader_rows, "followers": follower_rows}
-
-
 def tables(troupe: Troupe) -> dict[str, dict[str, list[list[float]]]]:
-    learners = {"leader": troupe.leader.learner}
-    learners.update(
-        {
-            rid: f.learner
-            for rid, f in zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True)
-        }
-    )
+    """Each robot's table rows (its tables' rows in order, if it has several)."""
+    brains: dict[str, Leader | Follower] = {"leader": troupe.leader}
+    brains.update(zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True))
     return {
-        rid: {"successes": learner.successes.tolist(), "tries": learner.tries.tolist()}
-        for rid, learner in learners.items()
+        rid: {
+            "successes": [row for t in brain.tables for row in t.successes.tolist()],
+            "tries": [row for t in brain.tables for row in t.tries.tolist()],
+        }
+        for rid, brain in brains.items()
     }
 
 

@@ -19,7 +19,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
-from agents.radio import RadioLink, encode_word
+from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from schemas.settings import GameSettings, robot_ids
 from world.model import WorldModel, needs_physics
@@ -84,10 +84,11 @@ class SignallingGame(ParallelEnv):  # type: ignore[misc]
         if self.phase == SPEAK:
             choice = int(actions["leader"])
             self.said = (choice % settings.n_actions, choice // settings.n_actions)
-            packets = encode_word(self.said[1], words=settings.n_words)
+            packets = say(settings, self.said[1])
             observations = {"leader": self._waiting("leader")}
             for agent, link in zip(self.possible_agents[1:], self.links, strict=True):
-                heard = link.receive(packets, iteration=self.iteration, words=settings.n_words)
+                words = hear(link, settings, packets, iteration=self.iteration)
+                heard = settings.utterance(words)
                 observations[agent] = np.int64(settings.n_words if heard is None else heard)
             self.phase = ACT
             done = False

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 from agents.randomness import WORLD, DecisionSource, Purpose
-from schemas.settings import GameSettings, Task
+from schemas.settings import MANNERS, GameSettings, Task
 from world.judge import observed_action
 from world.physics import INTERVAL_SECS, Arena, Pose, column_poses, zone_named
 from world.task import draw_cue, task_reinforcement
@@ -41,8 +41,9 @@ class SensorValues:
 
 def needs_physics(settings: GameSettings) -> bool:
     """Whether the game's outcome depends on the bodies (so the in-process engine must move
-    them too); the paper's instructor only looks at the choices."""
-    return settings.scenario != "paper" or any(
+    them too); the instructors of the paper and of the compositional scenario only look at the
+    choices."""
+    return settings.scenario not in ("paper", "compositional") or any(
         task.judge == "motion" for task in (settings.first_task, settings.new_task) if task
     )
 
@@ -60,12 +61,14 @@ class WorldModel:
         self._before: dict[str, Pose] = {}
         #: A task set by a change-task control message, in force from the next iteration.
         self.task_override: Task | None = None
+        self.training_cues = settings.training_cues
 
     def begin(self, iteration: int) -> tuple[int, dict[str, SensorValues]]:
         """Set the scene of an iteration: the cue and every robot's readings."""
         settings = self.settings
-        if settings.scenario == "paper":
-            cue = draw_cue(self.decisions, iteration=iteration, cues=settings.n_cues)
+        if settings.scenario in ("paper", "compositional"):
+            drawn = draw_cue(self.decisions, iteration=iteration, cues=len(self.training_cues))
+            cue = self.training_cues[drawn]
         elif settings.scenario == "context-words":
             lit = self.decisions.uniform(WORLD, iteration, Purpose.PLACEMENT) < 0.5
             self.zone = "bright" if lit else "dark"
@@ -119,7 +122,7 @@ class WorldModel:
         """Move the bodies with the chosen actions and judge the iteration: 1 or 0."""
         arena = self.arena
         if arena is not None:
-            arena.apply(chosen)
+            self._drive(arena, chosen)
         if self.settings.scenario == "bright-dark-warm":
             assert arena is not None
             goal = zone_named(GOAL[self.zone])
@@ -138,6 +141,17 @@ class WorldModel:
                 for r in self.robot_ids
             ]
         return task_reinforcement(task, cue, actions)
+
+    def _drive(self, arena: Arena, chosen: dict[str, int | None]) -> None:
+        composition = self.settings.composition
+        if composition is None:
+            arena.apply(chosen)
+            return
+        # A compositional action is a motion done in a manner: at that manner's speed.
+        modifiers = composition[1]
+        motions = {r: None if a is None else a // modifiers for r, a in chosen.items()}
+        speeds = {r: MANNERS[a % modifiers][1] for r, a in chosen.items() if a is not None}
+        arena.apply(motions, speeds=speeds)
 
     def pose(self, robot_id: str) -> Pose | None:
         return None if self.arena is None else self.arena.pose(robot_id)

@@ -15,8 +15,6 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-import numpy as np
-
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
@@ -33,7 +31,8 @@ from schemas.messages import (
     WorldState,
 )
 from schemas.settings import GameSettings, robot_ids
-from world.engine import IterationRecord, lexicon_from_tables
+from world.engine import IterationRecord
+from world.lexicon import lexicon_from_tables, snapshot_tables
 from world.model import WorldModel
 
 log = logging.getLogger("talkbots.world")
@@ -480,11 +479,7 @@ class WorldNode:
             return None
         return lexicon_from_tables(
             self.settings,
-            leader=(np.array(leader.successes), np.array(leader.tries)),
+            leader=snapshot_tables(leader),
             word_map=leader.word_map,
-            followers={
-                r: (np.array(f.successes), np.array(f.tries))
-                for r, f in followers.items()
-                if f is not None
-            },
+            followers={r: snapshot_tables(f) for r, f in followers.items() if f is not None},
         )

@@ -198,16 +198,20 @@ class Arena:
             if other != robot_id and (body.position - here).length <= INFRARED_RANGE_M
         )
 
-    def apply(self, actions: dict[str, int | None]) -> None:
-        """Drive every robot with its action's wheel speeds for one interval."""
+    def apply(
+        self, actions: dict[str, int | None], *, speeds: dict[str, float] | None = None
+    ) -> None:
+        """Drive every robot with its action's wheel speeds for one interval, each scaled by
+        the robot's speed factor where one is given (the manner of a compositional action)."""
+        factors = speeds or {}
         for robot_id in self.motion:
             self.motion[robot_id] = Motion()
         steps = round(self.interval_secs / TIME_STEP_SECS)
         for step in range(steps):
             for robot_id, body in self.bodies.items():
                 left, right = wheel_command(actions.get(robot_id))
-                left *= WHEEL_SPEED_M_PER_S
-                right *= WHEEL_SPEED_M_PER_S
+                left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
+                right *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
                 control = self.controls[robot_id]
                 control.velocity = body.rotation_vector * ((left + right) / 2)
                 control.angular_velocity = (right - left) / WHEEL_BASE_M

@@ -61,3 +61,26 @@ def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(
             assert shown.tolist() == table[name]
     texts = [t for row in rows for t in (row.get("/radio/log:TextLog:text") or [])]
     assert len(texts) == 60 and texts[0].startswith("it 1: cue ")
+
+
+@pytest.mark.timeout(180)
+def test_compositional_robots_show_a_verb_table_and_a_modifier_table(tmp_path):
+    """Pair mode makes the two tables different widths; each is shown on its own."""
+    flags = ("--scenario", "compositional", "--learner", "compositional", "--leader", "pair")
+    run = run_troupe(tmp_path, *flags, "--seed", "3", "--iterations", "40", "--dashboard", "save")
+    rows = read_recording(run.run_dir / "run.rrd")
+    last = {}
+    for row in sorted(rows, key=lambda r: r["iteration"]):
+        last.update({k: v for k, v in row.items() if v is not None})
+    verbs = 3
+    for robot_id, table in run.summary["tables"].items():
+        split = verbs if robot_id == "leader" else verbs + 1
+        for part, expected in (
+            ("verbs", table["tries"][:split]),
+            ("modifiers", table["tries"][split:]),
+        ):
+            (tensor,) = last[f"/tables/{robot_id}/{part}/tries:Tensor:data"]
+            shown = np.array(tensor["buffer"]).reshape(tensor["shape"])
+            assert shown.tolist() == expected
+    texts = [t for row in rows for t in (row.get("/radio/log:TextLog:text") or [])]
+    assert any("quickly" in t or "slowly" in t for t in texts)

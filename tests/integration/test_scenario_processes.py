@@ -1,11 +1,12 @@
 """Scenarios through real processes: same records and same trajectories as in-process."""
 
 import json
+import subprocess
 
 import pytest
 
 from schemas.settings import GameSettings
-from tests.helpers import run_troupe
+from tests.helpers import run_troupe, talkbots
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -29,3 +30,35 @@ def test_scenario_in_processes_equals_in_process(tmp_path, scenario):
         for poses in expected.poses
     ]
     assert logged == simulated
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("learner", ["holistic", "compositional"])
+def test_compositional_scenario_in_processes_equals_in_process(tmp_path, learner):
+    """Two-word utterances over the radio, manners as wheel speeds, a held-out combination."""
+    flags = ("--scenario", "compositional", "--learner", learner, "--leader", "bound")
+    run = run_troupe(
+        tmp_path, *flags, "--robots", "3", "--held-out", "1", "--seed", "0", "--iterations", "150"
+    )
+    document, run_dir = run.document, run.run_dir
+    settings = GameSettings.model_validate_json(json.dumps(document["settings"]))
+    expected = play(settings, physics=True)
+    assert document["records"] == [r.as_json() for r in expected.records]
+    if learner == "compositional":
+        assert expected.convergence_iteration is not None
+    held_out = settings.held_out_cues[0]
+    assert all(r.cue != held_out for r in expected.records)
+    assert run.summary["lexicon"]["held_out_success"] == (1.0 if learner == "compositional" else 0)
+    logged = [
+        json.loads(line)["poses"] for line in (run_dir / "log.jsonl").read_text().splitlines()
+    ]
+    simulated = [
+        {r: [round(p.x_m, 4), round(p.y_m, 4), round(p.heading_rad, 4)] for r, p in poses.items()}
+        for poses in expected.poses
+    ]
+    assert logged == simulated
+    printed = subprocess.run(
+        talkbots("lexicon", str(run_dir)), capture_output=True, text=True, timeout=60, check=True
+    ).stdout
+    assert "topographic_similarity" in printed
+    assert "quickly" in printed

@@ -1,0 +1,201 @@
+"""The compositional scenario on the batched engine: many seeds at once, holistic or
+compositional learners, for sweeps and the report's learning-time figure.
+
+Per seed it makes exactly the choices of the scalar engine (tested against it): the same cue
+draws over the training cues, the same noise slots split between a robot's tables, the same
+bound-mode word maps. A faultless radio only: with faults, deploy.sweep plays the scalar engine.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from agents.brains import LEADER_INDEX, rule_for_robot
+from agents.learners import Rule, TableState
+from agents.randomness import WORLD, BatchedDecisionSource, Purpose
+from schemas.settings import GameSettings, robot_ids
+from world.convergence import batched_convergence_iteration
+from world.lexicon import Table, held_out_success
+
+IntArray = npt.NDArray[np.int64]
+
+
+def compositional_batchable(settings: GameSettings) -> bool:
+    ids = robot_ids(settings.robots)
+    faultless = all(settings.radio.faults(ids[0], r).faultless for r in ids[1:])
+    return settings.scenario == "compositional" and faultless
+
+
+@dataclass
+class Part:
+    """One table of every seed, with its rule: rows x choices per seed."""
+
+    rule: Rule
+    state: TableState
+
+    @classmethod
+    def zeros(cls, rule: Rule, batch: int, *, rows: int, choices: int) -> Part:
+        return cls(rule, TableState.zeros(batch, rows=rows, choices=choices))
+
+    @property
+    def width(self) -> int:
+        return self.rule.noise_width(self.state.choices)
+
+    def choose(self, rows: IntArray, noise: npt.NDArray[np.float64]) -> IntArray:
+        return self.rule.choose(self.state, (np.arange(len(rows)), rows), noise)
+
+    def learn(self, rows: IntArray, choice: IntArray, reward: npt.NDArray[np.float64]) -> None:
+        self.rule.update(self.state, (np.arange(len(rows)), rows), choice, reward)
+
+    def table(self, seed: int) -> Table:
+        return self.state.successes[seed], self.state.tries[seed]
+
+
+def _bound_map(decisions: BatchedDecisionSource, size: int, part: int) -> IntArray:
+    draws = decisions.uniforms(LEADER_INDEX, part, Purpose.WORD_MAP, size)
+    return np.argsort(draws, axis=1, kind="stable")[:, :size]
+
+
+@dataclass
+class BatchedCompositionalResult:
+    seeds: IntArray
+    convergence: IntArray
+    relearning: IntArray | None
+    #: Per seed, the share of held-out combinations solved (None without held-out cues).
+    generalisation: list[float] | None
+
+
+def play_compositional_batched(
+    settings: GameSettings, seeds: IntArray
+) -> BatchedCompositionalResult:
+    if not compositional_batchable(settings):
+        raise ValueError("the batched compositional engine needs the scenario and a clean radio")
+    assert settings.composition is not None
+    verbs, modifiers = settings.composition
+    seeds = np.asarray(seeds, dtype=np.int64)
+    batch = len(seeds)
+    decisions = BatchedDecisionSource(seeds)
+    everyone = np.arange(batch)
+    pair = settings.leader == "pair"
+    compositional = settings.compositional
+    leader_rule = rule_for_robot(settings, LEADER_INDEX)
+    if compositional:
+        leader = [
+            Part.zeros(leader_rule, batch, rows=verbs, choices=verbs * (verbs if pair else 1)),
+            Part.zeros(
+                leader_rule, batch, rows=modifiers, choices=modifiers * (modifiers if pair else 1)
+            ),
+        ]
+        followers = [
+            [
+                Part.zeros(rule_for_robot(settings, f), batch, rows=verbs + 1, choices=verbs),
+                Part.zeros(
+                    rule_for_robot(settings, f), batch, rows=modifiers + 1, choices=modifiers
+                ),
+            ]
+            for f in range(1, settings.robots)
+        ]
+        maps = (
+            None if pair else [_bound_map(decisions, verbs, 0), _bound_map(decisions, modifiers, 1)]
+        )
+    else:
+        combos = settings.n_cues
+        leader = [Part.zeros(leader_rule, batch, rows=combos, choices=settings.leader_choices)]
+        followers = [
+            [Part.zeros(rule_for_robot(settings, f), batch, rows=combos + 1, choices=combos)]
+            for f in range(1, settings.robots)
+        ]
+        maps = None if pair else [_bound_map(decisions, combos, 0)]
+    training = np.array(settings.training_cues, dtype=np.int64)
+    tasks = {
+        task: np.array(task.appropriate, dtype=np.int64)
+        for task in {settings.first_task, settings.task_at(settings.iterations)}
+    }
+    iterations = settings.iterations
+    cues_log = np.zeros((iterations, batch), dtype=np.int64)
+    reinforcement_log = np.zeros((iterations, batch), dtype=bool)
+
+    def split(noise: npt.NDArray[np.float64], parts: list[Part]) -> list[npt.NDArray[np.float64]]:
+        edges = np.cumsum([p.width for p in parts])[:-1]
+        return list(np.split(noise, edges, axis=1))
+
+    def say(part: int, choice: IntArray, size: int) -> tuple[IntArray, IntArray]:
+        if maps is None:
+            return choice % size, choice // size
+        return choice, maps[part][everyone, choice]
+
+    leader_width = sum(p.width for p in leader)
+    follower_width = [sum(p.width for p in parts) for parts in followers]
+    for iteration in range(1, iterations + 1):
+        appropriate = tasks[settings.task_at(iteration)]
+        draw = decisions.uniform(WORLD, iteration, Purpose.CUE)
+        cue = training[np.minimum((draw * len(training)).astype(np.int64), len(training) - 1)]
+        noise = split(
+            decisions.uniforms(LEADER_INDEX, iteration, Purpose.CHOICE, leader_width), leader
+        )
+        if compositional:
+            leader_rows = [cue // modifiers, cue % modifiers]
+            leader_choices = [
+                p.choose(r, n) for p, r, n in zip(leader, leader_rows, noise, strict=True)
+            ]
+            motion, verb_word = say(0, leader_choices[0], verbs)
+            manner, modifier_word = say(1, leader_choices[1], modifiers)
+            action, heard = motion * modifiers + manner, [verb_word, modifier_word]
+        else:
+            leader_rows = [cue]
+            leader_choices = [leader[0].choose(cue, noise[0])]
+            action, word = say(0, leader_choices[0], settings.n_actions)
+            heard = [word]
+        correct = action == appropriate[cue, 0]
+        follower_choices = []
+        for f, parts in enumerate(followers):
+            noise = split(
+                decisions.uniforms(f + 1, iteration, Purpose.CHOICE, follower_width[f]), parts
+            )
+            chosen = [p.choose(r, n) for p, r, n in zip(parts, heard, noise, strict=True)]
+            done = chosen[0] * modifiers + chosen[1] if compositional else chosen[0]
+            correct &= done == appropriate[cue, f + 1]
+            follower_choices.append(chosen)
+        reward = correct.astype(np.float64)
+        for p, r, c in zip(leader, leader_rows, leader_choices, strict=True):
+            p.learn(r, c, reward)
+        for parts, chosen in zip(followers, follower_choices, strict=True):
+            for p, r, c in zip(parts, heard, chosen, strict=True):
+                p.learn(r, c, reward)
+        cues_log[iteration - 1] = cue
+        reinforcement_log[iteration - 1] = correct
+
+    never = frozenset(settings.held_out_cues)
+    change = settings.task_change_at
+    first_end = change or iterations
+    convergence = batched_convergence_iteration(
+        reinforcement_log[:first_end],
+        cues_log[:first_end],
+        n_cues=settings.n_cues,
+        never_cued=never,
+    )
+    relearning = None
+    if change is not None:
+        relearning = batched_convergence_iteration(
+            reinforcement_log[change:], cues_log[change:], n_cues=settings.n_cues, never_cued=never
+        )
+    generalisation = None
+    if never:
+        ids = robot_ids(settings.robots)
+        generalisation = []
+        for seed in range(batch):
+            word_map = None if maps is None else tuple(int(w) for m in maps for w in m[seed])
+            solved = held_out_success(
+                settings,
+                leader=[p.table(seed) for p in leader],
+                word_map=word_map,
+                followers={
+                    r: [p.table(seed) for p in parts]
+                    for r, parts in zip(ids[1:], followers, strict=True)
+                },
+            )
+            generalisation.append(solved or 0.0)
+    return BatchedCompositionalResult(seeds, convergence, relearning, generalisation)
