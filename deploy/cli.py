@@ -106,6 +106,13 @@ def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
     show_default=True,
     help="peer: robots mesh with the world; router: all clients of a router child.",
 )
+@click.option(
+    "--secure",
+    type=click.Path(path_type=Path, exists=True, file_okay=False),
+    default=None,
+    metavar="DIR",
+    help="Mutual TLS and access control from DIR (talkbots secure init); implies a router.",
+)
 @game_options(default_iterations=100)
 @pass_settings
 @click.pass_context
@@ -122,6 +129,7 @@ def run(
     dashboard: str,
     dashboard_url: str | None,
     topology: str,
+    secure: Path | None,
 ) -> None:
     """Run one experiment and print it as the paper's Table 1, then the learned lexicon.
 
@@ -155,8 +163,39 @@ def run(
             dashboard="url" if dashboard_url else dashboard,
             dashboard_url=dashboard_url,
             topology=topology,
+            secure=secure,
         )
     )
+
+
+@main.group()
+def secure() -> None:
+    """Credentials for a secure troupe: mutual TLS and the router's access control."""
+
+
+@secure.command("init")
+@click.argument("directory", type=click.Path(path_type=Path, file_okay=False))
+@click.option("--robots", type=click.IntRange(2, 1024), default=3, show_default=True)
+@click.option(
+    "--router-host",
+    "router_hosts",
+    multiple=True,
+    metavar="HOST",
+    help="A name or address clients reach the router at (repeatable; localhost and "
+    "127.0.0.1 always).",
+)
+def secure_init(directory: Path, robots: int, router_hosts: tuple[str, ...]) -> None:
+    """Make a CA, a certificate per process (common name = its id) and an access control
+    config in which only the world publishes world keys and each robot only its own."""
+    from deploy.secure import init_credentials
+    from deploy.settings_cli import SettingsError
+
+    try:
+        ids = init_credentials(directory, robots=robots, router_hosts=router_hosts)
+    except (ValueError, OSError) as error:
+        raise SettingsError(str(error)) from error
+    click.echo(f"wrote a CA and certificates for {', '.join(ids)} to {directory}")
+    click.echo("keys are readable by their owner only; give each host only its own .key")
 
 
 @main.command()

@@ -14,6 +14,11 @@ import numpy as np
 import numpy.typing as npt
 
 from agents.learners import Formula
+from deploy.report_compositional import (
+    compositional_experiments,
+    compositional_section,
+    write_compositional_plot,
+)
 from deploy.sweep import convergence_statistics, sweep
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, LearnerName, LearnerSettings, ScenarioName, Task
@@ -64,6 +69,8 @@ class Outcome:
     relearning: npt.NDArray[np.int64] | None
     seconds: float
     stats: dict[str, Any] = field(default_factory=dict)
+    #: Mean share of held-out combinations solved (compositional scenario with held_out).
+    held_out_success: float | None = None
 
 
 def _run(experiment: Experiment) -> Outcome:
@@ -76,6 +83,8 @@ def _run(experiment: Experiment) -> Outcome:
         result.wall_seconds,
     )
     outcome.stats = convergence_statistics(result.convergence)
+    if result.generalisation:
+        outcome.held_out_success = float(np.mean(result.generalisation))
     return outcome
 
 
@@ -144,7 +153,7 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
             radio = RadioSettings(default=RadioFaults(drop=drop))
             settings = GameSettings(robots=robots, words=2, iterations=3000, radio=radio)
             found.append(Experiment(f"radio/{robots}/{drop}", settings, seeds * 5))
-    return found
+    return found + compositional_experiments(seeds, max_words=max_words)
 
 
 def run_all(
@@ -364,7 +373,9 @@ def side_by_side(outcomes: dict[str, Outcome]) -> list[str]:
     ]
 
 
-def markdown(outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float) -> str:
+def markdown(
+    outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float, *, max_words: int
+) -> str:
     lines = [
         "# talkbots: the paper's experiments, rerun",
         "",
@@ -451,6 +462,7 @@ def markdown(outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float)
     lines += ["", "![radio](convergence_vs_radio_loss.png)", ""]
     lines += corruption_section()
     lines += scenario_section(outcomes)
+    lines += compositional_section(outcomes, max_words=max_words)
     return "\n".join(lines) + "\n"
 
 
@@ -512,15 +524,25 @@ def build_report(
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     outcomes = run_all(seeds, workers=workers, max_words=max_words, on_done=on_done)
-    plots = write_plots(outcomes, out)
+    plots = [
+        *write_plots(outcomes, out),
+        write_compositional_plot(outcomes, out, max_words=max_words),
+    ]
     seconds = time.perf_counter() - started
-    (out / "report.md").write_text(markdown(outcomes, plots, seconds), encoding="utf-8")
+    document = markdown(outcomes, plots, seconds, max_words=max_words)
+    (out / "report.md").write_text(document, encoding="utf-8")
     results = {
         key: {
             "settings": o.settings.model_dump(mode="json"),
             "convergence": o.stats,
             "relearning": None if o.relearning is None else convergence_statistics(o.relearning),
             "wall_seconds": o.seconds,
+            **({} if o.held_out_success is None else {"held_out_success": o.held_out_success}),
+            **(
+                {"memory": o.settings.table_cells_by_robot()}
+                if o.settings.scenario == "compositional"
+                else {}
+            ),
         }
         for key, o in sorted(outcomes.items())
     }

@@ -20,6 +20,7 @@ def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
         "## Language size",
         "## Changed task",
         "## Sensitivity to z",
+        "## Compositional utterances",
     ):
         assert heading in text
     for plot in (
@@ -27,6 +28,7 @@ def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
         "convergence_vs_language_size.png",
         "relearning_vs_learning.png",
         "sensitivity_to_z.png",
+        "compositional_vs_holistic.png",
     ):
         assert (out / plot).stat().st_size > 10_000
         assert f"]({plot})" in text
