@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest report bench clean browser-deps
+.PHONY: run test lint typecheck pytest report bench clean browser-deps network-deps
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -33,7 +33,14 @@ browser-deps:
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 		chromium tesseract-ocr >/dev/null; }
 
-pytest: $(STAMP) browser-deps
+# The network tests make namespaces joined by veth links (iproute2) and lose packets with an
+# nftables rule (this kernel has no netem); as root only, like the tests themselves.
+network-deps:
+	@command -v ip >/dev/null && command -v nft >/dev/null || [ "$$(id -u)" != 0 ] || { \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		iproute2 nftables >/dev/null; }
+
+pytest: $(STAMP) browser-deps network-deps
 	$(BIN)/pytest -n 2 tests
 
 report: $(STAMP)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import click
 import zenoh
@@ -13,6 +13,7 @@ import zenoh
 from schemas.transport import TransportSettings
 
 F = TypeVar("F", bound=Callable[..., Any])
+Mode = Literal["peer", "client", "router"]
 
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
@@ -48,20 +49,48 @@ def transport_options(command: F) -> F:
             default=None,
             help="A zenoh JSON5 config file to start from.",
         ),
+        click.option(
+            "--secure",
+            "credentials",
+            type=click.Path(path_type=Path, exists=True, file_okay=False),
+            default=None,
+            metavar="DIR",
+            help="Mutual TLS with this process's certificate from DIR (talkbots secure init); "
+            "a router also enforces DIR's access control.",
+        ),
     ]
     for option in reversed(options):
         command = option(command)
     return command
 
 
-def transport_from_flags(flags: dict[str, Any]) -> TransportSettings:
-    """Pop the transport flags out of a command's keyword arguments."""
-    return TransportSettings(
-        mode=flags.pop("mode"),
+def transport_from_flags(
+    flags: dict[str, Any], *, identity: str, mode: Mode | None = None
+) -> TransportSettings:
+    """Pop the transport flags out of a command's keyword arguments; `identity` is whose
+    certificate the process shows under --secure. Bad --secure use is a one-line error."""
+    transport = TransportSettings(
+        mode=mode or flags.pop("mode"),
         connect=tuple(flags.pop("connect")),
         listen=tuple(flags.pop("listen")),
         config=flags.pop("zenoh_config"),
+        credentials=flags.pop("credentials"),
+        identity=identity,
     )
+    if mode is not None:
+        flags.pop("mode")
+    try:
+        check_secure(transport)
+    except CredentialsError as error:
+        raise TransportFlagError(str(error)) from error
+    return transport
+
+
+class TransportFlagError(click.ClickException):
+    exit_code = 2
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"talkbots: error: {self.message}", err=True)
 
 
 def transport_arguments(transport: TransportSettings) -> list[str]:
@@ -73,7 +102,56 @@ def transport_arguments(transport: TransportSettings) -> list[str]:
         arguments += ["--listen", endpoint]
     if transport.config is not None:
         arguments += ["--config", str(transport.config)]
+    if transport.credentials is not None:
+        arguments += ["--secure", str(transport.credentials)]
     return arguments
+
+
+class CredentialsError(ValueError):
+    """--secure cannot be honoured: the message names the file or flag at fault."""
+
+
+def check_secure(transport: TransportSettings) -> None:
+    """Refuse, with one line, what a secure session cannot be."""
+    folder = transport.credentials
+    if folder is None:
+        return
+    if transport.mode == "peer":
+        raise CredentialsError(
+            "--secure: a secure process is a client of a router (--mode client --connect "
+            "tls/HOST:PORT) or the router itself"
+        )
+    for endpoint in (*transport.connect, *transport.listen):
+        if not endpoint.startswith("tls/"):
+            raise CredentialsError(f"--secure: endpoint {endpoint} is not tls/HOST:PORT")
+    if transport.identity is None:
+        raise CredentialsError("--secure: this process has no identity to present")
+    for name in ("ca.pem", f"{transport.identity}.pem", f"{transport.identity}.key"):
+        if not (folder / name).is_file():
+            raise CredentialsError(f"--secure {folder}: no {name} (made by talkbots secure init)")
+    if transport.mode == "router" and not (folder / "acl.json5").is_file():
+        raise CredentialsError(f"--secure {folder}: no acl.json5 (made by talkbots secure init)")
+
+
+def _secure(config: zenoh.Config, transport: TransportSettings) -> None:
+    check_secure(transport)
+    folder, identity = transport.credentials, transport.identity
+    assert folder is not None and identity is not None
+    certificate, key = str(folder / f"{identity}.pem"), str(folder / f"{identity}.key")
+    tls = {
+        "root_ca_certificate": str(folder / "ca.pem"),
+        # Both ends show a certificate of our CA, and a client checks the router's name.
+        "enable_mtls": True,
+        "verify_name_on_connect": True,
+        "connect_certificate": certificate,
+        "connect_private_key": key,
+    }
+    if transport.mode == "router":
+        tls.update(listen_certificate=certificate, listen_private_key=key)
+        config.insert_json5("access_control", (folder / "acl.json5").read_text(encoding="utf-8"))
+    config.insert_json5("transport/link/tls", json.dumps(tls))
+    # Nothing but TLS: no plain TCP listener or link beside it.
+    config.insert_json5("transport/link/protocols", json.dumps(["tls"]))
 
 
 def zenoh_config(transport: TransportSettings) -> zenoh.Config:
@@ -93,4 +171,6 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
     listen = transport.listen or (DEFAULT_PEER_LISTEN if transport.mode == "peer" else ())
     if listen:
         config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    if transport.credentials is not None:
+        _secure(config, transport)
     return config

@@ -29,6 +29,7 @@ def run_distributed(
     dashboard: str = "none",
     dashboard_url: str | None = None,
     topology: str = "peer",
+    secure: Path | None = None,
 ) -> int:
     from rich.console import Console
     from rich.progress import Progress
@@ -48,6 +49,7 @@ def run_distributed(
         dashboard=dashboard,
         dashboard_url=dashboard_url,
         topology=topology,
+        secure=secure,
     )
     console.print(
         f"run {troupe.run_id}: world and {settings.robots} robot processes "
@@ -130,7 +132,7 @@ def robot(
             robot_id=robot_id,
             role="leader" if index == 0 else "follower",
             run=run_id,
-            transport=transport_from_flags(flags),
+            transport=transport_from_flags(flags, identity=robot_id),
             start_timeout_secs=start_timeout,
             snapshot_every=snapshot_every,
         )
@@ -189,7 +191,7 @@ def world(
             settings=settings,
             run=run_id,
             run_dir=runs_dir / run_id,
-            transport=transport_from_flags(flags),
+            transport=transport_from_flags(flags, identity="world"),
             action_timeout_secs=action_timeout,
             start_timeout_secs=start_timeout,
             pace_hz=pace_hz,
@@ -263,7 +265,7 @@ def dashboard(
         dashboard_main(
             run=run_id,
             settings=settings,
-            transport=transport_from_flags(flags),
+            transport=transport_from_flags(flags, identity="dashboard"),
             mode=chosen[0],
             save_path=None if save_path is None else str(save_path),
             url=url,
@@ -285,7 +287,7 @@ def router(context: click.Context, /, **flags: Any) -> None:
     from bus.session import ZenohBus
     from deploy.processes import on_signals
 
-    transport = transport_from_flags(flags).model_copy(update={"mode": "router"})
+    transport = transport_from_flags(flags, identity="router", mode="router")
     if not transport.listen:
         raise click.UsageError("give --listen ENDPOINT, e.g. --listen tcp/0.0.0.0:7447")
     stop = threading.Event()
@@ -309,6 +311,13 @@ def router(context: click.Context, /, **flags: Any) -> None:
     show_default=True,
     help="Seconds to wait for the whole troupe.",
 )
+@click.option(
+    "--secure",
+    type=click.Path(path_type=Path, exists=True, file_okay=False),
+    default=None,
+    metavar="DIR",
+    help="Mutual TLS with this host's certificates from DIR (talkbots secure init).",
+)
 @click.pass_context
 def launch(
     context: click.Context,
@@ -317,22 +326,43 @@ def launch(
     host_name: str,
     runs_dir: Path,
     presence_timeout: float,
+    secure: Path | None,
 ) -> None:
     """Start this host's share of the troupe a plan describes; wait until all are present."""
-    from deploy.plan_launch import start_host, supervise_host, wait_for_troupe
+    import threading
+
+    from deploy.plan_launch import (
+        check_secure_plan,
+        serve_until_world_leaves,
+        start_host,
+        supervise_host,
+        wait_for_troupe,
+    )
+    from deploy.processes import on_signals
     from deploy.settings_cli import SettingsError
     from schemas.plan import load_plan
 
     try:
         plan = load_plan(plan_path)
         host = plan.host(host_name)
+        if secure is not None:
+            check_secure_plan(plan)
+            secure = secure.resolve()
     except ValueError as error:
         raise SettingsError(str(error)) from error
-    troupe = start_host(plan, host, runs_dir=runs_dir, log_level="INFO")
+    troupe = start_host(plan, host, runs_dir=runs_dir, log_level="INFO", secure=secure)
     shares = ", ".join(c.name for c in troupe.children) or "nothing"
     click.echo(f"{host.name}: started {shares} for run {plan.run}", err=True)
-    missing = wait_for_troupe(plan, host, timeout_secs=presence_timeout)
-    if missing:
+    if host.router and not host.world and not host.robots:
+        stop = threading.Event()
+        on_signals(stop.set)
+        serve_until_world_leaves(plan, host, stop=stop, secure=secure)
+        click.echo(f"{host.name}: the run is over; stopping the router", err=True)
+        context.exit(supervise_host(troupe))
+    missing = wait_for_troupe(plan, host, troupe, timeout_secs=presence_timeout, secure=secure)
+    if missing is None:
+        click.echo(f"{host.name}: this host's share ended before the troupe was seen", err=True)
+    elif missing:
         click.echo(f"{host.name}: troupe incomplete, missing {', '.join(missing)}", err=True)
     else:
         click.echo(f"{host.name}: the whole troupe is present", err=True)

@@ -119,14 +119,20 @@ def start_troupe(
     dashboard: str = "none",
     dashboard_url: str | None = None,
     topology: str = "peer",
+    secure: Path | None = None,
 ) -> TroupeRun:
+    """Start a troupe's processes. secure: a `talkbots secure init` folder; every process then
+    talks mutual TLS through a router child that enforces the folder's access control."""
     run_id = run_id or new_run_id(settings.seed)
     run_dir = runs_dir / run_id
     run_dir.mkdir(parents=True, exist_ok=True)
     settings_path = run_dir / "settings.json"
     settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
     port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    if secure is not None:
+        topology = "router"
+    endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
+    credentials = [] if secure is None else ["--secure", str(secure.resolve())]
     # Where another process (a late dashboard, a test's fuzzer) can join this troupe.
     (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir)
@@ -138,12 +144,12 @@ def start_troupe(
             "router",
             "router",
             None,
-            cli_command("router", "--listen", endpoint, log_level=log_level),
+            cli_command("router", "--listen", endpoint, *credentials, log_level=log_level),
         )
         if not wait_for_listener(port):
             log.error("the router is not listening on %s after 30 s", endpoint)
-        world_transport = ["--mode", "client", "--connect", endpoint]
-        robot_transport = ["--mode", "client", "--connect", endpoint]
+        world_transport = ["--mode", "client", "--connect", endpoint, *credentials]
+        robot_transport = ["--mode", "client", "--connect", endpoint, *credentials]
     else:
         world_transport = ["--listen", endpoint]
         robot_transport = ["--connect", endpoint]

@@ -7,6 +7,7 @@ import logging
 import signal
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 from bus import keys
@@ -24,27 +25,51 @@ def local(endpoint: str) -> str:
     return endpoint.replace("0.0.0.0", "127.0.0.1").replace("[::]", "127.0.0.1")
 
 
-def host_transport(plan: LaunchPlan, host: HostPlan) -> list[str]:
+def check_secure_plan(plan: LaunchPlan) -> None:
+    """A secure troupe meets at a router over TLS; say which host breaks that, in one line."""
+    if not any(h.router for h in plan.hosts):
+        raise ValueError("--secure: the plan has no router (set router = true on one host)")
+    for host in plan.hosts:
+        for endpoint in (*host.listen, *host.connect):
+            if not endpoint.startswith("tls/"):
+                raise ValueError(
+                    f"--secure: host {host.name!r} has endpoint {endpoint}, not tls/HOST:PORT"
+                )
+
+
+def host_transport(plan: LaunchPlan, host: HostPlan, secure: Path | None = None) -> list[str]:
     """Transport flags for the processes of one host (other than its router)."""
     has_router = any(h.router for h in plan.hosts)
+    credentials = [] if secure is None else ["--secure", str(secure)]
     if host.router:
-        return ["--mode", "client", *(f for e in host.listen for f in ("--connect", local(e)))]
+        connect = [f for e in host.listen for f in ("--connect", local(e))]
+        return ["--mode", "client", *connect, *credentials]
     if has_router:
-        return ["--mode", "client", *(f for e in host.connect for f in ("--connect", e))]
+        connect = [f for e in host.connect for f in ("--connect", e)]
+        return ["--mode", "client", *connect, *credentials]
     if host.world:
         return [*(f for e in host.listen for f in ("--listen", e))]
     return [*(f for e in host.connect for f in ("--connect", e))]
 
 
-def watch_transport(plan: LaunchPlan, host: HostPlan) -> TransportSettings:
+def watch_transport(
+    plan: LaunchPlan, host: HostPlan, secure: Path | None = None
+) -> TransportSettings:
     flags = host_transport(plan, host)
     if host.world and "--listen" in flags:  # peer world on this host: watch it from beside
         return TransportSettings(connect=tuple(local(e) for e in host.listen))
     connect = tuple(flags[i + 1] for i, f in enumerate(flags) if f == "--connect")
-    return TransportSettings(mode="client" if "client" in flags else "peer", connect=connect)
+    return TransportSettings(
+        mode="client" if "client" in flags else "peer",
+        connect=connect,
+        credentials=secure,
+        identity="launcher",
+    )
 
 
-def start_host(plan: LaunchPlan, host: HostPlan, *, runs_dir: Path, log_level: str) -> TroupeRun:
+def start_host(
+    plan: LaunchPlan, host: HostPlan, *, runs_dir: Path, log_level: str, secure: Path | None = None
+) -> TroupeRun:
     run_dir = runs_dir / plan.run
     run_dir.mkdir(parents=True, exist_ok=True)
     settings_path = run_dir / "settings.json"
@@ -52,12 +77,14 @@ def start_host(plan: LaunchPlan, host: HostPlan, *, runs_dir: Path, log_level: s
     troupe = TroupeRun(run_id=plan.run, run_dir=run_dir)
     if host.router:
         listen = [f for e in host.listen for f in ("--listen", e)]
+        if secure is not None:
+            listen += ["--secure", str(secure)]
         spawn(troupe, "router", "router", None, cli_command("router", *listen, log_level=log_level))
         for endpoint in host.listen:
             port = int(endpoint.rsplit(":", 1)[1])
             if not wait_for_listener(port):
                 log.error("the router is not listening on %s after 30 s", endpoint)
-    transport = host_transport(plan, host)
+    transport = host_transport(plan, host, secure)
     if host.world:
         world = [
             "world",
@@ -80,8 +107,17 @@ def start_host(plan: LaunchPlan, host: HostPlan, *, runs_dir: Path, log_level: s
     return troupe
 
 
-def wait_for_troupe(plan: LaunchPlan, host: HostPlan, *, timeout_secs: float) -> list[str]:
-    """Watch the bus until every robot and the world hold a token; the ids still missing."""
+def wait_for_troupe(
+    plan: LaunchPlan,
+    host: HostPlan,
+    troupe: TroupeRun,
+    *,
+    timeout_secs: float,
+    secure: Path | None = None,
+) -> list[str] | None:
+    """Watch the bus until every robot and the world hold a token; the ids still missing, or
+    None if this host's processes ended first (a short run can be over before the watcher's
+    session has met the others)."""
     from bus.session import ZenohBus
 
     expected = {*robot_ids(plan.game.robots), "world"}
@@ -96,11 +132,35 @@ def wait_for_troupe(plan: LaunchPlan, host: HostPlan, *, timeout_secs: float) ->
             if expected <= present:
                 complete.set()
 
-    with ZenohBus(watch_transport(plan, host)) as bus:
+    with ZenohBus(watch_transport(plan, host, secure)) as bus:
         bus.watch_presence(keys.alive(plan.run, keys.ANY) + "/*", on_presence)
-        complete.wait(timeout_secs)
+        deadline = time.monotonic() + timeout_secs
+        workers = [c for c in troupe.children if c.role != "router"]
+        while not complete.wait(POLL_SECS) and time.monotonic() < deadline:
+            if workers and all(c.process.poll() is not None for c in workers):
+                return None
     with lock:
         return sorted(expected - present)
+
+
+def serve_until_world_leaves(
+    plan: LaunchPlan, host: HostPlan, *, stop: threading.Event, secure: Path | None = None
+) -> None:
+    """A host with only a router serves the troupe until the world has come and gone (the
+    run is over) or `stop` is set (Ctrl-C)."""
+    from bus.session import ZenohBus
+
+    seen = threading.Event()
+
+    def on_presence(key: str, alive: bool) -> None:
+        if alive:
+            seen.set()
+        elif seen.is_set():
+            stop.set()
+
+    with ZenohBus(watch_transport(plan, host, secure)) as bus:
+        bus.watch_presence(keys.alive(plan.run, "world") + "/*", on_presence)
+        stop.wait()
 
 
 def supervise_host(troupe: TroupeRun) -> int:

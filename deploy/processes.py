@@ -25,8 +25,10 @@ EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
 #: A robot told to stop waits this long for the last reinforcement before it stops anyway.
 STOP_GRACE_SECS = 2.0
-#: A follower acts on silence when its iteration's transmission has not come in this long.
-RADIO_TIMEOUT_SECS = 2.0
+#: A follower acts on silence when its iteration's transmission has not come in this long:
+#: long enough for TCP to retransmit through 20% loss (seen up to 2.5 s), short enough that its
+#: action still reaches the world within the world's default 10 s action timeout.
+RADIO_TIMEOUT_SECS = 5.0
 
 
 def new_instance() -> str:

@@ -19,3 +19,8 @@ class TransportSettings(BaseModel):
     config: Path | None = None
     #: Transport lease: how long a silent peer is still believed present.
     lease_ms: int = Field(default=10_000, ge=500)
+    #: A `talkbots secure init` folder: mutual TLS with this process's certificate (and, for a
+    #: router, the folder's access control).
+    credentials: Path | None = None
+    #: Whose certificate this process presents: its id (world, leader, f1, router, ...).
+    identity: str | None = None

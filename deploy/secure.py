@@ -1,0 +1,272 @@
+"""`talkbots secure init DIR`: a CA, a certificate per process, and the router's access control.
+
+Every process of a secure troupe connects to a router over mutual TLS with its own certificate,
+whose common name is the process's id (world, leader, f1, ..., dashboard, launcher; the router's
+own is `router`). The router's access control, default deny, lets:
+
+- the world publish cues, ticks, reinforcement, run control, world state and every robot's
+  sensor readings, and no robot's keys;
+- each robot publish only on its own keys (action, radio, table, status) and hold only its own
+  presence token;
+- the dashboard and the launcher read and announce their own presence, nothing else;
+- every certificate read what its process subscribes to;
+
+and nobody else (no certificate, or one of another CA) connects at all.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import ipaddress
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+
+from schemas.settings import robot_ids
+
+WORLD_ID, ROUTER_ID, DASHBOARD_ID, LAUNCHER_ID = "world", "router", "dashboard", "launcher"
+VALIDITY = dt.timedelta(days=825)
+MANIFEST = "manifest.json"
+ACL_FILE = "acl.json5"
+RUN = "talkbots/*"
+ROBOT_TOPICS = ("action", "radio/tx", "radio/stats", "table", "status")
+
+
+def _key() -> ec.EllipticCurvePrivateKey:
+    return ec.generate_private_key(ec.SECP256R1())
+
+
+def _write_key(path: Path, key: ec.EllipticCurvePrivateKey) -> None:
+    data = key.private_bytes(
+        serialization.Encoding.PEM,
+        serialization.PrivateFormat.PKCS8,
+        serialization.NoEncryption(),
+    )
+    # Owner-only from the start: the key is never readable by others, not even briefly.
+    descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(descriptor, "wb") as file:
+        file.write(data)
+
+
+def _name(common_name: str) -> x509.Name:
+    return x509.Name(
+        [
+            x509.NameAttribute(NameOID.ORGANIZATION_NAME, "talkbots"),
+            x509.NameAttribute(NameOID.COMMON_NAME, common_name),
+        ]
+    )
+
+
+def _certificate(
+    subject: str,
+    key: ec.EllipticCurvePrivateKey,
+    *,
+    issuer: x509.Name | None = None,
+    signer: ec.EllipticCurvePrivateKey | None = None,
+    hosts: tuple[str, ...] = (),
+) -> x509.Certificate:
+    now = dt.datetime.now(dt.UTC)
+    builder = (
+        x509.CertificateBuilder()
+        .subject_name(_name(subject))
+        .issuer_name(issuer or _name(subject))
+        .public_key(key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - dt.timedelta(minutes=5))
+        .not_valid_after(now + VALIDITY)
+    )
+    if signer is None:  # the CA itself
+        builder = builder.add_extension(
+            x509.BasicConstraints(ca=True, path_length=0), critical=True
+        ).add_extension(
+            x509.KeyUsage(
+                digital_signature=False,
+                content_commitment=False,
+                key_encipherment=False,
+                data_encipherment=False,
+                key_agreement=False,
+                key_cert_sign=True,
+                crl_sign=True,
+                encipher_only=False,
+                decipher_only=False,
+            ),
+            critical=True,
+        )
+        return builder.sign(key, hashes.SHA256())
+    # A leaf (never a CA: rustls refuses a CA certificate as an end entity), good for both ends
+    # of a link, named by the process id and by the hosts a router is reached at.
+    names: list[x509.GeneralName] = [x509.DNSName(subject)]
+    for host in hosts:
+        try:
+            names.append(x509.IPAddress(ipaddress.ip_address(host)))
+        except ValueError:
+            names.append(x509.DNSName(host))
+    builder = (
+        builder.add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+        .add_extension(
+            x509.ExtendedKeyUsage(
+                [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
+            ),
+            critical=False,
+        )
+        .add_extension(x509.SubjectAlternativeName(names), critical=False)
+    )
+    return builder.sign(signer, hashes.SHA256())
+
+
+def _write_certificate(path: Path, certificate: x509.Certificate) -> None:
+    path.write_bytes(certificate.public_bytes(serialization.Encoding.PEM))
+
+
+def _allow(rule_id: str, messages: list[str], flows: list[str], keys: list[str]) -> dict[str, Any]:
+    return {
+        "id": rule_id,
+        "permission": "allow",
+        "messages": messages,
+        "flows": flows,
+        "key_exprs": keys,
+    }
+
+
+def access_control(robots: list[str]) -> dict[str, Any]:
+    """The router's `access_control` block for a troupe of these robot ids.
+
+    ingress: what a process sends the router; egress: what the router sends a process.
+    """
+    everything = f"{RUN}/**"
+    presence = f"{RUN}/alive/**"
+    rules = [
+        # Declarations about who listens travel to everyone, or publishers would not know
+        # where to send; they carry no data.
+        _allow(
+            "interest",
+            ["declare_subscriber", "declare_liveliness_subscriber"],
+            ["egress"],
+            [everything],
+        ),
+        _allow(
+            "see-presence",
+            ["declare_liveliness_subscriber", "liveliness_query"],
+            ["ingress"],
+            [presence],
+        ),
+        _allow("hear-presence", ["liveliness_token"], ["egress"], [presence]),
+        _allow("read-all", ["declare_subscriber"], ["ingress"], [everything]),
+        _allow("receive-all", ["put", "delete"], ["egress"], [everything]),
+        _allow(
+            "world-publish",
+            ["put", "delete"],
+            ["ingress"],
+            [f"{RUN}/world/**", f"{RUN}/robot/*/sensors"],
+        ),
+        _allow("world-present", ["liveliness_token"], ["ingress"], [f"{RUN}/alive/{WORLD_ID}/*"]),
+        _allow(
+            "dashboard-present", ["liveliness_token"], ["ingress"], [f"{RUN}/alive/dashboard-$*/*"]
+        ),
+    ]
+    subjects = [
+        {"id": name, "cert_common_names": [name]}
+        for name in (WORLD_ID, DASHBOARD_ID, LAUNCHER_ID, *robots)
+    ]
+    policies = [
+        {
+            "id": "world",
+            "subjects": [WORLD_ID],
+            "rules": [
+                "interest",
+                "see-presence",
+                "hear-presence",
+                "read-all",
+                "receive-all",
+                "world-publish",
+                "world-present",
+            ],
+        },
+        {
+            "id": "dashboard",
+            "subjects": [DASHBOARD_ID],
+            "rules": [
+                "interest",
+                "see-presence",
+                "hear-presence",
+                "read-all",
+                "receive-all",
+                "dashboard-present",
+            ],
+        },
+        {
+            "id": "launcher",
+            "subjects": [LAUNCHER_ID],
+            "rules": ["interest", "see-presence", "hear-presence"],
+        },
+    ]
+    for robot in robots:
+        robot_keys = [f"{RUN}/robot/{robot}/{topic}" for topic in ROBOT_TOPICS]
+        reads = [f"{RUN}/world/**", f"{RUN}/robot/{robot}/sensors", f"{RUN}/robot/leader/radio/tx"]
+        rules += [
+            _allow(f"{robot}-publish", ["put", "delete"], ["ingress"], robot_keys),
+            _allow(
+                f"{robot}-present", ["liveliness_token"], ["ingress"], [f"{RUN}/alive/{robot}/*"]
+            ),
+            _allow(f"{robot}-read", ["declare_subscriber"], ["ingress"], reads),
+            _allow(f"{robot}-receive", ["put"], ["egress"], reads),
+        ]
+        policies.append(
+            {
+                "id": robot,
+                "subjects": [robot],
+                "rules": [
+                    "interest",
+                    "see-presence",
+                    "hear-presence",
+                    *(f"{robot}-{r}" for r in ("publish", "present", "read", "receive")),
+                ],
+            }
+        )
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def init_credentials(
+    directory: Path, *, robots: int, router_hosts: tuple[str, ...] = ()
+) -> list[str]:
+    """Write ca.pem/ca.key, <id>.pem/<id>.key per process, acl.json5 and manifest.json; returns
+    the ids. Refuses to overwrite an existing CA (it would orphan the certificates out there)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    if (directory / "ca.pem").exists():
+        raise ValueError(f"{directory}: already holds a CA (ca.pem); use a new folder")
+    ca_key = _key()
+    ca = _certificate("talkbots CA", ca_key)
+    _write_key(directory / "ca.key", ca_key)
+    _write_certificate(directory / "ca.pem", ca)
+    robot_names = robot_ids(robots)
+    ids = [ROUTER_ID, WORLD_ID, DASHBOARD_ID, LAUNCHER_ID, *robot_names]
+    hosts = ("localhost", "127.0.0.1", *router_hosts)
+    for identity in ids:
+        key = _key()
+        leaf = _certificate(
+            identity,
+            key,
+            issuer=ca.subject,
+            signer=ca_key,
+            hosts=hosts if identity == ROUTER_ID else (),
+        )
+        _write_key(directory / f"{identity}.key", key)
+        _write_certificate(directory / f"{identity}.pem", leaf)
+    (directory / ACL_FILE).write_text(
+        json.dumps(access_control(robot_names), indent=1) + "\n", encoding="utf-8"
+    )
+    manifest = {"ids": ids, "robots": robots, "router_hosts": list(hosts)}
+    (directory / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    return ids
