@@ -33,12 +33,14 @@ browser-deps:
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 		chromium tesseract-ocr >/dev/null; }
 
-# The network tests make namespaces joined by veth links (iproute2) and lose packets with an
-# nftables rule (this kernel has no netem); as root only, like the tests themselves.
+# The network tests make namespaces joined by veth links (iproute2), lose packets with an
+# nftables rule (this kernel has no netem) and start shares over ssh to an sshd in a
+# namespace; as root only, like the tests themselves.
 network-deps:
-	@command -v ip >/dev/null && command -v nft >/dev/null || [ "$$(id -u)" != 0 ] || { \
-		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-		iproute2 nftables >/dev/null; }
+	@{ command -v ip && command -v nft && command -v sshd && command -v ssh; } >/dev/null || \
+		[ "$$(id -u)" != 0 ] || { apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		iproute2 nftables openssh-server openssh-client >/dev/null; }
 
 pytest: $(STAMP) browser-deps network-deps
 	$(BIN)/pytest -n 2 tests

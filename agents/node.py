@@ -133,6 +133,8 @@ class RobotNode:
         self.stop_after: int | None = None
         self.ticked_at: dict[int, float] = {}
         self.stop_requested_at: float | None = None
+        #: Since when no world has been present (a crash, a restart, a partition), if it left.
+        self.world_absent_since: float | None = None
         self.stopped = threading.Event()
         self._lock = threading.RLock()
         self.log = RobotLog(logging.getLogger("talkbots.robot"), run=run, robot=robot_id)
@@ -178,12 +180,14 @@ class RobotNode:
             instances = self.present.setdefault(robot_id, set())
             if alive:
                 instances.add(instance)
+                if robot_id == WORLD_ID and self.world_absent_since is not None:
+                    self.log.info("the world is back")
+                    self.world_absent_since = None
             else:
                 instances.discard(instance)
-                if robot_id == WORLD_ID and not instances:
-                    self.log.warning("the world left; stopping")
-                    self._stop()
-                    return
+                if robot_id == WORLD_ID and not instances and self.brain is not None:
+                    self.log.warning("the world left; waiting for it to come back")
+                    self.world_absent_since = time.monotonic()
             self._maybe_ready()
 
     def on_control(self, control: RunControl) -> None:
@@ -444,14 +448,22 @@ class RobotNode:
             counters=dict(self.counters),
         )
 
+    def world_gone(self, *, grace_secs: float) -> bool:
+        """The world left more than grace_secs ago and has not come back."""
+        since = self.world_absent_since
+        return since is not None and time.monotonic() - since > grace_secs
+
     def stop_overdue(self, *, grace_secs: float) -> bool:
         """A stop was asked for, but the last reinforcement has not come within grace_secs."""
         asked = self.stop_requested_at
         return asked is not None and time.monotonic() - asked > grace_secs
 
-    def force_stop(self) -> None:
+    def force_stop(self, reason: str | None = None) -> None:
         with self._lock:
-            self.log.warning("stopping without the reinforcement of %s", self.stop_after)
+            if reason is None:
+                self.log.warning("stopping without the reinforcement of %s", self.stop_after)
+            else:
+                self.log.warning("stopping: %s", reason)
             self._stop()
 
     def _stop(self) -> None:

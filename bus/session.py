@@ -24,6 +24,10 @@ log = logging.getLogger("talkbots.bus")
 CLOSE_TIMEOUT_SECS = 5.0
 
 
+class BusUnavailable(ConnectionError):
+    """The session could not be opened (no router reachable in time, refused credentials)."""
+
+
 class ZenohBus:
     """One zenoh session with typed senders and subscribers. Use as a context manager."""
 
@@ -35,7 +39,10 @@ class ZenohBus:
         self.closed_cleanly = True
 
     def __enter__(self) -> ZenohBus:
-        self._session = zenoh.open(zenoh_config(self.transport))
+        try:
+            self._session = zenoh.open(zenoh_config(self.transport))
+        except zenoh.ZError as error:
+            raise BusUnavailable(str(error).split(" at /", 1)[0]) from error
         return self
 
     def __exit__(

@@ -17,7 +17,6 @@ Mode = Literal["peer", "client", "router"]
 
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
-CLIENT_CONNECT_TIMEOUT_MS = 60_000
 
 
 def transport_options(command: F) -> F:
@@ -165,7 +164,7 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
         if transport.mode == "client":
             # A client started before its router keeps trying for a while rather than fail:
             # the processes of a launch plan start on their hosts in no particular order.
-            config.insert_json5("connect/timeout_ms", str(CLIENT_CONNECT_TIMEOUT_MS))
+            config.insert_json5("connect/timeout_ms", str(transport.connect_timeout_ms))
     if transport.connect:
         config.insert_json5("connect/endpoints", json.dumps(list(transport.connect)))
     listen = transport.listen or (DEFAULT_PEER_LISTEN if transport.mode == "peer" else ())

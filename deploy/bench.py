@@ -13,10 +13,22 @@ from deploy import launch
 from schemas.settings import GameSettings
 
 
-def distributed_rate(settings: GameSettings, *, dashboard: str, runs_dir: Path) -> float:
+def distributed_rate(
+    settings: GameSettings,
+    *,
+    dashboard: str,
+    runs_dir: Path,
+    topology: str = "peer",
+    secure: Path | None = None,
+) -> float:
     """Iterations per second of one distributed run, as its world measured it."""
     troupe = launch.start_troupe(
-        settings, runs_dir=runs_dir, dashboard=dashboard, log_level="WARNING"
+        settings,
+        runs_dir=runs_dir,
+        dashboard=dashboard,
+        log_level="WARNING",
+        topology=topology,
+        secure=secure,
     )
     launch.supervise(troupe)
     summary = launch.finish_summary(troupe)

@@ -353,6 +353,63 @@ def bench(
         measure.plot(rows, plot_path)
 
 
+@main.command("bench-hosts")
+@click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--loss", type=click.IntRange(0, 99), default=0, help="% loss on the robots' link.")
+def bench_hosts(iterations: int, repeats: int, loss: int) -> None:
+    """Iteration rate of 3 robots on one machine against three network namespaces (a router
+    host, a world host, a robots host), plainly and securely. Needs root."""
+    import subprocess
+    import tempfile
+
+    from deploy.bench import distributed_rate
+    from deploy.netns import NamespacesUnavailable, hub_and_leaves, launch_over_namespaces
+    from deploy.secure import init_credentials
+    from deploy.settings_cli import SettingsError
+
+    game = GameSettings(robots=3, words=2, seed=11, iterations=iterations)
+    rates: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        root = Path(scratch)
+        credentials = root / "credentials"
+        init_credentials(credentials, robots=3, router_hosts=("10.77.1.1", "10.77.2.1"))
+        for repeat in range(repeats):
+            for name, topology, secure in (
+                ("one machine, peers", "peer", None),
+                ("one machine, router", "router", None),
+                ("one machine, secure", "router", credentials),
+            ):
+                troupe_runs = root / f"{repeat}-{topology}-{secure is not None}"
+                rates.setdefault(name, []).append(
+                    distributed_rate(
+                        game,
+                        dashboard="none",
+                        runs_dir=troupe_runs,
+                        topology=topology,
+                        secure=secure,
+                    )
+                )
+            for name, secure in (
+                ("three namespaces", None),
+                ("three namespaces, secure", credentials),
+            ):
+                folder = root / f"{repeat}-{name}"
+                folder.mkdir()
+                try:
+                    with hub_and_leaves("stage", "troupe") as network:
+                        if loss:
+                            network.drop("troupe", loss)
+                        summary = launch_over_namespaces(folder, network, game, secure=secure)
+                except (NamespacesUnavailable, RuntimeError, subprocess.SubprocessError) as error:
+                    raise SettingsError(f"bench-hosts: {error}") from error
+                label = name + (f", {loss}% loss" if loss else "")
+                rates.setdefault(label, []).append(float(summary["iterations_per_second"]))
+    click.echo(f"3 robots, {iterations} iterations, {repeats} runs each: iterations/s")
+    for name, values in rates.items():
+        click.echo(f"  {name:36} " + ", ".join(f"{v:,.0f}" for v in values))
+
+
 @main.command()
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
 def lexicon(run_dir: Path) -> None:

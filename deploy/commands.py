@@ -300,7 +300,20 @@ def router(context: click.Context, /, **flags: Any) -> None:
 
 @click.command()
 @click.argument("plan_path", type=click.Path(path_type=Path, dir_okay=False))
-@click.option("--host", "host_name", required=True, help="This machine's name in the plan.")
+@click.option("--host", "host_name", default=None, help="This machine's name in the plan.")
+@click.option(
+    "--ssh",
+    "over_ssh",
+    is_flag=True,
+    help="Start every host's share: over ssh where the plan names an ssh target, else here.",
+)
+@click.option(
+    "--ssh-option",
+    "ssh_options",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Passed to ssh as -o KEY=VALUE (repeatable), e.g. IdentityFile=~/.ssh/troupe.",
+)
 @click.option(
     "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
 )
@@ -323,12 +336,15 @@ def launch(
     context: click.Context,
     /,
     plan_path: Path,
-    host_name: str,
+    host_name: str | None,
+    over_ssh: bool,
+    ssh_options: tuple[str, ...],
     runs_dir: Path,
     presence_timeout: float,
     secure: Path | None,
 ) -> None:
-    """Start this host's share of the troupe a plan describes; wait until all are present."""
+    """Start this host's share of the troupe a plan describes (--host NAME) and wait until all
+    are present, or every host's share (--ssh)."""
     import threading
 
     from deploy.plan_launch import (
@@ -342,12 +358,23 @@ def launch(
     from deploy.settings_cli import SettingsError
     from schemas.plan import load_plan
 
+    if (host_name is None) == (not over_ssh):
+        raise SettingsError("launch: give either --host NAME or --ssh")
     try:
         plan = load_plan(plan_path)
-        host = plan.host(host_name)
         if secure is not None:
             check_secure_plan(plan)
             secure = secure.resolve()
+        if over_ssh:
+            from deploy.ssh_launch import launch_everywhere
+
+            context.exit(
+                launch_everywhere(
+                    plan, plan_path, runs_dir=runs_dir, secure=secure, ssh_options=ssh_options
+                )
+            )
+        assert host_name is not None
+        host = plan.host(host_name)
     except ValueError as error:
         raise SettingsError(str(error)) from error
     troupe = start_host(plan, host, runs_dir=runs_dir, log_level="INFO", secure=secure)

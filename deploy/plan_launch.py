@@ -18,6 +18,7 @@ from schemas.transport import TransportSettings
 
 log = logging.getLogger("talkbots.launch")
 POLL_SECS = 0.1
+WATCH_CONNECT_MS = 2_000
 
 
 def local(endpoint: str) -> str:
@@ -118,7 +119,7 @@ def wait_for_troupe(
     """Watch the bus until every robot and the world hold a token; the ids still missing, or
     None if this host's processes ended first (a short run can be over before the watcher's
     session has met the others)."""
-    from bus.session import ZenohBus
+    from bus.session import BusUnavailable, ZenohBus
 
     expected = {*robot_ids(plan.game.robots), "world"}
     present: set[str] = set()
@@ -132,12 +133,27 @@ def wait_for_troupe(
             if expected <= present:
                 complete.set()
 
-    with ZenohBus(watch_transport(plan, host, secure)) as bus:
-        bus.watch_presence(keys.alive(plan.run, keys.ANY) + "/*", on_presence)
-        deadline = time.monotonic() + timeout_secs
-        workers = [c for c in troupe.children if c.role != "router"]
-        while not complete.wait(POLL_SECS) and time.monotonic() < deadline:
-            if workers and all(c.process.poll() is not None for c in workers):
+    deadline = time.monotonic() + timeout_secs
+    workers = [c for c in troupe.children if c.role != "router"]
+
+    def share_ended() -> bool:
+        return bool(workers) and all(c.process.poll() is not None for c in workers)
+
+    # Short connection attempts, so that a run over before the watcher met the router (which
+    # then stops) ends the wait instead of a minute-long attempt.
+    transport = watch_transport(plan, host, secure).model_copy(
+        update={"connect_timeout_ms": WATCH_CONNECT_MS}
+    )
+    while time.monotonic() < deadline:
+        try:
+            with ZenohBus(transport) as bus:
+                bus.watch_presence(keys.alive(plan.run, keys.ANY) + "/*", on_presence)
+                while not complete.wait(POLL_SECS) and time.monotonic() < deadline:
+                    if share_ended():
+                        return None
+                break
+        except BusUnavailable:
+            if share_ended():
                 return None
     with lock:
         return sorted(expected - present)

@@ -29,6 +29,8 @@ STOP_GRACE_SECS = 2.0
 #: long enough for TCP to retransmit through 20% loss (seen up to 2.5 s), short enough that its
 #: action still reaches the world within the world's default 10 s action timeout.
 RADIO_TIMEOUT_SECS = 5.0
+#: A robot whose world has left waits this long for it (a restart, a healed partition).
+WORLD_GRACE_SECS = 30.0
 
 
 def new_instance() -> str:
@@ -88,6 +90,8 @@ def robot_main(
                 node.expire_silent_transmissions(timeout_secs=RADIO_TIMEOUT_SECS)
             if node.stop_overdue(grace_secs=STOP_GRACE_SECS):
                 node.force_stop()
+            if node.world_gone(grace_secs=WORLD_GRACE_SECS):
+                node.force_stop(f"the world has been gone {WORLD_GRACE_SECS:.0f} s")
             node.stopped.wait(0.2)
     return exit_now_if_stuck(bus, code)
 

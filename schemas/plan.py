@@ -21,7 +21,11 @@ class HostPlan(BaseModel):
     listen: tuple[str, ...] = ()
     #: Where this host's processes connect.
     connect: tuple[str, ...] = ()
+    #: `talkbots launch PLAN --ssh` reaches this host as `ssh SSH` (user@host)...
     ssh: str | None = None
+    #: ... and runs talkbots there with this shell command (the plan, and any --secure folder,
+    #: must be at the same paths on that host).
+    command: str = "talkbots"
     router: bool = False
     world: bool = False
     dashboard: bool = False

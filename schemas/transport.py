@@ -24,3 +24,5 @@ class TransportSettings(BaseModel):
     credentials: Path | None = None
     #: Whose certificate this process presents: its id (world, leader, f1, router, ...).
     identity: str | None = None
+    #: How long a client keeps trying to reach its router before opening fails.
+    connect_timeout_ms: int = Field(default=60_000, ge=100)

@@ -3,56 +3,43 @@ the hub, the world in one leaf, the robots in another, each host started by `tal
 from one plan, as on three machines."""
 
 import json
+import shutil
 import subprocess
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
+from deploy.netns import (
+    NamespacesUnavailable,
+    Network,
+    hub_and_leaves,
+    launch_over_namespaces,
+    write_plan,
+)
 from schemas.settings import GameSettings
-from tests.helpers import kill_quietly, talkbots
-from tests.netns import Network, hub_and_leaves
+from tests.helpers import kill_quietly, talkbots, wait_until
 from world.engine import play
 
 pytestmark = pytest.mark.integration
 
-GAME = {"robots": 3, "words": 2, "seed": 11, "iterations": 80}
-#: Each namespace is a host of its own: nothing else can hold a port inside it.
-PORT = 7447
+GAME = GameSettings(robots=3, words=2, seed=11, iterations=80)
 
 
-def write_plan(path, network: Network, *, scheme: str) -> None:
-    game = "\n".join(f"{k} = {v}" for k, v in GAME.items())
-    stage, troupe = network.hub_address["stage"], network.hub_address["troupe"]
-    path.write_text(
-        f'run = "netns"\n\n[game]\n{game}\n\n'
-        f'[[hosts]]\nname = "hub"\nrouter = true\nlisten = ["{scheme}/0.0.0.0:{PORT}"]\n\n'
-        f'[[hosts]]\nname = "stage"\nworld = true\nconnect = ["{scheme}/{stage}:{PORT}"]\n\n'
-        f'[[hosts]]\nname = "troupe"\nrobots = ["leader", "f1", "f2"]\n'
-        f'connect = ["{scheme}/{troupe}:{PORT}"]\n',
-        encoding="utf-8",
-    )
-
-
-def run_over_namespaces(tmp_path, network: Network, *extra: str) -> dict:
-    """Start each host's share in its namespace; wait for all; the world host's summary."""
-    plan = tmp_path / "plan.toml"
-    write_plan(plan, network, scheme="tls" if extra else "tcp")
-    launched = {}
-    for host in ("hub", "stage", "troupe"):
-        log = (tmp_path / f"{host}.log").open("w")
-        argv = talkbots("launch", str(plan), "--host", host, "--runs-dir", str(tmp_path / host))
-        launched[host] = subprocess.Popen(
-            network.command(host, [*argv, *extra]), stdout=log, stderr=subprocess.STDOUT
-        )
+@contextmanager
+def namespaces(*leaves: str) -> Iterator[Network]:
     try:
-        for host in ("stage", "troupe", "hub"):
-            code = launched[host].wait(timeout=200)
-            assert code == 0, f"{host}: {(tmp_path / f'{host}.log').read_text()[-3000:]}"
-    finally:
-        for process in launched.values():
-            kill_quietly(process.pid, 9)
-            process.wait(timeout=30)
-    return json.loads((tmp_path / "stage" / "netns" / "summary.json").read_text())
+        with hub_and_leaves(*leaves) as network:
+            yield network
+    except NamespacesUnavailable as reason:
+        pytest.skip(f"{reason} (CI runs the suite as root)")
+
+
+def run_over_namespaces(tmp_path, network: Network, secure=None) -> dict:
+    return launch_over_namespaces(tmp_path, network, GAME, secure=secure)
 
 
 def records(tmp_path) -> list[dict]:
@@ -62,17 +49,17 @@ def records(tmp_path) -> list[dict]:
 
 
 def expected_records() -> list[dict]:
-    return [r.as_json() for r in play(GameSettings(**GAME)).records]
+    return [r.as_json() for r in play(GAME).records]
 
 
 @pytest.mark.timeout(300)
 def test_three_hosts_over_veth_equal_the_single_machine_run(tmp_path):
-    with hub_and_leaves("stage", "troupe") as network:
+    with namespaces("stage", "troupe") as network:
         started = time.monotonic()
         summary = run_over_namespaces(tmp_path, network)
     assert summary["outcome"] == "completed"
     assert records(tmp_path) == expected_records()
-    assert summary["convergence_iteration"] == play(GameSettings(**GAME)).convergence_iteration
+    assert summary["convergence_iteration"] == play(GAME).convergence_iteration
     print(
         f"\nthree namespaces: {summary['iterations_per_second']:.0f} iterations/s "
         f"({time.monotonic() - started:.1f} s in all)"
@@ -81,7 +68,7 @@ def test_three_hosts_over_veth_equal_the_single_machine_run(tmp_path):
 
 @pytest.mark.timeout(300)
 def test_twenty_percent_loss_between_hosts_slows_the_run_but_loses_nothing(tmp_path):
-    with hub_and_leaves("stage", "troupe") as network:
+    with namespaces("stage", "troupe") as network:
         network.drop("troupe", 20)
         summary = run_over_namespaces(tmp_path, network)
         dropped = network.dropped("troupe")
@@ -96,7 +83,7 @@ def test_twenty_percent_loss_between_hosts_slows_the_run_but_loses_nothing(tmp_p
 
 @pytest.mark.timeout(300)
 def test_a_secure_troupe_over_namespaces(tmp_path):
-    with hub_and_leaves("stage", "troupe") as network:
+    with namespaces("stage", "troupe") as network:
         credentials = tmp_path / "credentials"
         hosts = [
             f for leaf in ("stage", "troupe") for f in ("--router-host", network.hub_address[leaf])
@@ -106,7 +93,101 @@ def test_a_secure_troupe_over_namespaces(tmp_path):
             check=True,
             timeout=60,
         )
-        summary = run_over_namespaces(tmp_path, network, "--secure", str(credentials))
+        summary = run_over_namespaces(tmp_path, network, secure=credentials)
     assert summary["outcome"] == "completed"
     assert records(tmp_path) == expected_records()
     print(f"\nsecure, three namespaces: {summary['iterations_per_second']:.0f} iterations/s")
+
+
+def start_sshd(tmp_path, network: Network, leaf: str, client_key) -> subprocess.Popen:
+    """A real sshd in a leaf namespace, letting in `client_key` as root."""
+    folder = tmp_path / f"sshd-{leaf}"
+    folder.mkdir()
+    subprocess.run(
+        ["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-f", str(folder / "host_key")],
+        check=True,
+        timeout=30,
+    )
+    (folder / "authorized_keys").write_text(client_key.with_suffix(".pub").read_text())
+    address = network.hub_address[leaf].rsplit(".", 1)[0] + ".2"
+    (folder / "sshd_config").write_text(
+        f"Port 22\nListenAddress {address}\nHostKey {folder / 'host_key'}\n"
+        f"AuthorizedKeysFile {folder / 'authorized_keys'}\nPermitRootLogin prohibit-password\n"
+        "PasswordAuthentication no\nKbdInteractiveAuthentication no\nUsePAM no\n"
+        f"StrictModes no\nPidFile {folder / 'sshd.pid'}\n"
+    )
+    Path("/run/sshd").mkdir(exist_ok=True)  # sshd's privilege-separation directory
+    log = folder / "sshd.log"
+    sshd = subprocess.Popen(
+        network.command(leaf, ["/usr/sbin/sshd", "-D", "-e", "-f", str(folder / "sshd_config")]),
+        stdout=log.open("w"),
+        stderr=subprocess.STDOUT,
+    )
+    wait_until(
+        lambda: "Server listening" in log.read_text() or sshd.poll() is not None,
+        timeout_secs=30,
+        what=f"sshd in {leaf}",
+    )
+    assert sshd.poll() is None, log.read_text()
+    return sshd
+
+
+@pytest.mark.timeout(300)
+def test_launch_over_ssh_starts_every_hosts_share(tmp_path):
+    if shutil.which("sshd") is None and not Path("/usr/sbin/sshd").exists():
+        pytest.skip("needs openssh-server (make test installs it)")
+    with namespaces("stage", "troupe") as network:
+        client_key = tmp_path / "client_key"
+        subprocess.run(
+            ["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-f", str(client_key)],
+            check=True,
+            timeout=30,
+        )
+        daemons = [start_sshd(tmp_path, network, leaf, client_key) for leaf in ("stage", "troupe")]
+        try:
+            plan = tmp_path / "plan.toml"
+            write_plan(plan, network, GAME, scheme="tcp")
+            command = f"cd {Path.cwd()} && {sys.executable} -m deploy.cli"
+            text = plan.read_text()
+            for leaf in ("stage", "troupe"):
+                address = network.hub_address[leaf].rsplit(".", 1)[0] + ".2"
+                text = text.replace(
+                    f'name = "{leaf}"\n',
+                    f'name = "{leaf}"\nssh = "root@{address}"\ncommand = "{command}"\n',
+                )
+            plan.write_text(text)
+            options = [
+                f"IdentityFile={client_key}",
+                "StrictHostKeyChecking=no",
+                "UserKnownHostsFile=/dev/null",
+            ]
+            runs = tmp_path / "runs"
+            launcher = subprocess.run(
+                network.command(
+                    "hub",
+                    talkbots(
+                        "launch",
+                        str(plan),
+                        "--ssh",
+                        "--runs-dir",
+                        str(runs),
+                        *(f for o in options for f in ("--ssh-option", o)),
+                    ),
+                ),
+                capture_output=True,
+                text=True,
+                timeout=240,
+            )
+        finally:
+            for sshd in daemons:
+                kill_quietly(sshd.pid, 15)
+                sshd.wait(timeout=30)
+    assert launcher.returncode == 0, launcher.stderr + "".join(
+        p.read_text() for p in (runs / "netns").glob("launch-*.log")
+    )
+    for host in ("hub", "stage", "troupe"):
+        assert f"{host}: ended well" in launcher.stderr
+    lines = (runs / "netns" / "log.jsonl").read_text().splitlines()
+    keep = ("iteration", "cue", "leader_action", "word", "follower_actions", "heard")
+    logged = [{k: json.loads(line)[k] for k in (*keep, "reinforcement")} for line in lines]
+    assert logged == expected_records()

@@ -10,7 +10,7 @@ import threading
 import pytest
 
 from bus import keys
-from bus.session import ZenohBus
+from bus.session import BusUnavailable, ZenohBus
 from schemas.messages import Action, RadioFrame, Reinforcement
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
@@ -35,15 +35,6 @@ def outsiders(tmp_path_factory):
     folder = tmp_path_factory.mktemp("outsiders") / "troupe"
     subprocess.run(talkbots("secure", "init", str(folder)), check=True, timeout=60)
     return folder
-
-
-def quick_failing_config(tmp_path):
-    """A client that gives up after 3 s instead of the default minute."""
-    path = tmp_path / "quick.json5"
-    path.write_text(
-        '{"scouting": {"multicast": {"enabled": false}}, "connect": {"timeout_ms": 3000}}'
-    )
-    return path
 
 
 def test_init_writes_owner_only_keys_and_refuses_to_overwrite_its_ca(credentials):
@@ -143,20 +134,21 @@ def test_only_credentials_connect_and_a_robot_publishes_only_its_own_keys(
             for _ in range(3):
                 f2.sender(keys.action(RUN, "f2"))(forged_action)
                 forged_by_f2 += 1
-        quick = quick_failing_config(tmp_path)
         # No certificate, plain TCP to the TLS port, a certificate of another CA: no session.
         for attempt in (
-            TransportSettings(mode="client", connect=(endpoint,), config=quick),
-            TransportSettings(mode="client", connect=(f"tcp/127.0.0.1:{port}",), config=quick),
+            TransportSettings(mode="client", connect=(endpoint,), connect_timeout_ms=3000),
+            TransportSettings(
+                mode="client", connect=(f"tcp/127.0.0.1:{port}",), connect_timeout_ms=3000
+            ),
             TransportSettings(
                 mode="client",
                 connect=(endpoint,),
-                config=quick,
+                connect_timeout_ms=3000,
                 credentials=outsiders,
                 identity="f1",
             ),
         ):
-            with pytest.raises(Exception, match="Unable to connect"), ZenohBus(attempt):
+            with pytest.raises(BusUnavailable, match="Unable to connect"), ZenohBus(attempt):
                 pass
         assert launcher.wait(timeout=150) == 0, (tmp_path / "launcher.err").read_text()
     finally:

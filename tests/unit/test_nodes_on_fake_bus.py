@@ -178,3 +178,18 @@ def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
     assert follower.counters["transmissions_missing"] == 1
     assert follower.link.stats.words_lost == 1
     assert follower.link.stats.packets_sent == follower.link.stats.packets_dropped == 1
+
+
+def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_back():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    world, (leader, _follower) = build(settings, network)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    world_token = keys.alive(RUN, "world") + "/w1"
+    leader.on_presence(world_token, False)
+    assert not leader.stopped.is_set()
+    assert leader.world_gone(grace_secs=0.0)
+    assert not leader.world_gone(grace_secs=60.0)
+    leader.on_presence(world_token, True)
+    assert leader.world_absent_since is None
+    assert not leader.world_gone(grace_secs=0.0)

@@ -1,36 +1,46 @@
-"""Hosts for tests: network namespaces joined by veth links, each with its own network stack.
+"""Hosts on one machine: network namespaces joined by veth links, each its own network stack,
+for the tests and `talkbots bench-hosts` to run a troupe as over several machines.
 
 A hub namespace in the middle (it runs the router), and leaf namespaces each on its own link
-to it: `leaf` i is 10.77.i.2, the hub's end of that link 10.77.i.1. Needs root, iproute2 and,
+to it: leaf i is 10.77.i.2, the hub's end of that link 10.77.i.1. Needs root, iproute2 and,
 for packet loss, nftables (this kernel has no netem: loss is an ingress drop rule).
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import shutil
 import subprocess
+import sys
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-import pytest
+from schemas.settings import GameSettings, robot_ids
 
 _created = itertools.count()
+LAUNCH_TIMEOUT_SECS = 200
 
 
 def _ip(*args: str) -> None:
     subprocess.run(["ip", *args], check=True, capture_output=True, timeout=30)
 
 
-def skip_without_namespaces() -> None:
+class NamespacesUnavailable(RuntimeError):
+    """This machine cannot make the namespaces; the message says why."""
+
+
+def check_namespaces() -> None:
     if os.geteuid() != 0:
-        pytest.skip("network namespaces need root (run the suite as root, as CI does)")
+        raise NamespacesUnavailable("network namespaces need root")
     for tool in ("ip", "nft"):
         if shutil.which(tool) is None:
-            pytest.skip(f"network namespaces need {tool} (make test installs it)")
+            raise NamespacesUnavailable(f"network namespaces need {tool} (make test installs it)")
 
 
 @dataclass
@@ -53,7 +63,8 @@ class Network:
                 "table netdev talkbots_loss {\n"
                 f"  chain ingress_{device.replace('-', '_')} {{\n"
                 f'    type filter hook ingress device "{device}" priority 0;\n'
-                f"    numgen random mod 100 < {percent} counter drop\n"
+                # IPv4 only: losing ARP too would leave whole seconds with no neighbour at all.
+                f"    meta protocol ip numgen random mod 100 < {percent} counter drop\n"
                 "  }\n"
                 "}\n"
             )
@@ -97,7 +108,7 @@ class Network:
 @contextmanager
 def hub_and_leaves(*leaves: str) -> Iterator[Network]:
     """Make the namespaces and links; delete them (and so every link) afterwards."""
-    skip_without_namespaces()
+    check_namespaces()
     tag = f"tb{os.getpid() % 100000}x{next(_created)}{uuid.uuid4().hex[:4]}"
     network = Network(hub=f"{tag}-hub")
     made: list[str] = []
@@ -134,9 +145,67 @@ def hub_and_leaves(*leaves: str) -> Iterator[Network]:
     except subprocess.CalledProcessError as error:
         for namespace in made:
             subprocess.run(["ip", "netns", "del", namespace], capture_output=True, timeout=30)
-        pytest.skip(f"cannot make network namespaces here: {error.stderr.decode().strip()}")
+        reason = error.stderr.decode().strip()
+        raise NamespacesUnavailable(f"cannot make network namespaces here: {reason}") from error
     try:
         yield network
     finally:
         for namespace in made:
             subprocess.run(["ip", "netns", "del", namespace], capture_output=True, timeout=30)
+
+
+#: Each namespace is a host of its own: nothing else can hold a port inside it.
+ROUTER_PORT = 7447
+PLAN_RUN = "netns"
+
+
+def write_plan(path: Path, network: Network, game: GameSettings, *, scheme: str) -> None:
+    """hub: the router; stage: the world; troupe: every robot."""
+    stage, troupe = network.hub_address["stage"], network.hub_address["troupe"]
+    robots = ", ".join(f'"{r}"' for r in robot_ids(game.robots))
+    path.write_text(
+        f'run = "{PLAN_RUN}"\n\n[game]\n'
+        + "".join(
+            f"{k} = {json.dumps(v)}\n"
+            for k, v in game.model_dump(mode="json").items()
+            if k in ("robots", "words", "seed", "iterations")
+        )
+        + f'\n[[hosts]]\nname = "hub"\nrouter = true\nlisten = ["{scheme}/0.0.0.0:{ROUTER_PORT}"]\n'
+        f'\n[[hosts]]\nname = "stage"\nworld = true\nconnect = ["{scheme}/{stage}:{ROUTER_PORT}"]\n'
+        f'\n[[hosts]]\nname = "troupe"\nrobots = [{robots}]\n'
+        f'connect = ["{scheme}/{troupe}:{ROUTER_PORT}"]\n',
+        encoding="utf-8",
+    )
+
+
+def launch_over_namespaces(
+    folder: Path, network: Network, game: GameSettings, *, secure: Path | None = None
+) -> dict[str, Any]:
+    """Start each host's share in its namespace with `talkbots launch`; wait for all; return
+    the world host's summary. Raises RuntimeError naming the host that failed."""
+    plan = folder / "plan.toml"
+    write_plan(plan, network, game, scheme="tls" if secure else "tcp")
+    extra = [] if secure is None else ["--secure", str(secure)]
+    launched: dict[str, subprocess.Popen[bytes]] = {}
+    logs = {host: folder / f"{host}.log" for host in ("hub", "stage", "troupe")}
+    try:
+        for host, log_path in logs.items():
+            argv = [sys.executable, "-m", "deploy.cli", "launch", str(plan), "--host", host]
+            argv += ["--runs-dir", str(folder / host), *extra]
+            with log_path.open("wb") as log:
+                launched[host] = subprocess.Popen(
+                    network.command(host, argv), stdout=log, stderr=subprocess.STDOUT
+                )
+        for host in ("stage", "troupe", "hub"):
+            if launched[host].wait(timeout=LAUNCH_TIMEOUT_SECS) != 0:
+                tail = logs[host].read_text(errors="replace")[-2000:]
+                raise RuntimeError(f"host {host} failed: {tail}")
+    finally:
+        for process in launched.values():
+            if process.poll() is None:
+                process.kill()
+            process.wait(timeout=30)
+    summary: dict[str, Any] = json.loads(
+        (folder / "stage" / PLAN_RUN / "summary.json").read_text(encoding="utf-8")
+    )
+    return summary
