@@ -9,7 +9,7 @@ writing in place was torn 39 times of 40). Loaded with allow_pickle=False.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,29 +17,52 @@ import numpy as np
 from agents.learners import TableState
 
 TEMP_SUFFIX = ".tmp"
+FIELDS = ("successes", "tries", "current", "strikes")
 
 
 @dataclass(frozen=True)
 class Checkpoint:
+    """What a robot needs to take up a run: its tables (one, or a compositional robot's verb
+    and modifier tables), the last iteration they learned from, and its counters (updates,
+    decisions, the radio link's packet and word counts, whether the air was in a burst)."""
+
     learned_through: int
-    state: TableState
+    states: tuple[TableState, ...]
+    counters: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def state(self) -> TableState:
+        return self.states[0]
 
 
 def checkpoint_path(folder: Path, robot_id: str) -> Path:
     return folder / f"{robot_id}.npz"
 
 
-def save_checkpoint(path: Path, *, learned_through: int, state: TableState) -> None:
+def save_checkpoint(
+    path: Path,
+    *,
+    learned_through: int,
+    state: TableState | None = None,
+    states: tuple[TableState, ...] = (),
+    counters: dict[str, int] | None = None,
+) -> None:
+    tables = states or ((state,) if state is not None else ())
+    if not tables:
+        raise ValueError("a checkpoint needs at least one table")
+    arrays: dict[str, np.ndarray] = {
+        "learned_through": np.array(learned_through, dtype=np.int64),
+        "tables": np.array(len(tables), dtype=np.int64),
+    }
+    for index, table in enumerate(tables):
+        for name in FIELDS:
+            arrays[f"{name}_{index}"] = getattr(table, name)
+    names = sorted(counters or {})
+    arrays["counter_names"] = np.array(names, dtype=np.str_)
+    arrays["counter_values"] = np.array([(counters or {})[n] for n in names], dtype=np.int64)
     temporary = path.with_name(f".{path.name}.{os.getpid()}{TEMP_SUFFIX}")
     with temporary.open("wb") as file:
-        np.savez(
-            file,
-            learned_through=np.array(learned_through, dtype=np.int64),
-            successes=state.successes,
-            tries=state.tries,
-            current=state.current,
-            strikes=state.strikes,
-        )
+        np.savez(file, **arrays)  # type: ignore[arg-type]
         file.flush()
         os.fsync(file.fileno())
     os.replace(temporary, path)
@@ -55,13 +78,20 @@ def load_checkpoint(path: Path) -> Checkpoint | None:
     if not path.exists():
         return None
     with np.load(path, allow_pickle=False) as saved:
-        state = TableState(
-            successes=saved["successes"].astype(np.float64),
-            tries=saved["tries"].astype(np.float64),
-            current=saved["current"].astype(np.int64),
-            strikes=saved["strikes"].astype(np.int64),
+        states = tuple(
+            TableState(
+                successes=saved[f"successes_{i}"].astype(np.float64),
+                tries=saved[f"tries_{i}"].astype(np.float64),
+                current=saved[f"current_{i}"].astype(np.int64),
+                strikes=saved[f"strikes_{i}"].astype(np.int64),
+            )
+            for i in range(int(saved["tables"]))
         )
-        return Checkpoint(learned_through=int(saved["learned_through"]), state=state)
+        counters = {
+            str(n): int(v)
+            for n, v in zip(saved["counter_names"], saved["counter_values"], strict=True)
+        }
+        return Checkpoint(int(saved["learned_through"]), states, counters)
 
 
 def remove_orphans(folder: Path) -> list[Path]:

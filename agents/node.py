@@ -16,6 +16,7 @@ import time
 from collections import Counter
 from collections.abc import MutableMapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 from agents.brains import (
@@ -26,6 +27,7 @@ from agents.brains import (
     make_follower,
     make_leader,
 )
+from agents.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
 from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from agents.sensing import light_context
@@ -110,6 +112,8 @@ class RobotNode:
         role: Role,
         instance: str,
         snapshot_every: int = 10,
+        checkpoint_dir: Path | None = None,
+        checkpoint_every: int = 10,
     ) -> None:
         self.bus = bus
         self.run = run
@@ -120,6 +124,12 @@ class RobotNode:
             raise ValueError(f"robot id {robot_id!r} cannot have role {role}")
         self.instance = instance
         self.snapshot_every = snapshot_every
+        #: Where this robot's tables are checkpointed, every checkpoint_every iterations, and
+        #: taken up from when it is restarted.
+        self.checkpoint = (
+            None if checkpoint_dir is None else checkpoint_path(checkpoint_dir, robot_id)
+        )
+        self.checkpoint_every = checkpoint_every
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
         self.settings: GameSettings | None = None
@@ -197,6 +207,11 @@ class RobotNode:
             if control.command == "start" and control.settings is not None:
                 if self.brain is None:
                     self._start(control.settings, control.roster or {})
+                    if control.playing is not None and self.brain is not None:
+                        self._take_up(control.playing)
+                        self._pump()
+                elif control.roster:
+                    self.roster = dict(control.roster)  # a robot came back as a new instance
                 self._maybe_ready()
             elif control.command == "stop":
                 self.stop_after = control.last_iteration or 0
@@ -225,6 +240,58 @@ class RobotNode:
             settings.robots,
             settings.n_words,
             settings.learner.name,
+        )
+        self._restore()
+
+    def _restore(self) -> None:
+        """Take up this robot's tables and counters from its checkpoint, if it has one."""
+        saved = None if self.checkpoint is None else load_checkpoint(self.checkpoint)
+        if saved is None or self.brain is None:
+            return
+        tables = self.brain.tables
+        if len(saved.states) != len(tables) or any(
+            s.successes.shape != t.successes.shape
+            for s, t in zip(saved.states, tables, strict=False)
+        ):
+            self.counters["checkpoint_mismatch"] += 1
+            self.log.error("checkpoint %s does not fit this game; starting afresh", self.checkpoint)
+            return
+        for table, state in zip(tables, saved.states, strict=True):
+            table.state = state
+        counters = dict(saved.counters)
+        if self.link is not None:
+            self.link.in_burst = bool(counters.pop("link_in_burst", 0))
+            for name in vars(self.link.stats):
+                setattr(self.link.stats, name, counters.pop(f"link_{name}", 0))
+        self.counters.update(counters)
+        self.counters["restored"] += 1
+        self.learned_through = saved.learned_through
+        self.log.iteration = saved.learned_through
+        self.log.warning("took up my checkpoint of iteration %d", saved.learned_through)
+
+    def _take_up(self, playing: int) -> None:
+        """A restarted robot joins a run in progress: iteration `playing` is under way (its
+        inputs are gone), so the next decision is for the iteration after it at the latest."""
+        if playing - 1 > self.learned_through:
+            self.counters["missed_iterations"] += playing - 1 - self.learned_through
+            self.log.warning(
+                "missed iterations %d-%d while away", self.learned_through + 1, playing - 1
+            )
+            self.learned_through = playing - 1
+            self.log.iteration = self.learned_through
+
+    def _save_checkpoint(self) -> None:
+        if self.checkpoint is None or self.brain is None:
+            return
+        counters = dict(self.counters)
+        if self.link is not None:
+            counters["link_in_burst"] = int(self.link.in_burst)
+            counters.update({f"link_{k}": v for k, v in self.link.stats.as_dict().items()})
+        save_checkpoint(
+            self.checkpoint,
+            learned_through=self.learned_through,
+            states=tuple(t.state for t in self.brain.tables),
+            counters=counters,
         )
 
     def _maybe_ready(self) -> None:
@@ -294,11 +361,13 @@ class RobotNode:
     def expire_silent_transmissions(self, *, timeout_secs: float) -> None:
         """A follower whose iteration started timeout_secs ago without a transmission acts on
         silence: the bus lost the transmission (the simulated air never does this), which is
-        counted apart, and the run goes on instead of hanging."""
+        counted apart, and the run goes on instead of hanging. With no leader present at all
+        it acts on silence at once."""
         with self._lock:
             now = time.monotonic()
+            leader_away = self.brain is not None and not self.present.get(LEADER_ID)
             for iteration, started in sorted(self.ticked_at.items()):
-                overdue = now - started > timeout_secs
+                overdue = leader_away or now - started > timeout_secs
                 unheard = iteration not in self.pending.transmission
                 if overdue and unheard and iteration > self.learned_through:
                     self.counters["transmissions_missing"] += 1
@@ -311,6 +380,11 @@ class RobotNode:
             return
         with self._lock:
             iteration = message.iteration
+            if self.brain is None:
+                # Not started yet (a restarted robot before the world's start): the start
+                # says where the run is.
+                self.counters["before_start"] += 1
+                return
             if self._stale(iteration):
                 return
             if iteration != self.learned_through + 1:
@@ -333,6 +407,8 @@ class RobotNode:
             self.pending.transmission = {
                 i: t for i, t in self.pending.transmission.items() if i > iteration
             }
+            if self.checkpoint is not None and iteration % self.checkpoint_every == 0:
+                self._save_checkpoint()
             if self.snapshot_every and iteration % self.snapshot_every == 0:
                 self._send_table(self.snapshot(final=False))
                 if self.link is not None:

@@ -113,6 +113,14 @@ def in_process_document(settings: GameSettings) -> tuple[dict[str, Any], Any]:
     metavar="DIR",
     help="Mutual TLS and access control from DIR (talkbots secure init); implies a router.",
 )
+@click.option(
+    "--restart",
+    "restart_policy",
+    type=click.Choice(["on-failure", "never"]),
+    default="on-failure",
+    show_default=True,
+    help="A robot that dies mid-run: restart it (it takes up its checkpoint), or end the run.",
+)
 @game_options(default_iterations=100)
 @pass_settings
 @click.pass_context
@@ -130,6 +138,7 @@ def run(
     dashboard_url: str | None,
     topology: str,
     secure: Path | None,
+    restart_policy: str,
 ) -> None:
     """Run one experiment and print it as the paper's Table 1, then the learned lexicon.
 
@@ -164,6 +173,7 @@ def run(
             dashboard_url=dashboard_url,
             topology=topology,
             secure=secure,
+            restart_policy=restart_policy,
         )
     )
 
@@ -447,6 +457,71 @@ def lexicon(run_dir: Path) -> None:
     console.print(f"Language metrics over {len(window)} exchanges ({span}, leader's cue -> word):")
     for name, value in metrics.items():
         console.print(f"  {name:32} {value:.3f}")
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
+def check(run_dir: Path) -> None:
+    """Audit a finished run (runs/<id>): every iteration once, reinforcement as the task says,
+    table counts equal to updates, radio packets and words accounted for. Exit 1 on a finding."""
+    from deploy.check import audit_run
+    from deploy.settings_cli import SettingsError
+
+    try:
+        audit = audit_run(run_dir)
+    except (ValueError, KeyError) as error:
+        raise SettingsError(f"{run_dir}: cannot audit it ({error})") from error
+    for line in audit.passed:
+        click.echo(f"ok       {line}")
+    for line in audit.skipped:
+        click.echo(f"skipped  {line}")
+    for line in audit.failed:
+        click.echo(f"FAILED   {line}")
+    click.echo(f"{run_dir}: {'no findings' if audit.ok else f'{len(audit.failed)} findings'}")
+    if not audit.ok:
+        sys.exit(1)
+
+
+@main.command("soak")
+@click.option("--seconds", type=click.FloatRange(min=1), default=60.0, show_default=True)
+@click.option(
+    "--kill-every",
+    type=click.FloatRange(min=0.5),
+    default=10.0,
+    show_default=True,
+    help="Kill one robot (in turn) with SIGKILL this often; the supervisor restarts it.",
+)
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option("--seed", type=int, default=0, show_default=True)
+@game_options(default_iterations=10_000_000)
+@pass_settings
+def soak_command(
+    settings: GameSettings, seconds: float, kill_every: float, runs_dir: Path, seed: int
+) -> None:
+    """A long run with faults on a schedule (robot kills; radio bursts from --radio-burst),
+    then the offline audit of its logs (as `talkbots check`). Exit 1 on a finding."""
+    from deploy.soak import soak
+
+    result = soak(settings, seconds=seconds, kill_every=kill_every, runs_dir=runs_dir)
+    for (at, name, pid, _), restarted, back in zip(
+        result.kills, result.restarts, result.recoveries, strict=False
+    ):
+        recovered = "never acted again" if back is None else f"acting again after {back:.2f} s"
+        click.echo(
+            f"{at:7.1f} s  killed {name} (pid {pid}); restarted in {restarted:.2f} s, {recovered}"
+        )
+    for line in result.audit.passed:
+        click.echo(f"ok       {line}")
+    for line in result.audit.skipped:
+        click.echo(f"skipped  {line}")
+    for line in result.audit.failed:
+        click.echo(f"FAILED   {line}")
+    verdict = "no findings" if result.audit.ok else f"{len(result.audit.failed)} findings"
+    click.echo(f"{result.run_dir}: {verdict}")
+    if not result.audit.ok:
+        sys.exit(1)
 
 
 @main.command()

@@ -30,6 +30,7 @@ def run_distributed(
     dashboard_url: str | None = None,
     topology: str = "peer",
     secure: Path | None = None,
+    restart_policy: str = "on-failure",
 ) -> int:
     from rich.console import Console
     from rich.progress import Progress
@@ -64,6 +65,7 @@ def run_distributed(
             troupe,
             on_progress=lambda n: progress.update(bar, completed=n),
             keep_serving=dashboard == "web",
+            restart_policy=restart_policy,
         )
     summary = launch.finish_summary(troupe)
     records = launch.read_records(troupe.run_dir)
@@ -103,6 +105,19 @@ def run_distributed(
     show_default=True,
     help="Publish the learner table every N iterations (0: only at the end).",
 )
+@click.option(
+    "--checkpoint-dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="Checkpoint the tables here, and take them up from here when restarted.",
+)
+@click.option(
+    "--checkpoint-every",
+    type=click.IntRange(min=1),
+    default=10,
+    show_default=True,
+    help="Checkpoint every N iterations.",
+)
 @transport_options
 @click.pass_context
 def robot(
@@ -113,6 +128,8 @@ def robot(
     run_id: str,
     start_timeout: float,
     snapshot_every: int,
+    checkpoint_dir: Path | None,
+    checkpoint_every: int,
     **flags: Any,
 ) -> None:
     """One robot process: learner, sensor and radio modules on the bus."""
@@ -135,6 +152,8 @@ def robot(
             transport=transport_from_flags(flags, identity=robot_id),
             start_timeout_secs=start_timeout,
             snapshot_every=snapshot_every,
+            checkpoint_dir=checkpoint_dir,
+            checkpoint_every=checkpoint_every,
         )
     )
 
@@ -161,6 +180,20 @@ def robot(
     show_default=True,
     help="Dashboards to wait for before the first iteration.",
 )
+@click.option(
+    "--absent",
+    type=click.Choice(["pause", "go-on"]),
+    default="pause",
+    show_default=True,
+    help="While a robot is gone: start no iteration until it is back, or play on without it.",
+)
+@click.option(
+    "--absent-timeout",
+    type=click.FloatRange(min=0),
+    default=60.0,
+    show_default=True,
+    help="Seconds to pause for a gone robot before going on without it.",
+)
 @transport_options
 @click.pass_context
 def world(
@@ -173,6 +206,8 @@ def world(
     start_timeout: float,
     pace_hz: float | None,
     observers: int,
+    absent: str,
+    absent_timeout: float,
     **flags: Any,
 ) -> None:
     """The world process: iteration clock, physics, reinforcement, the run's log."""
@@ -196,6 +231,8 @@ def world(
             start_timeout_secs=start_timeout,
             pace_hz=pace_hz,
             observers=observers,
+            absent=absent,
+            absent_timeout_secs=absent_timeout,
         )
     )
 

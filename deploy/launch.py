@@ -28,6 +28,9 @@ EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 #: How long robots get to stop by themselves after the world is done, then SIGTERM, then SIGKILL.
 GRACE_SECS = 10.0
 POLL_SECS = 0.1
+#: Children the supervisor restarts when they die: robots (they take up their checkpoints)
+#: and the router (its clients reconnect by themselves).
+RESTARTABLE_ROLES = ("leader", "follower", "router")
 
 
 def free_port() -> int:
@@ -64,6 +67,9 @@ class Child:
     robot_id: str | None
     process: subprocess.Popen[bytes]
     log_path: Path
+    command: list[str] = field(default_factory=list)
+    #: Earlier processes of this child, restarted by the supervisor: (pid, exit code).
+    restarts: list[tuple[int, int]] = field(default_factory=list)
 
     @property
     def pid(self) -> int:
@@ -88,23 +94,33 @@ def cli_command(*arguments: str, log_level: str) -> list[str]:
     return [sys.executable, "-m", "deploy.cli", "--log-level", log_level, *arguments]
 
 
-def spawn(
-    troupe: TroupeRun, name: str, role: str, robot_id: str | None, command: list[str]
-) -> Child:
-    log_path = troupe.run_dir / f"{name}.log"
-    with log_path.open("wb") as output:
+def _start_process(command: list[str], log_path: Path, *, append: bool) -> subprocess.Popen[bytes]:
+    with log_path.open("ab" if append else "wb") as output:
         # Own session: a Ctrl-C at the terminal reaches the launcher only, which then stops
         # the troupe in order (world first, so it can tell the robots).
-        process = subprocess.Popen(
+        return subprocess.Popen(
             command,
             stdout=output,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
         )
-    child = Child(name, role, robot_id, process, log_path)
+
+
+def spawn(
+    troupe: TroupeRun, name: str, role: str, robot_id: str | None, command: list[str]
+) -> Child:
+    log_path = troupe.run_dir / f"{name}.log"
+    process = _start_process(command, log_path, append=False)
+    child = Child(name, role, robot_id, process, log_path, command)
     troupe.children.append(child)
     return child
+
+
+def restart(child: Child) -> None:
+    """Start a child's command again (its log goes on in the same file)."""
+    child.restarts.append((child.pid, child.process.returncode or 0))
+    child.process = _start_process(child.command, child.log_path, append=True)
 
 
 def start_troupe(
@@ -187,6 +203,8 @@ def start_troupe(
             *robot_transport,
             "--start-timeout",
             str(start_timeout_secs),
+            "--checkpoint-dir",
+            str(run_dir / "checkpoints"),
         ]
         spawn(troupe, robot_id, role, robot_id, cli_command(*robot, log_level=log_level))
     if dashboard != "none":
@@ -247,9 +265,13 @@ def supervise(
     *,
     on_progress: Callable[[int], None] | None = None,
     keep_serving: bool = False,
+    restart_policy: str = "never",
+    max_restarts: int = 3,
 ) -> None:
-    """Run until the world exits; a robot that dies early or Ctrl-C stops the whole troupe.
-    keep_serving: a web dashboard stays up after the run until Ctrl-C."""
+    """Run until the world exits; Ctrl-C stops the whole troupe. A robot that dies early is
+    restarted (restart_policy "on-failure", up to max_restarts times each; it takes up its
+    checkpoint) or stops the whole troupe ("never"). keep_serving: a web dashboard stays up
+    after the run until Ctrl-C."""
     world = next(c for c in troupe.children if c.role == "world")
     log_path = troupe.run_dir / "log.jsonl"
     seen_lines = 0
@@ -268,6 +290,18 @@ def supervise(
                     continue
                 code = child.process.poll()
                 # A robot exits 0 only when the world told it to stop; anything else is a death.
+                restartable = child.role in RESTARTABLE_ROLES and restart_policy != "never"
+                if code not in (None, 0) and restartable and len(child.restarts) < max_restarts:
+                    log.warning(
+                        "%s (pid %d) exited with %s; restarting it (%d of %d)",
+                        child.name,
+                        child.pid,
+                        code,
+                        len(child.restarts) + 1,
+                        max_restarts,
+                    )
+                    restart(child)
+                    continue
                 if code not in (None, 0) and troupe.failure is None:
                     troupe.failure = f"{child.name} (pid {child.pid}) exited with {code}"
                     log.error("%s; stopping the troupe", troupe.failure)
@@ -317,6 +351,7 @@ def finish_summary(troupe: TroupeRun) -> dict[str, Any]:
             "robot_id": c.robot_id,
             "exit_code": c.process.returncode,
             "log": str(c.log_path),
+            "restarts": [{"pid": pid, "exit_code": code} for pid, code in c.restarts],
         }
         for c in troupe.children
     ]

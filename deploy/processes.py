@@ -13,6 +13,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from agents.checkpoint import remove_orphans
 from agents.node import RobotNode, Role
 from bus.session import ZenohBus
 from schemas.settings import GameSettings
@@ -61,8 +62,13 @@ def robot_main(
     transport: TransportSettings,
     start_timeout_secs: float,
     snapshot_every: int,
+    checkpoint_dir: Path | None = None,
+    checkpoint_every: int = 10,
 ) -> int:
     stop = threading.Event()
+    if checkpoint_dir is not None:
+        checkpoint_dir.mkdir(parents=True, exist_ok=True)
+        remove_orphans(checkpoint_dir)
     on_signals(stop.set)
     with ZenohBus(transport) as bus:
         node = RobotNode(
@@ -72,6 +78,8 @@ def robot_main(
             role=role,
             instance=new_instance(),
             snapshot_every=snapshot_every,
+            checkpoint_dir=checkpoint_dir,
+            checkpoint_every=checkpoint_every,
         )
         node.connect()
         node.log.info("present (pid %d), waiting for the world", os.getpid())
@@ -106,6 +114,8 @@ def world_main(
     start_timeout_secs: float,
     pace_hz: float | None,
     observers: int = 0,
+    absent: str = "pause",
+    absent_timeout_secs: float = 60.0,
 ) -> int:
     from world.node import WorldNode
 
@@ -123,6 +133,8 @@ def world_main(
             action_timeout_secs=action_timeout_secs,
             pace_hz=pace_hz,
             observers=observers,
+            absent=absent,
+            absent_timeout_secs=absent_timeout_secs,
         )
         interrupted = threading.Event()
 
@@ -185,6 +197,7 @@ def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reas
         "lexicon": node.lexicon(),
         "tables": tables_json(node.tables),
         "world_counters": dict(node.counters),
+        "paused_seconds": round(node.paused_secs, 3),
         "messages": {"world": bus.counters.as_dict()},
         "robot_counters": {r: dict(s.counters) for r, s in node.troupe.statuses.items()},
         "radio": {"links": node.radio_links()},

@@ -84,8 +84,14 @@ class WorldNode:
         pace_hz: float | None = None,
         final_wait_secs: float = 5.0,
         observers: int = 0,
+        absent: str = "pause",
+        absent_timeout_secs: float = 60.0,
     ) -> None:
         self.bus = bus
+        #: While a robot is gone: "pause" (start no iteration until it is back, or until
+        #: absent_timeout_secs have passed) or "go-on" (play on, the robot recorded missing).
+        self.absent = absent
+        self.absent_timeout_secs = absent_timeout_secs
         self.settings = settings
         self.run = run
         self.instance = instance
@@ -96,6 +102,14 @@ class WorldNode:
         #: Dashboards to wait for before the first iteration, so they see the whole run.
         self.observers = observers
         self.observers_present: set[str] = set()
+        #: Robots that came back mid-run and have not said ready yet, and when to tell them
+        #: to start again.
+        self.returning: set[str] = set()
+        self._returned_in: set[str] = set()
+        #: Seconds the world spent paused for absent robots.
+        self.paused_secs = 0.0
+        self._inputs: tuple[int, dict[str, Any]] = (0, {})
+        self._returning_resend_at = 0.0
         #: Seconds each iteration took, and when (epoch seconds) the troupe was ready.
         self.latencies: list[float] = []
         self.ready_at: float | None = None
@@ -169,7 +183,30 @@ class WorldNode:
                     log.warning(
                         "[run %s world it %d] robot %s left", self.run, self.iteration, robot_id
                     )
+            self._accept_returning(robot_id)
             self._changed.notify_all()
+
+    def _accept_returning(self, robot_id: str) -> None:
+        """A robot whose accepted instance left, and that is present again (restarted), is
+        accepted as its new instance and told to start again (under the lock)."""
+        troupe = self.troupe
+        instances = troupe.present.get(robot_id, [])
+        if robot_id not in troupe.gone or not instances:
+            return
+        troupe.accepted[robot_id] = instances[-1]
+        troupe.gone.discard(robot_id)
+        troupe.ready.discard(robot_id)
+        self._returned_in.add(robot_id)
+        self.counters["robot_returned"] += 1
+        self.returning.add(robot_id)
+        self._returning_resend_at = 0.0
+        log.warning(
+            "[run %s world it %d] robot %s is back as instance %s",
+            self.run,
+            self.iteration,
+            robot_id,
+            instances[-1],
+        )
 
     def on_status(self, status: Status) -> None:
         if status.run != self.run:
@@ -186,6 +223,7 @@ class WorldNode:
             self.troupe.statuses[status.robot] = status
             if status.state == "ready":
                 self.troupe.ready.add(status.robot)
+                self.returning.discard(status.robot)
             self._changed.notify_all()
 
     def on_table(self, snapshot: TableSnapshot) -> None:
@@ -324,6 +362,43 @@ class WorldNode:
         log.info("[run %s world it 0] troupe of %d ready", self.run, len(self.troupe.expected))
         return True
 
+    def _awaited(self, expected: list[str]) -> list[str]:
+        """The robots whose action the world still waits for: not the ones that are gone
+        (the run goes on without them) nor one that came back during this iteration (its
+        inputs for it went out before it was there)."""
+        skip = self.troupe.gone | self._returned_in
+        return [r for r in expected if r not in self._actions and r not in skip]
+
+    def _send_inputs(self, iteration: int, robot_ids: list[str]) -> None:
+        """This iteration's readings for these robots, its tick and its cue."""
+        cue, readings = self._inputs
+        for robot_id in robot_ids:
+            values = vars(readings[robot_id])
+            self._send_sensors[robot_id](
+                SensorReading(run=self.run, iteration=iteration, robot=robot_id, **values)
+            )
+        self._send_tick(Tick(run=self.run, iteration=iteration))
+        self._send_cue(Cue(run=self.run, iteration=iteration, cue=cue))
+
+    def _restart_returned(self, iteration: int, *, inputs: bool = True) -> None:
+        """Tell a returned robot (and everyone, for the new roster) to take up the run, and
+        give it this iteration's inputs again (others drop them as duplicates)."""
+        now = time.monotonic()
+        if not self.returning or now < self._returning_resend_at:
+            return
+        self._returning_resend_at = now + START_RESEND_SECS
+        self._send_control(
+            RunControl(
+                run=self.run,
+                command="start",
+                settings=self.settings,
+                roster=dict(self.troupe.accepted),
+                playing=iteration,
+            )
+        )
+        if inputs:
+            self._send_inputs(iteration, sorted(self.returning))
+
     def _wait_until(self, deadline: float) -> bool:
         remaining = deadline - time.monotonic()
         if remaining <= 0:
@@ -360,22 +435,57 @@ class WorldNode:
             dict(self.troupe.statuses),
         )
 
+    def _pause_while_absent(self, iteration: int) -> None:
+        """With absent = "pause": wait, before an iteration, for gone robots to come back."""
+        if self.absent != "pause":
+            return
+        with self._changed:
+            if not self.troupe.gone:
+                return
+            gone = sorted(self.troupe.gone)
+            log.warning(
+                "[run %s world it %d] pausing: %s gone", self.run, iteration, ", ".join(gone)
+            )
+            paused = time.monotonic()
+            deadline = paused + self.absent_timeout_secs
+            while self.troupe.gone and not self._stop_requested.is_set():
+                self._restart_returned(iteration, inputs=False)
+                wake = min(deadline, self._returning_resend_at) if self.returning else deadline
+                if not self._wait_until(wake) and time.monotonic() >= deadline:
+                    break
+            waited = time.monotonic() - paused
+            self.paused_secs += waited
+            if self.troupe.gone:
+                log.warning(
+                    "[run %s world it %d] going on without %s after %.0f s",
+                    self.run,
+                    iteration,
+                    ", ".join(sorted(self.troupe.gone)),
+                    waited,
+                )
+            else:
+                log.warning(
+                    "[run %s world it %d] resuming after %.2f s", self.run, iteration, waited
+                )
+
     def play_iteration(self, iteration: int) -> IterationRecord:
+        self._pause_while_absent(iteration)
         with self._changed:
             self.iteration = iteration
             self._actions = {}
+            self._returned_in = set()
         cue, readings = self.model.begin(iteration)
-        for robot_id, send in self._send_sensors.items():
-            values = readings[robot_id]
-            send(SensorReading(run=self.run, iteration=iteration, robot=robot_id, **vars(values)))
-        self._send_tick(Tick(run=self.run, iteration=iteration))
-        self._send_cue(Cue(run=self.run, iteration=iteration, cue=cue))
+        self._inputs = (cue, readings)
+        self._send_inputs(iteration, list(self._send_sensors))
         deadline = time.monotonic() + self.action_timeout_secs
         expected = self.troupe.expected
         with self._changed:
-            while len(self._actions) < len(expected) and not self._stop_requested.is_set():
-                if not self._wait_until(deadline):
+            while self._awaited(expected) and not self._stop_requested.is_set():
+                self._restart_returned(iteration)
+                wake = min(deadline, self._returning_resend_at) if self.returning else deadline
+                if not self._wait_until(wake) and time.monotonic() >= deadline:
                     break
+            self._restart_returned(iteration)
             actions = dict(self._actions)
         missing = tuple(r for r in expected if r not in actions)
         if missing:
@@ -431,6 +541,7 @@ class WorldNode:
         if self.log_file is not None:
             line = record.as_json()
             line["missing"] = list(missing)
+            line["at"] = round(time.time(), 4)  # epoch seconds the iteration ended
             line["poses"] = {r: self._pose_json(r) for r in expected}
             self.log_file.write(json.dumps(line) + "\n")
             self.log_file.flush()

@@ -99,8 +99,8 @@ def test_ctrl_c_ends_every_process(tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
-    launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20")
+def test_without_restarts_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
+    launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20", "--restart", "never")
     try:
         run_dir = wait_for_iterations(tmp_path, launcher, 3)
         summary_pids = children_of(launcher.pid)

@@ -7,7 +7,7 @@ import pytest
 from agents.node import RobotNode
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
-from schemas.messages import Action, Cue, RadioFrame, Reinforcement, Tick
+from schemas.messages import Action, Cue, RadioFrame, Reinforcement, RunControl, Tick
 from schemas.settings import GameSettings
 from world.engine import play, robot_ids
 from world.node import WorldNode
@@ -77,12 +77,25 @@ def test_the_world_logs_every_iteration(tmp_path):
 def test_a_missing_robot_counts_as_wrong_and_is_reported():
     settings = GameSettings(robots=3, words=2, seed=1, iterations=3)
     network = FakeNetwork()
-    world, nodes = build(settings, network, action_timeout_secs=0.05)
+    world, nodes = build(settings, network, action_timeout_secs=0.05, absent="go-on")
     assert world.wait_for_troupe(timeout_secs=1.0)
     nodes[2].bus.close()  # f2 drops off the bus
     outcome = world.play()
     assert all(r.reinforcement == 0 for r in outcome.records)
     assert world.counters["missing_action"] == 3
+    assert world.paused_secs == 0
+
+
+def test_with_pause_the_world_waits_for_a_gone_robot_before_going_on_without_it():
+    settings = GameSettings(robots=3, words=2, seed=1, iterations=3)
+    network = FakeNetwork()
+    world, nodes = build(settings, network, absent="pause", absent_timeout_secs=0.2)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    nodes[2].bus.close()  # f2 drops off the bus and never comes back
+    outcome = world.play()
+    assert outcome.completed
+    assert world.counters["missing_action"] == 3
+    assert world.paused_secs >= 3 * 0.2
 
 
 def test_bad_input_is_counted_and_dropped_and_the_run_goes_on():
@@ -167,6 +180,7 @@ def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
         bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
     )
     follower.connect()
+    FakeBus(network).declare_presence(keys.alive(RUN, "leader") + "/l1")
     follower._start(settings, {"leader": "l1", "f1": "f1-1"})
     actions = []
     FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
@@ -193,3 +207,57 @@ def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_
     leader.on_presence(world_token, True)
     assert leader.world_absent_since is None
     assert not leader.world_gone(grace_secs=0.0)
+
+
+def test_a_follower_with_no_leader_present_acts_on_silence_at_once():
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    follower = RobotNode(
+        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
+    )
+    follower.connect()
+    follower._start(settings, {"leader": "l1", "f1": "f1-1"})
+    actions = []
+    FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
+    follower.expire_silent_transmissions(timeout_secs=60.0)
+    assert [(a.iteration, a.heard) for a in actions] == [(1, None)]
+
+
+def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp_path):
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=50)
+    network = FakeNetwork()
+    world, (leader, _follower) = build(settings, network)
+    for node in (leader, _follower):
+        node.checkpoint = tmp_path / f"{node.robot_id}.npz"
+        node.checkpoint_every = 5
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    for iteration in range(1, 13):
+        world.play_iteration(iteration)
+    assert (tmp_path / "leader.npz").exists()
+    reborn = RobotNode(
+        bus=FakeBus(network),
+        run=RUN,
+        robot_id="leader",
+        role="leader",
+        instance="leader-2",
+        checkpoint_dir=tmp_path,
+        checkpoint_every=5,
+    )
+    reborn.connect()
+    # Before the world's start, a reinforcement says nothing to a robot that has not started.
+    FakeBus(network).sender(keys.reinforcement(RUN))(
+        Reinforcement(run=RUN, iteration=12, reinforcement=0)
+    )
+    assert reborn.learned_through == 0 and reborn.counters["before_start"] == 1
+    start = RunControl(
+        run=RUN, command="start", settings=settings, roster={"leader": "leader-2"}, playing=14
+    )
+    reborn.on_control(start)
+    assert reborn.counters["restored"] == 1
+    assert reborn.learned_through == 13
+    assert reborn.counters["missed_iterations"] == 3  # 11, 12, 13: after the checkpoint of 10
+    saved = leader.brain.tables[0]
+    restored = reborn.brain.tables[0]
+    assert restored.tries.sum() == reborn.counters["updates"] == 10
+    assert saved.tries.sum() == 12

@@ -1,0 +1,115 @@
+"""`talkbots soak`: a long run with faults on a schedule, then the offline audit of its logs.
+
+The troupe runs unpaced with the supervisor restarting robots; every `kill_every` seconds one
+robot (in turn) is killed with SIGKILL; radio loss bursts come from the game's radio flags.
+After `seconds` the world is told to stop (SIGTERM: it ends the iteration, tells the robots,
+writes its summary), and deploy.check audits the run.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from deploy import launch
+from deploy.check import Audit, audit_run
+from schemas.settings import GameSettings
+
+log = logging.getLogger("talkbots.soak")
+
+
+@dataclass
+class SoakResult:
+    run_dir: Path
+    audit: Audit
+    #: (seconds into the soak, robot, pid, epoch seconds) per kill.
+    kills: list[tuple[float, str, int, float]] = field(default_factory=list)
+    #: Per kill, seconds until the robot's next process was running.
+    restarts: list[float] = field(default_factory=list)
+    #: Per kill, seconds until the robot acted in an iteration again (None: it never did).
+    recoveries: list[float | None] = field(default_factory=list)
+
+
+def soak(
+    settings: GameSettings,
+    *,
+    seconds: float,
+    kill_every: float,
+    runs_dir: Path,
+    run_id: str | None = None,
+) -> SoakResult:
+    troupe = launch.start_troupe(settings, runs_dir=runs_dir, run_id=run_id, log_level="INFO")
+    result = SoakResult(troupe.run_dir, Audit())
+    done = threading.Event()
+
+    def faults() -> None:
+        log_path = troupe.run_dir / "log.jsonl"
+        while not done.is_set() and not (log_path.exists() and log_path.stat().st_size):
+            done.wait(0.1)
+        started = time.monotonic()
+        robots = [c for c in troupe.children if c.robot_id is not None]
+        turn = 0
+        next_kill = started + kill_every
+        while not done.wait(max(0.0, min(next_kill, started + seconds) - time.monotonic())):
+            now = time.monotonic()
+            if now >= started + seconds:
+                break
+            victim = robots[turn % len(robots)]
+            turn += 1
+            next_kill = now + kill_every
+            if victim.process.poll() is not None:
+                continue
+            old_pid = victim.pid
+            os.kill(old_pid, signal.SIGKILL)
+            result.kills.append((now - started, victim.name, old_pid, time.time()))
+            log.warning("soak: killed %s (pid %d)", victim.name, old_pid)
+            while victim.pid == old_pid and not done.wait(0.05):
+                pass
+            result.restarts.append(time.monotonic() - now)
+        world = next(c for c in troupe.children if c.role == "world")
+        if world.process.poll() is None:
+            world.process.send_signal(signal.SIGTERM)
+
+    scheduler = threading.Thread(target=faults, name="soak-faults", daemon=True)
+    scheduler.start()
+    try:
+        launch.supervise(
+            troupe,
+            restart_policy="on-failure",
+            max_restarts=int(seconds / max(kill_every, 0.1)) + 2,
+        )
+    finally:
+        done.set()
+        scheduler.join(timeout=10)
+        launch.finish_summary(troupe)
+    result.audit = audit_run(troupe.run_dir)
+    result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
+    return result
+
+
+def recoveries(
+    run_dir: Path, kills: list[tuple[float, str, int, float]], restarts: list[float]
+) -> list[float | None]:
+    """Per kill: seconds from the kill to the end of the first iteration, ending after the
+    robot's new process started, in which the robot acted (None: it never did)."""
+    lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
+    records: list[dict[str, Any]] = [json.loads(line) for line in lines]
+    found: list[float | None] = []
+    for (_, robot_id, _, killed_at), restarted in zip(kills, restarts, strict=False):
+        back = next(
+            (
+                r["at"]
+                for r in records
+                if r["at"] > killed_at + restarted and robot_id not in r.get("missing", [])
+            ),
+            None,
+        )
+        found.append(None if back is None else back - killed_at)
+    return found

@@ -1,0 +1,92 @@
+"""Robots killed mid-run: the supervisor restarts them, they take up their checkpoints, the run
+goes on and its logs pass the offline audit."""
+
+import json
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import (
+    children_of,
+    kill_quietly,
+    line_count,
+    start_paced_troupe,
+    talkbots,
+    wait_until,
+)
+
+pytestmark = pytest.mark.integration
+
+
+def robot_pid(launcher_pid: int, robot_id: str) -> int:
+    return next(
+        pid
+        for pid in children_of(launcher_pid)
+        if f"--id\x00{robot_id}\x00" in Path(f"/proc/{pid}/cmdline").read_text()
+    )
+
+
+@pytest.mark.timeout(180)
+def test_a_killed_robot_is_restarted_takes_up_its_checkpoint_and_the_run_goes_on(tmp_path):
+    runs = tmp_path / "runs"
+    launcher = start_paced_troupe(
+        runs, "--seed", "4", "--iterations", "150", "--pace", "30", "--run-id", "recover"
+    )
+    run_dir = runs / "recover"
+    try:
+        wait_until(
+            lambda: line_count(run_dir / "log.jsonl") >= 40, timeout_secs=60, what="40 iterations"
+        )
+        victim = robot_pid(launcher.pid, "f1")
+        kill_quietly(victim, signal.SIGKILL)
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    f1 = next(p for p in summary["processes"] if p["name"] == "f1")
+    assert f1["restarts"] == [{"pid": victim, "exit_code": -9}]
+    assert summary["world_counters"]["robot_returned"] == 1
+    assert summary["robot_counters"]["f1"]["restored"] == 1
+    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in records] == list(range(1, 151))
+    # The world paused while f1 was gone (or played the iteration it died in without it), and
+    # f1 acted again after coming back.
+    missed = [r["iteration"] for r in records if "f1" in r["missing"]]
+    assert summary["paused_seconds"] > 0 or missed
+    assert not missed or max(missed) < 150, "f1 never came back"
+    assert records[-1]["follower_actions"][0] >= 0
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout
+    assert "no findings" in audit.stdout
+
+
+@pytest.mark.timeout(180)
+def test_a_short_soak_kills_every_robot_and_its_logs_pass_the_audit(tmp_path):
+    completed = subprocess.run(
+        talkbots(
+            "soak",
+            "--robots",
+            "3",
+            "--seconds",
+            "12",
+            "--kill-every",
+            "2.5",
+            "--radio-burst",
+            "0.05,0.5",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert completed.returncode == 0, completed.stdout + completed.stderr[-3000:]
+    kills = [line for line in completed.stdout.splitlines() if " killed " in line]
+    assert len(kills) >= 4
+    assert {line.split(" killed ")[1].split()[0] for line in kills} == {"leader", "f1", "f2"}
+    assert all("acting again after" in line for line in kills[:-1])
+    assert completed.stdout.strip().endswith("no findings")
