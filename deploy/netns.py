@@ -12,6 +12,7 @@ import itertools
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import uuid
@@ -58,13 +59,14 @@ class Network:
 
     def drop(self, leaf: str, percent: int) -> None:
         """Lose `percent` of the packets on a leaf's link, both ways (ingress at each end)."""
+        chance = "" if percent >= 100 else f"numgen random mod 100 < {percent}"
         for namespace, device in ((self.leaves[leaf], "uplink"), (self.hub, f"to-{leaf}")):
             rules = (
                 "table netdev talkbots_loss {\n"
                 f"  chain ingress_{device.replace('-', '_')} {{\n"
                 f'    type filter hook ingress device "{device}" priority 0;\n'
                 # IPv4 only: losing ARP too would leave whole seconds with no neighbour at all.
-                f"    meta protocol ip numgen random mod 100 < {percent} counter drop\n"
+                f"    meta protocol ip {chance} counter drop\n"
                 "  }\n"
                 "}\n"
             )
@@ -159,12 +161,16 @@ ROUTER_PORT = 7447
 PLAN_RUN = "netns"
 
 
-def write_plan(path: Path, network: Network, game: GameSettings, *, scheme: str) -> None:
+def write_plan(
+    path: Path, network: Network, game: GameSettings, *, scheme: str, pace: float | None = None
+) -> None:
     """hub: the router; stage: the world; troupe: every robot."""
     stage, troupe = network.hub_address["stage"], network.hub_address["troupe"]
     robots = ", ".join(f'"{r}"' for r in robot_ids(game.robots))
     path.write_text(
-        f'run = "{PLAN_RUN}"\n\n[game]\n'
+        f'run = "{PLAN_RUN}"\n'
+        + ("" if pace is None else f"pace = {pace}\n")
+        + "\n[game]\n"
         + "".join(
             f"{k} = {json.dumps(v)}\n"
             for k, v in game.model_dump(mode="json").items()
@@ -178,34 +184,79 @@ def write_plan(path: Path, network: Network, game: GameSettings, *, scheme: str)
     )
 
 
+@dataclass
+class Shares:
+    """Each host's `talkbots launch` process, started in its namespace."""
+
+    folder: Path
+    processes: dict[str, subprocess.Popen[bytes]]
+    logs: dict[str, Path]
+
+    def wait(self, timeout_secs: float = 200) -> dict[str, Any]:
+        """Wait for every share; the world host's summary. RuntimeError names a failed host."""
+        try:
+            for host in ("stage", "troupe", "hub"):
+                if self.processes[host].wait(timeout=timeout_secs) != 0:
+                    tail = self.logs[host].read_text(errors="replace")[-2000:]
+                    raise RuntimeError(f"host {host} failed: {tail}")
+        finally:
+            self.end()
+        summary: dict[str, Any] = json.loads(
+            (self.folder / "stage" / PLAN_RUN / "summary.json").read_text(encoding="utf-8")
+        )
+        return summary
+
+    def end(self) -> None:
+        # Ctrl-C first: a launch ends its own children (they run in sessions of their own, so
+        # killing the launch alone would leave them behind), then whatever is left is killed.
+        for process in self.processes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in self.processes.values():
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait(timeout=30)
+
+
+def start_shares(
+    folder: Path,
+    network: Network,
+    game: GameSettings,
+    *,
+    secure: Path | None = None,
+    pace: float | None = None,
+) -> Shares:
+    """Start each host's share in its namespace with `talkbots launch`."""
+    plan = folder / "plan.toml"
+    write_plan(plan, network, game, scheme="tls" if secure else "tcp", pace=pace)
+    extra = [] if secure is None else ["--secure", str(secure)]
+    shares = Shares(
+        folder, {}, {host: folder / f"{host}.log" for host in ("hub", "stage", "troupe")}
+    )
+    for host, log_path in shares.logs.items():
+        argv = [sys.executable, "-m", "deploy.cli", "launch", str(plan), "--host", host]
+        argv += ["--runs-dir", str(folder / host), *extra]
+        with log_path.open("wb") as log:
+            shares.processes[host] = subprocess.Popen(
+                network.command(host, argv), stdout=log, stderr=subprocess.STDOUT
+            )
+    return shares
+
+
 def launch_over_namespaces(
     folder: Path, network: Network, game: GameSettings, *, secure: Path | None = None
 ) -> dict[str, Any]:
-    """Start each host's share in its namespace with `talkbots launch`; wait for all; return
-    the world host's summary. Raises RuntimeError naming the host that failed."""
-    plan = folder / "plan.toml"
-    write_plan(plan, network, game, scheme="tls" if secure else "tcp")
-    extra = [] if secure is None else ["--secure", str(secure)]
-    launched: dict[str, subprocess.Popen[bytes]] = {}
-    logs = {host: folder / f"{host}.log" for host in ("hub", "stage", "troupe")}
-    try:
-        for host, log_path in logs.items():
-            argv = [sys.executable, "-m", "deploy.cli", "launch", str(plan), "--host", host]
-            argv += ["--runs-dir", str(folder / host), *extra]
-            with log_path.open("wb") as log:
-                launched[host] = subprocess.Popen(
-                    network.command(host, argv), stdout=log, stderr=subprocess.STDOUT
-                )
-        for host in ("stage", "troupe", "hub"):
-            if launched[host].wait(timeout=LAUNCH_TIMEOUT_SECS) != 0:
-                tail = logs[host].read_text(errors="replace")[-2000:]
-                raise RuntimeError(f"host {host} failed: {tail}")
-    finally:
-        for process in launched.values():
-            if process.poll() is None:
-                process.kill()
-            process.wait(timeout=30)
-    summary: dict[str, Any] = json.loads(
-        (folder / "stage" / PLAN_RUN / "summary.json").read_text(encoding="utf-8")
-    )
-    return summary
+    """Run a troupe over the namespaces to its end; the world host's summary."""
+    return start_shares(folder, network, game, secure=secure).wait(LAUNCH_TIMEOUT_SECS)
+
+
+def heal(network: Network, leaf: str) -> None:
+    """Remove the loss rules of a leaf's link."""
+    for namespace in (network.leaves[leaf], network.hub):
+        subprocess.run(
+            ["ip", "netns", "exec", namespace, "nft", "delete", "table", "netdev", "talkbots_loss"],
+            capture_output=True,
+            timeout=30,
+        )

@@ -96,6 +96,7 @@ def start_host(
             "--runs-dir",
             str(runs_dir),
             *transport,
+            *([] if plan.pace is None else ["--pace", str(plan.pace)]),
         ]
         spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
         if not host.router:

@@ -38,6 +38,8 @@ class LaunchPlan(BaseModel):
     run: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
     game: GameSettings
     hosts: tuple[HostPlan, ...]
+    #: Cap the world's iteration rate (Hz), as `talkbots run --pace`.
+    pace: float | None = Field(default=None, gt=0)
 
     @model_validator(mode="after")
     def _one_troupe(self) -> LaunchPlan:

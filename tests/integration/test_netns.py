@@ -2,6 +2,7 @@
 the hub, the world in one leaf, the robots in another, each host started by `talkbots launch`
 from one plan, as on three machines."""
 
+import itertools
 import json
 import shutil
 import subprocess
@@ -16,12 +17,14 @@ import pytest
 from deploy.netns import (
     NamespacesUnavailable,
     Network,
+    heal,
     hub_and_leaves,
     launch_over_namespaces,
+    start_shares,
     write_plan,
 )
 from schemas.settings import GameSettings
-from tests.helpers import kill_quietly, talkbots, wait_until
+from tests.helpers import kill_quietly, line_count, talkbots, wait_until
 from world.engine import play
 
 pytestmark = pytest.mark.integration
@@ -67,17 +70,27 @@ def test_three_hosts_over_veth_equal_the_single_machine_run(tmp_path):
 
 
 @pytest.mark.timeout(300)
-def test_twenty_percent_loss_between_hosts_slows_the_run_but_loses_nothing(tmp_path):
+def test_twenty_percent_loss_between_hosts_slows_the_run_which_still_completes(tmp_path):
+    """TCP retransmits through 20% loss each way; most runs equal the clean one, but a stall
+    past the 10 s lease (several losses of one segment in a row) drops a robot's link for a
+    moment: then it catches up, the run goes on, and the audit still balances."""
     with namespaces("stage", "troupe") as network:
         network.drop("troupe", 20)
         summary = run_over_namespaces(tmp_path, network)
         dropped = network.dropped("troupe")
     assert dropped > 0, "the loss rule dropped nothing"
     assert summary["outcome"] == "completed"
-    assert records(tmp_path) == expected_records()
+    logged = records(tmp_path)
+    assert [r["iteration"] for r in logged] == list(range(1, GAME.iterations + 1))
+    run_dir = tmp_path / "stage" / "netns"
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout
+    same = logged == expected_records()
     print(
-        f"\n20% loss: {summary['iterations_per_second']:.0f} iterations/s, "
-        f"{dropped} packets dropped on the robots' link"
+        f"\n20% loss: {summary['iterations_per_second']:.1f} iterations/s, {dropped} packets "
+        f"dropped on the robots' link, {'equal to' if same else 'diverged from'} the clean run"
     )
 
 
@@ -191,3 +204,37 @@ def test_launch_over_ssh_starts_every_hosts_share(tmp_path):
     keep = ("iteration", "cue", "leader_action", "word", "follower_actions", "heard")
     logged = [{k: json.loads(line)[k] for k in (*keep, "reinforcement")} for line in lines]
     assert logged == expected_records()
+
+
+@pytest.mark.timeout(300)
+def test_a_partition_longer_than_the_lease_pauses_the_run_which_recovers_when_it_heals(tmp_path):
+    game = GameSettings(robots=3, words=2, seed=11, iterations=120)
+    run_dir = tmp_path / "stage" / "netns"
+    with namespaces("stage", "troupe") as network:
+        shares = start_shares(tmp_path, network, game, pace=10)
+        try:
+            wait_until(
+                lambda: line_count(run_dir / "log.jsonl") >= 20, timeout_secs=90, what="the run"
+            )
+            network.drop("troupe", 100)  # the robots' host is cut off from the router
+            wait_until(
+                lambda: "pausing" in (run_dir / "world.log").read_text(),
+                timeout_secs=60,
+                what="the world to see the robots gone (the lease is 10 s)",
+            )
+            heal(network, "troupe")
+            summary = shares.wait()
+        finally:
+            shares.end()
+    assert summary["outcome"] == "completed"
+    assert summary["paused_seconds"] > 0
+    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in records] == list(range(1, 121))
+    gaps = [b["at"] - a["at"] for a, b in itertools.pairwise(records)]
+    assert max(gaps) > 8, "no pause as long as the partition"
+    world_log = (run_dir / "world.log").read_text()
+    assert "is back" in world_log and "resuming" in world_log
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout

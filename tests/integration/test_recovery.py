@@ -90,3 +90,44 @@ def test_a_short_soak_kills_every_robot_and_its_logs_pass_the_audit(tmp_path):
     assert {line.split(" killed ")[1].split()[0] for line in kills} == {"leader", "f1", "f2"}
     assert all("acting again after" in line for line in kills[:-1])
     assert completed.stdout.strip().endswith("no findings")
+
+
+@pytest.mark.timeout(180)
+def test_a_killed_router_is_restarted_its_clients_reconnect_and_the_run_resumes(tmp_path):
+    runs = tmp_path / "runs"
+    launcher = start_paced_troupe(
+        runs,
+        "--seed",
+        "6",
+        "--iterations",
+        "120",
+        "--pace",
+        "30",
+        "--run-id",
+        "router",
+        "--topology",
+        "router",
+    )
+    run_dir = runs / "router"
+    try:
+        wait_until(
+            lambda: line_count(run_dir / "log.jsonl") >= 30, timeout_secs=60, what="30 iterations"
+        )
+        router = next(
+            pid
+            for pid in children_of(launcher.pid)
+            if "\x00router\x00--listen\x00" in Path(f"/proc/{pid}/cmdline").read_text()
+        )
+        kill_quietly(router, signal.SIGKILL)
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    restarted = next(p for p in summary["processes"] if p["name"] == "router")
+    assert restarted["restarts"] == [{"pid": router, "exit_code": -9}]
+    assert summary["outcome"] == "completed"
+    assert summary["world_counters"]["robot_returned"] == 3
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout
