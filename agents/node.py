@@ -212,6 +212,13 @@ class RobotNode:
                         self._pump()
                 elif control.roster:
                     self.roster = dict(control.roster)  # a robot came back as a new instance
+                    if control.playing is not None:
+                        # The world re-admits this robot (it was seen gone): what it missed
+                        # meanwhile is gone; say ready again, so the world knows this robot
+                        # hears it before it plays on.
+                        self._take_up(control.playing)
+                        self.ready_sent = False
+                        self._pump()
                 self._maybe_ready()
             elif control.command == "stop":
                 self.stop_after = control.last_iteration or 0
@@ -279,6 +286,14 @@ class RobotNode:
             )
             self.learned_through = playing - 1
             self.log.iteration = self.learned_through
+            if self.awaiting is not None and self.awaiting[0] <= self.learned_through:
+                self.awaiting = None  # its reinforcement was lost with the link
+            self.pending.cue = {i: c for i, c in self.pending.cue.items() if i >= playing}
+            self.pending.transmission = {
+                i: t for i, t in self.pending.transmission.items() if i >= playing
+            }
+            self.ticked_at = {i: t for i, t in self.ticked_at.items() if i >= playing}
+            self.sensors.forget_through(playing - 1)
 
     def _save_checkpoint(self) -> None:
         if self.checkpoint is None or self.brain is None:

@@ -440,15 +440,16 @@ class WorldNode:
         if self.absent != "pause":
             return
         with self._changed:
-            if not self.troupe.gone:
+            if not self.troupe.gone and not self.returning:
                 return
-            gone = sorted(self.troupe.gone)
+            gone = sorted(self.troupe.gone | self.returning)
             log.warning(
                 "[run %s world it %d] pausing: %s gone", self.run, iteration, ", ".join(gone)
             )
             paused = time.monotonic()
             deadline = paused + self.absent_timeout_secs
-            while self.troupe.gone and not self._stop_requested.is_set():
+            # Until every robot is back and has said ready (so it hears the next iteration).
+            while (self.troupe.gone or self.returning) and not self._stop_requested.is_set():
                 self._restart_returned(iteration, inputs=False)
                 wake = min(deadline, self._returning_resend_at) if self.returning else deadline
                 if not self._wait_until(wake) and time.monotonic() >= deadline:
