@@ -139,6 +139,9 @@ class RobotNode:
         self.learned_through = 0
         self.pending = Pending()
         self.awaiting: Awaiting | None = None
+        #: The last decision's messages (radio, action), to say again to a world that was
+        #: restarted while waiting for them.
+        self.sent: tuple[RadioFrame | None, Action] | None = None
         self.ready_sent = False
         self.stop_after: int | None = None
         self.ticked_at: dict[int, float] = {}
@@ -277,8 +280,16 @@ class RobotNode:
         self.log.warning("took up my checkpoint of iteration %d", saved.learned_through)
 
     def _take_up(self, playing: int) -> None:
-        """A restarted robot joins a run in progress: iteration `playing` is under way (its
-        inputs are gone), so the next decision is for the iteration after it at the latest."""
+        """A robot (re)joins a run in progress: iteration `playing` is under way (its inputs
+        are gone), so the next decision is for the iteration after it at the latest. A
+        decision already made for `playing` is said again: a restarted world never got it."""
+        if self.awaiting is not None and self.awaiting[0] == playing and self.sent is not None:
+            radio, action = self.sent
+            if action.iteration == playing:
+                if radio is not None:
+                    self._send_radio(radio)
+                self._send_action(action)
+                self.counters["decisions_repeated"] += 1
         if playing - 1 > self.learned_through:
             self.counters["missed_iterations"] += playing - 1 - self.learned_through
             self.log.warning(
@@ -444,25 +455,24 @@ class RobotNode:
             cue = self.pending.cue.pop(next_iteration)
             decision = self.brain.decide(next_iteration, cue)
             self.awaiting = (next_iteration, cue, decision)
-            self._send_radio(
-                RadioFrame(
-                    run=self.run,
-                    iteration=next_iteration,
-                    sender=self.robot_id,
-                    instance=self.instance,
-                    packets=say(self.settings, decision.word),
-                )
+            radio = RadioFrame(
+                run=self.run,
+                iteration=next_iteration,
+                sender=self.robot_id,
+                instance=self.instance,
+                packets=say(self.settings, decision.word),
             )
-            self._send_action(
-                Action(
-                    run=self.run,
-                    iteration=next_iteration,
-                    robot=self.robot_id,
-                    instance=self.instance,
-                    action=decision.action,
-                    word=decision.word,
-                )
+            action_message = Action(
+                run=self.run,
+                iteration=next_iteration,
+                robot=self.robot_id,
+                instance=self.instance,
+                action=decision.action,
+                word=decision.word,
             )
+            self.sent = (radio, action_message)
+            self._send_radio(radio)
+            self._send_action(action_message)
         else:
             if next_iteration not in self.pending.transmission or self.link is None:
                 return
@@ -476,16 +486,16 @@ class RobotNode:
             row = self.brain.row(words, context)
             action = self.brain.decide(next_iteration, row)
             self.awaiting = (next_iteration, row, action)
-            self._send_action(
-                Action(
-                    run=self.run,
-                    iteration=next_iteration,
-                    robot=self.robot_id,
-                    instance=self.instance,
-                    action=action,
-                    heard=self.settings.utterance(words),
-                )
+            follower_action = Action(
+                run=self.run,
+                iteration=next_iteration,
+                robot=self.robot_id,
+                instance=self.instance,
+                action=action,
+                heard=self.settings.utterance(words),
             )
+            self.sent = (None, follower_action)
+            self._send_action(follower_action)
         self.counters["decisions"] += 1
 
     def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:

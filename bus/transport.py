@@ -17,6 +17,7 @@ Mode = Literal["peer", "client", "router"]
 
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
+RECONNECT_RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}
 
 
 def transport_options(command: F) -> F:
@@ -161,6 +162,9 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
         # multicast, so a test troupe stays on loopback and apart from every other troupe.
         config.insert_json5("scouting/multicast/enabled", "false")
         config.insert_json5("transport/link/tx/lease", str(transport.lease_ms))
+        # Reconnect within a second of a restarted world or router coming back (zenoh's
+        # default backoff grows to 4 s between attempts).
+        config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
         if transport.mode == "client":
             # A client started before its router keeps trying for a while rather than fail:
             # the processes of a launch plan start on their hosts in no particular order.

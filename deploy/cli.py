@@ -495,16 +495,24 @@ def check(run_dir: Path) -> None:
     "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
 )
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--kill-world", is_flag=True, help="Kill the world too, in turn with the robots.")
 @game_options(default_iterations=10_000_000)
 @pass_settings
 def soak_command(
-    settings: GameSettings, seconds: float, kill_every: float, runs_dir: Path, seed: int
+    settings: GameSettings,
+    seconds: float,
+    kill_every: float,
+    runs_dir: Path,
+    seed: int,
+    kill_world: bool,
 ) -> None:
     """A long run with faults on a schedule (robot kills; radio bursts from --radio-burst),
     then the offline audit of its logs (as `talkbots check`). Exit 1 on a finding."""
     from deploy.soak import soak
 
-    result = soak(settings, seconds=seconds, kill_every=kill_every, runs_dir=runs_dir)
+    result = soak(
+        settings, seconds=seconds, kill_every=kill_every, runs_dir=runs_dir, kill_world=kill_world
+    )
     for (at, name, pid, _), restarted, back in zip(
         result.kills, result.restarts, result.recoveries, strict=False
     ):

@@ -194,6 +194,11 @@ def robot(
     show_default=True,
     help="Seconds to pause for a gone robot before going on without it.",
 )
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Take the run up after the last iteration in its log (a restarted world).",
+)
 @transport_options
 @click.pass_context
 def world(
@@ -208,6 +213,7 @@ def world(
     observers: int,
     absent: str,
     absent_timeout: float,
+    resume: bool,
     **flags: Any,
 ) -> None:
     """The world process: iteration clock, physics, reinforcement, the run's log."""
@@ -233,6 +239,7 @@ def world(
             observers=observers,
             absent=absent,
             absent_timeout_secs=absent_timeout,
+            resume=resume,
         )
     )
 

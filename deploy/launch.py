@@ -281,7 +281,9 @@ def supervise(
 
     previous = signal.signal(signal.SIGINT, interrupt)
     try:
-        while world.process.poll() is None:
+        while world.process.poll() is None or _restart_world(
+            troupe, world, restart_policy, max_restarts
+        ):
             if troupe.interrupted:
                 signal_children([world], signal.SIGTERM)
                 break
@@ -324,6 +326,21 @@ def supervise(
     finally:
         signal.signal(signal.SIGINT, previous)
         end_troupe(troupe)
+
+
+def _restart_world(troupe: TroupeRun, world: Child, policy: str, max_restarts: int) -> bool:
+    """A world killed by a signal it was not sent by us is restarted to take the run up from
+    its log (the robots wait for it); True if it was."""
+    code = world.process.returncode
+    if policy == "never" or troupe.interrupted or code is None or code >= 0:
+        return False
+    if len(world.restarts) >= max_restarts:
+        return False
+    log.warning("the world (pid %d) died of signal %d; restarting it to resume", world.pid, -code)
+    if "--resume" not in world.command:
+        world.command = [*world.command, "--resume"]
+    restart(world)
+    return True
 
 
 def read_records(run_dir: Path) -> list[IterationRecord]:

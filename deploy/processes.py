@@ -116,13 +116,15 @@ def world_main(
     observers: int = 0,
     absent: str = "pause",
     absent_timeout_secs: float = 60.0,
+    resume: bool = False,
 ) -> int:
     from world.node import WorldNode
 
     run_dir.mkdir(parents=True, exist_ok=True)
+    resumed = read_log_for_resume(run_dir / "log.jsonl") if resume else []
     with (
         ZenohBus(transport) as bus,
-        (run_dir / "log.jsonl").open("w", encoding="utf-8") as log_file,
+        (run_dir / "log.jsonl").open("a" if resume else "w", encoding="utf-8") as log_file,
     ):
         node = WorldNode(
             bus=bus,
@@ -135,6 +137,7 @@ def world_main(
             observers=observers,
             absent=absent,
             absent_timeout_secs=absent_timeout_secs,
+            resumed=resumed,
         )
         interrupted = threading.Event()
 
@@ -167,6 +170,29 @@ def world_main(
     return exit_now_if_stuck(bus, code)
 
 
+def read_log_for_resume(path: Path) -> list[dict[str, Any]]:
+    """The entries of a run's log, for a world that takes the run up; a torn last line (the
+    old world killed mid-write) is cut off the file, so the log stays one entry per line."""
+    if not path.exists():
+        return []
+    entries: list[dict[str, Any]] = []
+    good_bytes = 0
+    with path.open("rb") as lines:
+        for line in lines:
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                log.warning("cutting a torn last line off %s", path)
+                break
+            if entry.get("iteration") != len(entries) + 1:
+                break
+            entries.append(entry)
+            good_bytes += len(line)
+    with path.open("r+b") as file:
+        file.truncate(good_bytes)
+    return entries
+
+
 def latency_percentiles(latencies: list[float]) -> dict[str, float] | None:
     if not latencies:
         return None
@@ -190,7 +216,7 @@ def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reas
         "iterations_run": len(records),
         "convergence_iteration": first_convergence(settings, records),
         "relearning_iterations": relearning_iterations(settings, records),
-        "iterations_per_second": (len(records) / outcome.wall_seconds)
+        "iterations_per_second": (outcome.played / outcome.wall_seconds)
         if outcome is not None and outcome.wall_seconds > 0
         else None,
         "wall_seconds": outcome.wall_seconds if outcome is not None else None,

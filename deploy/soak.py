@@ -44,6 +44,7 @@ def soak(
     kill_every: float,
     runs_dir: Path,
     run_id: str | None = None,
+    kill_world: bool = False,
 ) -> SoakResult:
     troupe = launch.start_troupe(settings, runs_dir=runs_dir, run_id=run_id, log_level="INFO")
     result = SoakResult(troupe.run_dir, Audit())
@@ -55,6 +56,8 @@ def soak(
             done.wait(0.1)
         started = time.monotonic()
         robots = [c for c in troupe.children if c.robot_id is not None]
+        if kill_world:  # the world too, in turn: it is restarted and takes up its log
+            robots += [c for c in troupe.children if c.role == "world"]
         turn = 0
         next_kill = started + kill_every
         while not done.wait(max(0.0, min(next_kill, started + seconds) - time.monotonic())):

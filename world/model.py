@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from agents.randomness import WORLD, DecisionSource, Purpose
 from schemas.settings import MANNERS, GameSettings, Task
@@ -152,6 +153,18 @@ class WorldModel:
         motions = {r: None if a is None else a // modifiers for r, a in chosen.items()}
         speeds = {r: MANNERS[a % modifiers][1] for r, a in chosen.items() if a is not None}
         arena.apply(motions, speeds=speeds)
+
+    def restore(self, entries: list[dict[str, Any]]) -> None:
+        """Take up a run from its log: the bodies where the last iteration left them, and the
+        zone the troupe is in (bright-dark-warm moves on from bright after each success...)."""
+        if self.arena is not None and entries:
+            for robot_id, (x_m, y_m, heading_rad) in entries[-1].get("poses", {}).items():
+                if robot_id in self.robot_ids:
+                    self.arena.place(robot_id, Pose(x_m, y_m, heading_rad))
+        if self.settings.scenario == "bright-dark-warm":
+            for entry in entries:
+                reached = entry["reinforcement"] == 1
+                self.zone = "dark" if reached and self.zone == "bright" else "bright"
 
     def pose(self, robot_id: str) -> Pose | None:
         return None if self.arena is None else self.arena.pose(robot_id)

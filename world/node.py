@@ -69,6 +69,8 @@ class WorldOutcome:
     counters: dict[str, int]
     tables: dict[str, TableSnapshot]
     statuses: dict[str, Status]
+    #: Iterations played by this world process (the rest came from the log it resumed).
+    played: int = 0
 
 
 class WorldNode:
@@ -86,8 +88,11 @@ class WorldNode:
         observers: int = 0,
         absent: str = "pause",
         absent_timeout_secs: float = 60.0,
+        resumed: list[dict[str, Any]] | None = None,
     ) -> None:
         self.bus = bus
+        #: The log of the world process this one replaces: it plays on after its last entry.
+        self.resumed = resumed or []
         #: While a robot is gone: "pause" (start no iteration until it is back, or until
         #: absent_timeout_secs have passed) or "go-on" (play on, the robot recorded missing).
         self.absent = absent
@@ -344,7 +349,11 @@ class WorldNode:
             for robot_id in self.troupe.expected:
                 self.troupe.accepted[robot_id] = self.troupe.present[robot_id][0]
         start = RunControl(
-            run=self.run, command="start", settings=self.settings, roster=dict(self.troupe.accepted)
+            run=self.run,
+            command="start",
+            settings=self.settings,
+            roster=dict(self.troupe.accepted),
+            playing=len(self.resumed) + 1 if self.resumed else None,
         )
         # Robots answer a start with "ready" once they see the whole troupe; repeat the start
         # now and then in case a robot's subscriptions reached the world after it went out.
@@ -408,10 +417,18 @@ class WorldNode:
 
     def play(self) -> WorldOutcome:
         started = time.perf_counter()
-        records: list[IterationRecord] = []
+        records = [IterationRecord.from_json(entry) for entry in self.resumed]
+        if self.resumed:
+            self.model.restore(self.resumed)
+            log.warning(
+                "[run %s world it %d] resuming the run after iteration %d",
+                self.run,
+                len(self.resumed),
+                len(self.resumed),
+            )
         reason = "completed"
         period = 1.0 / self.pace_hz if self.pace_hz else 0.0
-        for iteration in range(1, self.settings.iterations + 1):
+        for iteration in range(len(self.resumed) + 1, self.settings.iterations + 1):
             if self._stop_requested.is_set():
                 reason = "stopped"
                 break
@@ -433,6 +450,7 @@ class WorldNode:
             dict(self.counters),
             dict(self.tables),
             dict(self.troupe.statuses),
+            len(records) - len(self.resumed),
         )
 
     def _pause_while_absent(self, iteration: int) -> None:
@@ -498,11 +516,6 @@ class WorldNode:
             )
         chosen = {r: (actions[r].action if r in actions else None) for r in expected}
         reinforcement = self.model.conclude(iteration, cue, chosen)
-        self._send_reinforcement(
-            Reinforcement(
-                run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
-            )
-        )
         leader = actions.get("leader")
         heard = tuple(actions[r].heard if r in actions else None for r in expected[1:])
         if leader is not None:
@@ -546,6 +559,13 @@ class WorldNode:
             line["poses"] = {r: self._pose_json(r) for r in expected}
             self.log_file.write(json.dumps(line) + "\n")
             self.log_file.flush()
+        # Logged first: a world killed in between leaves an iteration the robots never learned
+        # from (a restarted world plays on after it), never one they learned from unlogged.
+        self._send_reinforcement(
+            Reinforcement(
+                run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
+            )
+        )
         return record
 
     def _pose_json(self, robot_id: str) -> list[float]:

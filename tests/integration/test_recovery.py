@@ -131,3 +131,36 @@ def test_a_killed_router_is_restarted_its_clients_reconnect_and_the_run_resumes(
         talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
     )
     assert audit.returncode == 0, audit.stdout
+
+
+@pytest.mark.timeout(180)
+def test_a_killed_world_is_restarted_and_takes_the_run_up_from_its_log(tmp_path):
+    runs = tmp_path / "runs"
+    launcher = start_paced_troupe(
+        runs, "--seed", "8", "--iterations", "120", "--pace", "30", "--run-id", "world"
+    )
+    run_dir = runs / "world"
+    try:
+        wait_until(
+            lambda: line_count(run_dir / "log.jsonl") >= 30, timeout_secs=60, what="30 iterations"
+        )
+        world = next(
+            pid
+            for pid in children_of(launcher.pid)
+            if "\x00world\x00--run\x00" in Path(f"/proc/{pid}/cmdline").read_text()
+        )
+        kill_quietly(world, signal.SIGKILL)
+        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    restarted = next(p for p in summary["processes"] if p["name"] == "world")
+    assert restarted["restarts"] == [{"pid": world, "exit_code": -9}]
+    assert summary["outcome"] == "completed"
+    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in records] == list(range(1, 121))
+    assert "resuming the run after iteration" in (run_dir / "world.log").read_text()
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout
