@@ -496,6 +496,19 @@ def check(run_dir: Path) -> None:
 )
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--kill-world", is_flag=True, help="Kill the world too, in turn with the robots.")
+@click.option(
+    "--partition-every",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    help="Cut the world off from the robots this often (root: an nftables rule on its port).",
+)
+@click.option(
+    "--partition-secs",
+    type=click.FloatRange(min=1, max=25),
+    default=12.0,
+    show_default=True,
+    help="How long each partition lasts (longer than the 10 s lease: both sides see it).",
+)
 @game_options(default_iterations=10_000_000)
 @pass_settings
 def soak_command(
@@ -505,14 +518,27 @@ def soak_command(
     runs_dir: Path,
     seed: int,
     kill_world: bool,
+    partition_every: float,
+    partition_secs: float,
 ) -> None:
     """A long run with faults on a schedule (robot kills; radio bursts from --radio-burst),
     then the offline audit of its logs (as `talkbots check`). Exit 1 on a finding."""
+    from deploy.partition import PartitionUnavailable
+    from deploy.settings_cli import SettingsError
     from deploy.soak import soak
 
-    result = soak(
-        settings, seconds=seconds, kill_every=kill_every, runs_dir=runs_dir, kill_world=kill_world
-    )
+    try:
+        result = soak(
+            settings,
+            seconds=seconds,
+            kill_every=kill_every,
+            runs_dir=runs_dir,
+            kill_world=kill_world,
+            partition_every=partition_every,
+            partition_secs=partition_secs,
+        )
+    except PartitionUnavailable as error:
+        raise SettingsError(f"--partition-every: {error}") from error
     for (at, name, pid, _), restarted, back in zip(
         result.kills, result.restarts, result.recoveries, strict=False
     ):
@@ -520,6 +546,9 @@ def soak_command(
         click.echo(
             f"{at:7.1f} s  killed {name} (pid {pid}); restarted in {restarted:.2f} s, {recovered}"
         )
+    for at, lasted, back in result.partitions:
+        resumed = "never resumed" if back is None else f"the troupe played again {back:.2f} s after"
+        click.echo(f"{at:7.1f} s  partitioned the world for {lasted:.1f} s; healed, {resumed}")
     for line in result.audit.passed:
         click.echo(f"ok       {line}")
     for line in result.audit.skipped:

@@ -20,6 +20,7 @@ from typing import Any
 
 from deploy import launch
 from deploy.check import Audit, audit_run
+from deploy.partition import PortPartition
 from schemas.settings import GameSettings
 
 log = logging.getLogger("talkbots.soak")
@@ -35,6 +36,9 @@ class SoakResult:
     restarts: list[float] = field(default_factory=list)
     #: Per kill, seconds until the robot acted in an iteration again (None: it never did).
     recoveries: list[float | None] = field(default_factory=list)
+    #: Per partition: (seconds into the soak, how long it lasted, seconds from the heal to
+    #: the next iteration the whole troupe played, None if none).
+    partitions: list[tuple[float, float, float | None]] = field(default_factory=list)
 
 
 def soak(
@@ -45,10 +49,29 @@ def soak(
     runs_dir: Path,
     run_id: str | None = None,
     kill_world: bool = False,
+    partition_every: float = 0.0,
+    partition_secs: float = 12.0,
 ) -> SoakResult:
     troupe = launch.start_troupe(settings, runs_dir=runs_dir, run_id=run_id, log_level="INFO")
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
+    port = int((troupe.run_dir / "endpoint").read_text().strip().rsplit(":", 1)[1])
+    partition = PortPartition(port) if partition_every else None
+    heals: list[tuple[float, float, float]] = []
+
+    def partitions() -> None:
+        assert partition is not None
+        begun = time.monotonic()
+        while not done.wait(partition_every):
+            if time.monotonic() + partition_secs > begun + seconds:
+                break
+            cut_at = time.monotonic()
+            partition.cut()
+            log.warning("soak: partitioned the world's port %d for %.0f s", port, partition_secs)
+            done.wait(partition_secs)
+            partition.heal()
+            heals.append((cut_at - begun, time.monotonic() - cut_at, time.time()))
+            log.warning("soak: healed the partition")
 
     def faults() -> None:
         log_path = troupe.run_dir / "log.jsonl"
@@ -82,6 +105,9 @@ def soak(
 
     scheduler = threading.Thread(target=faults, name="soak-faults", daemon=True)
     scheduler.start()
+    cutter = threading.Thread(target=partitions, name="soak-partitions", daemon=True)
+    if partition is not None:
+        cutter.start()
     try:
         launch.supervise(
             troupe,
@@ -91,9 +117,17 @@ def soak(
     finally:
         done.set()
         scheduler.join(timeout=10)
+        if partition is not None:
+            cutter.join(timeout=partition_secs + 10)
+            partition.heal()
         launch.finish_summary(troupe)
     result.audit = audit_run(troupe.run_dir)
     result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
+    lines = (troupe.run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
+    records = [json.loads(line) for line in lines]
+    for at, lasted, healed_at in heals:
+        back = next((r["at"] for r in records if r["at"] > healed_at and not r["missing"]), None)
+        result.partitions.append((at, lasted, None if back is None else back - healed_at))
     return result
 
 

@@ -2,6 +2,8 @@
 goes on and its logs pass the offline audit."""
 
 import json
+import os
+import shutil
 import signal
 import subprocess
 from pathlib import Path
@@ -164,3 +166,38 @@ def test_a_killed_world_is_restarted_and_takes_the_run_up_from_its_log(tmp_path)
         talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
     )
     assert audit.returncode == 0, audit.stdout
+
+
+@pytest.mark.timeout(240)
+def test_a_soak_with_kills_of_the_world_and_robots_and_a_partition_passes_the_audit(tmp_path):
+    if os.geteuid() != 0 or shutil.which("nft") is None:
+        pytest.skip("the partition needs root and nftables (CI runs as root)")
+    completed = subprocess.run(
+        talkbots(
+            "soak",
+            "--robots",
+            "3",
+            "--seconds",
+            "30",
+            "--kill-every",
+            "4",
+            "--kill-world",
+            "--partition-every",
+            "6",
+            "--partition-secs",
+            "11",
+            "--radio-burst",
+            "0.05,0.5",
+            "--runs-dir",
+            str(tmp_path / "runs"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=200,
+    )
+    assert completed.returncode == 0, completed.stdout + completed.stderr[-3000:]
+    out = completed.stdout
+    assert "killed world" in out
+    partitions = [line for line in out.splitlines() if "partitioned the world" in line]
+    assert partitions and all("the troupe played again" in line for line in partitions)
+    assert out.strip().endswith("no findings")
