@@ -142,6 +142,8 @@ class RobotNode:
         #: The last decision's messages (radio, action), to say again to a world that was
         #: restarted while waiting for them.
         self.sent: tuple[RadioFrame | None, Action] | None = None
+        #: The iteration whose decision to say again when its inputs come again.
+        self.repeat_for: int | None = None
         self.ready_sent = False
         self.stop_after: int | None = None
         self.ticked_at: dict[int, float] = {}
@@ -282,14 +284,10 @@ class RobotNode:
     def _take_up(self, playing: int) -> None:
         """A robot (re)joins a run in progress: iteration `playing` is under way (its inputs
         are gone), so the next decision is for the iteration after it at the latest. A
-        decision already made for `playing` is said again: a restarted world never got it."""
-        if self.awaiting is not None and self.awaiting[0] == playing and self.sent is not None:
-            radio, action = self.sent
-            if action.iteration == playing:
-                if radio is not None:
-                    self._send_radio(radio)
-                self._send_action(action)
-                self.counters["decisions_repeated"] += 1
+        decision already made for `playing` is said again when that iteration's inputs come
+        again: a restarted world never got it."""
+        if self.awaiting is not None and self.awaiting[0] == playing:
+            self.repeat_for = playing
         if playing - 1 > self.learned_through:
             self.counters["missed_iterations"] += playing - 1 - self.learned_through
             self.log.warning(
@@ -353,6 +351,7 @@ class RobotNode:
                     "dropped cue %d of a game with %d cues", cue.cue, self.settings.n_cues
                 )
                 return
+            self._repeat_decision(cue.iteration)
             if not self._stale(cue.iteration):
                 self.pending.cue[cue.iteration] = cue.cue
                 self._pump()
@@ -377,10 +376,23 @@ class RobotNode:
             self.pending.transmission[radio.iteration] = radio.packets
             self._pump()
 
+    def _repeat_decision(self, iteration: int) -> None:
+        if self.repeat_for != iteration or self.sent is None:
+            return
+        self.repeat_for = None
+        radio, action = self.sent
+        if action.iteration != iteration:
+            return
+        if radio is not None:
+            self._send_radio(radio)
+        self._send_action(action)
+        self.counters["decisions_repeated"] += 1
+
     def on_tick(self, tick: Tick) -> None:
         if self._foreign(tick):
             return
         with self._lock:
+            self._repeat_decision(tick.iteration)
             if tick.iteration > self.learned_through:
                 self.ticked_at.setdefault(tick.iteration, time.monotonic())
 

@@ -84,7 +84,7 @@ class WorldNode:
         log_file: IO[str] | None = None,
         action_timeout_secs: float = 10.0,
         pace_hz: float | None = None,
-        final_wait_secs: float = 5.0,
+        final_wait_secs: float = 15.0,
         observers: int = 0,
         absent: str = "pause",
         absent_timeout_secs: float = 60.0,
