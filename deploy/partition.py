@@ -13,10 +13,18 @@ class PartitionUnavailable(RuntimeError):
     """This machine cannot cut the port: the message says why."""
 
 
+def check_partitions() -> None:
+    """Raise PartitionUnavailable, saying why, if this machine cannot cut a port."""
+    if os.geteuid() != 0 or shutil.which("nft") is None:
+        raise PartitionUnavailable("a partition needs root and nft (nftables)")
+    probe = subprocess.run(["nft", "list", "tables"], capture_output=True, text=True, timeout=30)
+    if probe.returncode != 0:
+        raise PartitionUnavailable(f"nftables does not work here: {probe.stderr.strip()}")
+
+
 class PortPartition:
     def __init__(self, port: int) -> None:
-        if os.geteuid() != 0 or shutil.which("nft") is None:
-            raise PartitionUnavailable("a partition needs root and nft (nftables)")
+        check_partitions()
         self.port = port
         self.table = f"talkbots_partition_{port}"
         self.cut_now = False

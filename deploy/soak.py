@@ -20,7 +20,7 @@ from typing import Any
 
 from deploy import launch
 from deploy.check import Audit, audit_run
-from deploy.partition import PortPartition
+from deploy.partition import PortPartition, check_partitions
 from schemas.settings import GameSettings
 
 log = logging.getLogger("talkbots.soak")
@@ -52,6 +52,8 @@ def soak(
     partition_every: float = 0.0,
     partition_secs: float = 12.0,
 ) -> SoakResult:
+    if partition_every:
+        check_partitions()  # before any process is started
     troupe = launch.start_troupe(settings, runs_dir=runs_dir, run_id=run_id, log_level="INFO")
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
