@@ -459,6 +459,19 @@ def lexicon(run_dir: Path) -> None:
         console.print(f"  {name:32} {value:.3f}")
 
 
+def report_audit(run_dir: Path, audit: Any) -> None:
+    """Print an audit a line per check; exit 1 if it found anything."""
+    for line in audit.passed:
+        click.echo(f"ok       {line}")
+    for line in audit.skipped:
+        click.echo(f"skipped  {line}")
+    for line in audit.failed:
+        click.echo(f"FAILED   {line}")
+    click.echo(f"{run_dir}: {'no findings' if audit.ok else f'{len(audit.failed)} findings'}")
+    if not audit.ok:
+        sys.exit(1)
+
+
 @main.command()
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
 def check(run_dir: Path) -> None:
@@ -471,15 +484,7 @@ def check(run_dir: Path) -> None:
         audit = audit_run(run_dir)
     except (ValueError, KeyError) as error:
         raise SettingsError(f"{run_dir}: cannot audit it ({error})") from error
-    for line in audit.passed:
-        click.echo(f"ok       {line}")
-    for line in audit.skipped:
-        click.echo(f"skipped  {line}")
-    for line in audit.failed:
-        click.echo(f"FAILED   {line}")
-    click.echo(f"{run_dir}: {'no findings' if audit.ok else f'{len(audit.failed)} findings'}")
-    if not audit.ok:
-        sys.exit(1)
+    report_audit(run_dir, audit)
 
 
 @main.command("soak")
@@ -549,16 +554,7 @@ def soak_command(
     for at, lasted, back in result.partitions:
         resumed = "never resumed" if back is None else f"the troupe played again {back:.2f} s after"
         click.echo(f"{at:7.1f} s  partitioned the world for {lasted:.1f} s; healed, {resumed}")
-    for line in result.audit.passed:
-        click.echo(f"ok       {line}")
-    for line in result.audit.skipped:
-        click.echo(f"skipped  {line}")
-    for line in result.audit.failed:
-        click.echo(f"FAILED   {line}")
-    verdict = "no findings" if result.audit.ok else f"{len(result.audit.failed)} findings"
-    click.echo(f"{result.run_dir}: {verdict}")
-    if not result.audit.ok:
-        sys.exit(1)
+    report_audit(result.run_dir, result.audit)
 
 
 @main.command()

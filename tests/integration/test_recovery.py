@@ -22,36 +22,55 @@ from tests.helpers import (
 pytestmark = pytest.mark.integration
 
 
-def robot_pid(launcher_pid: int, robot_id: str) -> int:
-    return next(
-        pid
-        for pid in children_of(launcher_pid)
-        if f"--id\x00{robot_id}\x00" in Path(f"/proc/{pid}/cmdline").read_text()
-    )
-
-
-@pytest.mark.timeout(180)
-def test_a_killed_robot_is_restarted_takes_up_its_checkpoint_and_the_run_goes_on(tmp_path):
+def kill_mid_run(tmp_path: Path, marker: str, *flags: str, after: int) -> tuple[Path, dict, int]:
+    """Run a paced troupe, SIGKILL the child whose argv holds `marker` once `after`
+    iterations are logged, and wait for the run to end well: (run dir, summary, killed pid)."""
     runs = tmp_path / "runs"
-    launcher = start_paced_troupe(
-        runs, "--seed", "4", "--iterations", "150", "--pace", "30", "--run-id", "recover"
-    )
-    run_dir = runs / "recover"
+    launcher = start_paced_troupe(runs, "--pace", "30", "--run-id", "killed", *flags)
+    run_dir = runs / "killed"
     try:
         wait_until(
-            lambda: line_count(run_dir / "log.jsonl") >= 40, timeout_secs=60, what="40 iterations"
+            lambda: line_count(run_dir / "log.jsonl") >= after,
+            timeout_secs=60,
+            what=f"{after} iterations",
         )
-        victim = robot_pid(launcher.pid, "f1")
+        victim = next(
+            pid
+            for pid in children_of(launcher.pid)
+            if marker in Path(f"/proc/{pid}/cmdline").read_text()
+        )
         kill_quietly(victim, signal.SIGKILL)
         assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
     finally:
         kill_quietly(launcher.pid, signal.SIGKILL)
-    summary = json.loads((run_dir / "summary.json").read_text())
-    f1 = next(p for p in summary["processes"] if p["name"] == "f1")
-    assert f1["restarts"] == [{"pid": victim, "exit_code": -9}]
+    return run_dir, json.loads((run_dir / "summary.json").read_text()), victim
+
+
+def logged(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+
+
+def audit_passes(run_dir: Path) -> None:
+    audit = subprocess.run(
+        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
+    )
+    assert audit.returncode == 0, audit.stdout
+    assert "no findings" in audit.stdout
+
+
+def restarts_of(summary: dict, name: str) -> list[dict]:
+    return next(p for p in summary["processes"] if p["name"] == name)["restarts"]
+
+
+@pytest.mark.timeout(180)
+def test_a_killed_robot_is_restarted_takes_up_its_checkpoint_and_the_run_goes_on(tmp_path):
+    run_dir, summary, victim = kill_mid_run(
+        tmp_path, "--id\x00f1\x00", "--seed", "4", "--iterations", "150", after=40
+    )
+    assert restarts_of(summary, "f1") == [{"pid": victim, "exit_code": -9}]
     assert summary["world_counters"]["robot_returned"] == 1
     assert summary["robot_counters"]["f1"]["restored"] == 1
-    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    records = logged(run_dir)
     assert [r["iteration"] for r in records] == list(range(1, 151))
     # The world paused while f1 was gone (or played the iteration it died in without it), and
     # f1 acted again after coming back.
@@ -59,11 +78,7 @@ def test_a_killed_robot_is_restarted_takes_up_its_checkpoint_and_the_run_goes_on
     assert summary["paused_seconds"] > 0 or missed
     assert not missed or max(missed) < 150, "f1 never came back"
     assert records[-1]["follower_actions"][0] >= 0
-    audit = subprocess.run(
-        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
-    )
-    assert audit.returncode == 0, audit.stdout
-    assert "no findings" in audit.stdout
+    audit_passes(run_dir)
 
 
 @pytest.mark.timeout(180)
@@ -96,76 +111,33 @@ def test_a_short_soak_kills_every_robot_and_its_logs_pass_the_audit(tmp_path):
 
 @pytest.mark.timeout(180)
 def test_a_killed_router_is_restarted_its_clients_reconnect_and_the_run_resumes(tmp_path):
-    runs = tmp_path / "runs"
-    launcher = start_paced_troupe(
-        runs,
+    run_dir, summary, router = kill_mid_run(
+        tmp_path,
+        "\x00router\x00--listen\x00",
         "--seed",
         "6",
         "--iterations",
         "120",
-        "--pace",
-        "30",
-        "--run-id",
-        "router",
         "--topology",
         "router",
+        after=30,
     )
-    run_dir = runs / "router"
-    try:
-        wait_until(
-            lambda: line_count(run_dir / "log.jsonl") >= 30, timeout_secs=60, what="30 iterations"
-        )
-        router = next(
-            pid
-            for pid in children_of(launcher.pid)
-            if "\x00router\x00--listen\x00" in Path(f"/proc/{pid}/cmdline").read_text()
-        )
-        kill_quietly(router, signal.SIGKILL)
-        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
-    finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
-    summary = json.loads((run_dir / "summary.json").read_text())
-    restarted = next(p for p in summary["processes"] if p["name"] == "router")
-    assert restarted["restarts"] == [{"pid": router, "exit_code": -9}]
+    assert restarts_of(summary, "router") == [{"pid": router, "exit_code": -9}]
     assert summary["outcome"] == "completed"
     assert summary["world_counters"]["robot_returned"] == 3
-    audit = subprocess.run(
-        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
-    )
-    assert audit.returncode == 0, audit.stdout
+    audit_passes(run_dir)
 
 
 @pytest.mark.timeout(180)
 def test_a_killed_world_is_restarted_and_takes_the_run_up_from_its_log(tmp_path):
-    runs = tmp_path / "runs"
-    launcher = start_paced_troupe(
-        runs, "--seed", "8", "--iterations", "120", "--pace", "30", "--run-id", "world"
+    run_dir, summary, world = kill_mid_run(
+        tmp_path, "\x00world\x00--run\x00", "--seed", "8", "--iterations", "120", after=30
     )
-    run_dir = runs / "world"
-    try:
-        wait_until(
-            lambda: line_count(run_dir / "log.jsonl") >= 30, timeout_secs=60, what="30 iterations"
-        )
-        world = next(
-            pid
-            for pid in children_of(launcher.pid)
-            if "\x00world\x00--run\x00" in Path(f"/proc/{pid}/cmdline").read_text()
-        )
-        kill_quietly(world, signal.SIGKILL)
-        assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
-    finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
-    summary = json.loads((run_dir / "summary.json").read_text())
-    restarted = next(p for p in summary["processes"] if p["name"] == "world")
-    assert restarted["restarts"] == [{"pid": world, "exit_code": -9}]
+    assert restarts_of(summary, "world") == [{"pid": world, "exit_code": -9}]
     assert summary["outcome"] == "completed"
-    records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
-    assert [r["iteration"] for r in records] == list(range(1, 121))
+    assert [r["iteration"] for r in logged(run_dir)] == list(range(1, 121))
     assert "resuming the run after iteration" in (run_dir / "world.log").read_text()
-    audit = subprocess.run(
-        talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
-    )
-    assert audit.returncode == 0, audit.stdout
+    audit_passes(run_dir)
 
 
 @pytest.mark.timeout(240)

@@ -154,16 +154,24 @@ def test_a_follower_ignores_radio_from_an_impostor_leader():
     assert world.play().completed
 
 
-def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
-    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
-    network = FakeNetwork()
+def lone_follower(network: FakeNetwork, *, leader_present: bool = False):
+    """A started follower f1 of a 2-robot game, and the actions it publishes."""
     follower = RobotNode(
         bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
     )
     follower.connect()
+    if leader_present:
+        FakeBus(network).declare_presence(keys.alive(RUN, "leader") + "/l1")
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
     follower._start(settings, {"leader": "l1", "f1": "f1-1"})
-    actions = []
+    actions: list[Action] = []
     FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    return follower, actions
+
+
+def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
+    network = FakeNetwork()
+    _follower, actions = lone_follower(network)
     leader_radio = FakeBus(network).sender(keys.radio_tx(RUN, "leader"))
     rewards = FakeBus(network).sender(keys.reinforcement(RUN))
     leader_radio(RadioFrame(run=RUN, iteration=1, sender="leader", instance="l1", packets=(0,)))
@@ -174,16 +182,8 @@ def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
 
 
 def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
-    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
     network = FakeNetwork()
-    follower = RobotNode(
-        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
-    )
-    follower.connect()
-    FakeBus(network).declare_presence(keys.alive(RUN, "leader") + "/l1")
-    follower._start(settings, {"leader": "l1", "f1": "f1-1"})
-    actions = []
-    FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    follower, actions = lone_follower(network, leader_present=True)
     FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
     follower.expire_silent_transmissions(timeout_secs=60.0)
     assert actions == []
@@ -210,15 +210,8 @@ def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_
 
 
 def test_a_follower_with_no_leader_present_acts_on_silence_at_once():
-    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
     network = FakeNetwork()
-    follower = RobotNode(
-        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
-    )
-    follower.connect()
-    follower._start(settings, {"leader": "l1", "f1": "f1-1"})
-    actions = []
-    FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
+    follower, actions = lone_follower(network)
     FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
     follower.expire_silent_transmissions(timeout_secs=60.0)
     assert [(a.iteration, a.heard) for a in actions] == [(1, None)]
