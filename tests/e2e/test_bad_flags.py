@@ -1,0 +1,38 @@
+"""Bad flags of this stop's commands: one line on stderr naming the problem, exit code 2."""
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import talkbots
+
+PLAN = Path(__file__).resolve().parents[2] / "deploy" / "plans" / "two-hosts.toml"
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["launch", str(PLAN)], "launch: give either --host NAME or --ssh"),
+        (
+            ["launch", str(PLAN), "--host", "alpha", "--secure", "{tmp}"],
+            "--secure: host 'alpha' has endpoint tcp/127.0.0.1:7447, not tls/HOST:PORT",
+        ),
+        (["check", "{tmp}"], "not a finished run"),
+        (
+            ["run", "--in-process", "--verbs", "3"],
+            "verbs: --verbs, --modifiers and --held-out belong to --scenario compositional",
+        ),
+        (
+            ["sweep", "--scenario", "compositional", "--cues", "5", "--seeds", "1"],
+            "cues: the compositional scenario has verbs x modifiers = 3 x 2 = 6 cues, not 5",
+        ),
+    ],
+)
+def test_bad_flags_get_one_line(tmp_path, argv, message):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    completed = subprocess.run(talkbots(*argv), capture_output=True, text=True, timeout=50)
+    assert completed.returncode == 2
+    (line,) = completed.stderr.strip().splitlines()
+    assert line.startswith("talkbots: error: ") and message in line
