@@ -81,7 +81,11 @@ class WorldModel:
             cue = 0 if self.zone == "bright" else 1
         if self.arena is not None:
             self._before = {r: self.arena.pose(r) for r in self.robot_ids}
-        return cue, {r: self.read(r, iteration, index) for index, r in enumerate(self.robot_ids)}
+        infrared = self.arena.infrared_counts() if self.arena is not None else {}
+        return cue, {
+            r: self.read(r, iteration, index, infrared=infrared.get(r, 0))
+            for index, r in enumerate(self.robot_ids)
+        }
 
     def _place_troupe(self, *, x_m: float, heading_rad: float) -> None:
         if self.arena is None:
@@ -90,7 +94,7 @@ class WorldModel:
         for robot_id, pose in zip(self.robot_ids, poses, strict=True):
             self.arena.place(robot_id, pose)
 
-    def read(self, robot_id: str, iteration: int, index: int) -> SensorValues:
+    def read(self, robot_id: str, iteration: int, index: int, *, infrared: int) -> SensorValues:
         arena = self.arena
         if arena is None:
             return SensorValues()
@@ -110,7 +114,7 @@ class WorldModel:
             encoder_right_m=motion.encoder_right_m,
             light_level=light,
             heat_level=heat,
-            infrared_robots=arena.infrared_count(robot_id),
+            infrared_robots=infrared,
         )
 
     def _gaussian(self, index: int, iteration: int, slot: int) -> float:

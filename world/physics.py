@@ -191,12 +191,21 @@ class Arena:
 
     def infrared_count(self, robot_id: str) -> int:
         """Other robots within infra-red range."""
-        here = self.bodies[robot_id].position
-        return sum(
-            1
-            for other, body in self.bodies.items()
-            if other != robot_id and (body.position - here).length <= INFRARED_RANGE_M
-        )
+        return self.infrared_counts()[robot_id]
+
+    def infrared_counts(self) -> dict[str, int]:
+        """Every robot's count of others within infra-red range, from one pass over the
+        pairs (asking robot by robot walked n^2 pymunk vectors: 2.8 ms of 32 robots' 4)."""
+        positions = [tuple(body.position) for body in self.bodies.values()]
+        counts = dict.fromkeys(self.bodies, 0)
+        names = list(self.bodies)
+        reach = INFRARED_RANGE_M
+        for i, (x, y) in enumerate(positions):
+            for j in range(i + 1, len(positions)):
+                if math.hypot(positions[j][0] - x, positions[j][1] - y) <= reach:
+                    counts[names[i]] += 1
+                    counts[names[j]] += 1
+        return counts
 
     def apply(
         self, actions: dict[str, int | None], *, speeds: dict[str, float] | None = None
@@ -204,20 +213,27 @@ class Arena:
         """Drive every robot with its action's wheel speeds for one interval, each scaled by
         the robot's speed factor where one is given (the manner of a compositional action)."""
         factors = speeds or {}
-        for robot_id in self.motion:
-            self.motion[robot_id] = Motion()
         steps = round(self.interval_secs / TIME_STEP_SECS)
+        # The wheel speeds hold for the whole interval: only the heading that the forward
+        # speed follows changes from step to step (the world steps every iteration, so the
+        # Python work per step is what the world spends most of its time on).
+        driven: list[tuple[pymunk.Body, pymunk.Body, float]] = []
+        for robot_id, body in self.bodies.items():
+            left, right = wheel_command(actions.get(robot_id))
+            left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
+            right *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
+            control = self.controls[robot_id]
+            control.velocity = (0.0, 0.0)
+            control.angular_velocity = (right - left) / WHEEL_BASE_M
+            if left + right != 0:
+                driven.append((body, control, (left + right) / 2))
+            travelled = steps * TIME_STEP_SECS
+            self.motion[robot_id] = Motion(
+                encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
+            )
         for step in range(steps):
-            for robot_id, body in self.bodies.items():
-                left, right = wheel_command(actions.get(robot_id))
-                left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
-                right *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
-                control = self.controls[robot_id]
-                control.velocity = body.rotation_vector * ((left + right) / 2)
-                control.angular_velocity = (right - left) / WHEEL_BASE_M
-                motion = self.motion[robot_id]
-                motion.encoder_left_m += abs(left) * TIME_STEP_SECS
-                motion.encoder_right_m += abs(right) * TIME_STEP_SECS
+            for body, control, forward_m_per_s in driven:
+                control.velocity = body.rotation_vector * forward_m_per_s
             self.space.step(TIME_STEP_SECS)
             if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
                 self._record_bumps()
