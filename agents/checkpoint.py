@@ -8,13 +8,17 @@ writing in place was torn 39 times of 40). Loaded with allow_pickle=False.
 
 from __future__ import annotations
 
+import logging
 import os
-from dataclasses import dataclass, field
+import threading
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from agents.learners import TableState
+
+log = logging.getLogger("talkbots.checkpoint")
 
 TEMP_SUFFIX = ".tmp"
 FIELDS = ("successes", "tries", "current", "strikes")
@@ -100,3 +104,67 @@ def remove_orphans(folder: Path) -> list[Path]:
     for orphan in orphans:
         orphan.unlink(missing_ok=True)
     return orphans
+
+
+class CheckpointWriter:
+    """Writes one robot's checkpoints from a thread of its own, the newest first: a robot that
+    fsynced in the bus callback where it learned held its next decision up by 2-3 ms every
+    `checkpoint_every` iterations (15% of a 3-robot troupe's rate). A checkpoint submitted while
+    another is being written replaces any still waiting, so a slow disk costs checkpoints, never
+    the game's pace. What a checkpoint holds is copied at submission: the tables learn on."""
+
+    def __init__(self, path: Path, *, where: str = "") -> None:
+        self.path = path
+        self.where = where
+        self.written = 0
+        self.failed = 0
+        self._waiting: Checkpoint | None = None
+        self._writing = False
+        self._changed = threading.Condition()
+        self._thread: threading.Thread | None = None
+
+    def submit(
+        self, *, learned_through: int, states: tuple[TableState, ...], counters: dict[str, int]
+    ) -> None:
+        copies = tuple(
+            replace(state, **{name: getattr(state, name).copy() for name in FIELDS})
+            for state in states
+        )
+        with self._changed:
+            self._waiting = Checkpoint(learned_through, copies, dict(counters))
+            if self._thread is None:
+                self._thread = threading.Thread(
+                    target=self._write_forever, name="checkpoint-writer", daemon=True
+                )
+                self._thread.start()
+            self._changed.notify_all()
+
+    def flush(self, timeout_secs: float) -> bool:
+        """Wait until every submitted checkpoint is on disk; False if that took too long."""
+        with self._changed:
+            return self._changed.wait_for(
+                lambda: self._waiting is None and not self._writing, timeout_secs
+            )
+
+    def _write_forever(self) -> None:
+        while True:
+            with self._changed:
+                self._changed.wait_for(lambda: self._waiting is not None)
+                job, self._waiting = self._waiting, None
+                self._writing = True
+            assert job is not None
+            try:
+                save_checkpoint(
+                    self.path,
+                    learned_through=job.learned_through,
+                    states=job.states,
+                    counters=job.counters,
+                )
+                self.written += 1
+            except OSError as error:
+                self.failed += 1
+                log.error("[%s] checkpoint %s not written: %s", self.where, self.path, error)
+            finally:
+                with self._changed:
+                    self._writing = False
+                    self._changed.notify_all()
