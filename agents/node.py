@@ -27,7 +27,7 @@ from agents.brains import (
     make_follower,
     make_leader,
 )
-from agents.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
+from agents.checkpoint import CheckpointWriter, checkpoint_path, load_checkpoint
 from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from agents.sensing import light_context
@@ -35,7 +35,6 @@ from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
     Action,
-    Cue,
     Message,
     RadioFrame,
     RadioStats,
@@ -44,12 +43,14 @@ from schemas.messages import (
     SensorReading,
     Status,
     TableSnapshot,
-    Tick,
+    Turn,
 )
 from schemas.settings import GameSettings
 
 LEADER_ID = "leader"
 WORLD_ID = "world"
+#: A stopping robot waits this long for its last checkpoint to reach the disk.
+CHECKPOINT_FLUSH_SECS = 2.0
 Role = Literal["leader", "follower"]
 
 
@@ -81,12 +82,9 @@ class SensorModule:
     """The readings the world reported for this robot, by iteration, until they are used."""
 
     readings: dict[int, SensorReading] = field(default_factory=dict)
-    latest: SensorReading | None = None
 
-    def on_reading(self, reading: SensorReading) -> None:
-        self.readings[reading.iteration] = reading
-        if self.latest is None or reading.iteration >= self.latest.iteration:
-            self.latest = reading
+    def on_reading(self, iteration: int, reading: SensorReading) -> None:
+        self.readings[iteration] = reading
 
     def forget_through(self, iteration: int) -> None:
         self.readings = {i: r for i, r in self.readings.items() if i > iteration}
@@ -130,6 +128,7 @@ class RobotNode:
             None if checkpoint_dir is None else checkpoint_path(checkpoint_dir, robot_id)
         )
         self.checkpoint_every = checkpoint_every
+        self._checkpoints: CheckpointWriter | None = None
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
         self.settings: GameSettings | None = None
@@ -171,12 +170,9 @@ class RobotNode:
         run = self.run
         self.bus.subscribe(keys.control(run), RunControl, self.on_control)
         self.bus.subscribe(keys.reinforcement(run), Reinforcement, self.on_reinforcement)
-        self.bus.subscribe(keys.sensors(run, self.robot_id), SensorReading, self.on_reading)
-        if self.role == "leader":
-            self.bus.subscribe(keys.cue(run), Cue, self.on_cue)
-        else:
+        self.bus.subscribe(keys.turn(run, self.robot_id), Turn, self.on_turn)
+        if self.role == "follower":
             self.bus.subscribe(keys.radio_tx(run, LEADER_ID), RadioFrame, self.on_radio)
-            self.bus.subscribe(keys.tick(run), Tick, self.on_tick)
         self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
         self.bus.declare_presence(keys.alive(run, self.robot_id) + f"/{self.instance}")
 
@@ -311,12 +307,18 @@ class RobotNode:
         if self.link is not None:
             counters["link_in_burst"] = int(self.link.in_burst)
             counters.update({f"link_{k}": v for k, v in self.link.stats.as_dict().items()})
-        save_checkpoint(
-            self.checkpoint,
+        if self._checkpoints is None or self._checkpoints.path != self.checkpoint:
+            self._checkpoints = CheckpointWriter(self.checkpoint, where=self.log.where)
+        self._checkpoints.submit(
             learned_through=self.learned_through,
             states=tuple(t.state for t in self.brain.tables),
             counters=counters,
         )
+
+    def flush_checkpoints(self, timeout_secs: float = CHECKPOINT_FLUSH_SECS) -> bool:
+        """Wait until the checkpoints submitted so far are on disk."""
+        writer = self._checkpoints
+        return writer is None or writer.flush(timeout_secs)
 
     def _maybe_ready(self) -> None:
         if self.ready_sent or self.settings is None or self.brain is None:
@@ -333,28 +335,34 @@ class RobotNode:
             return True
         return False
 
-    def on_reading(self, reading: SensorReading) -> None:
-        if self._foreign(reading):
+    def on_turn(self, turn: Turn) -> None:
+        """Iteration t begins: learn from t-1's reinforcement if the turn carries it, then
+        take t's readings (and, the leader, its cue) and decide when everything is in."""
+        if self._foreign(turn):
             return
         with self._lock:
-            if not self._stale(reading.iteration):
-                self.sensors.on_reading(reading)
-                self._pump()
-
-    def on_cue(self, cue: Cue) -> None:
-        if self._foreign(cue):
-            return
-        with self._lock:
-            if self.settings is not None and cue.cue >= self.settings.n_cues:
-                self.counters["invalid_cue"] += 1
-                self.log.warning(
-                    "dropped cue %d of a game with %d cues", cue.cue, self.settings.n_cues
-                )
+            iteration = turn.iteration
+            before = turn.reinforcement_before
+            # A turn sent again (to a robot that came back) carries a reinforcement the others
+            # have learned from already: not stale news, only the turn itself is.
+            if before is not None and iteration - 1 > self.learned_through:
+                self._take_reinforcement(iteration - 1, before)
+                if self.stopped.is_set():
+                    return
+            self._repeat_decision(iteration)
+            if self._stale(iteration):
                 return
-            self._repeat_decision(cue.iteration)
-            if not self._stale(cue.iteration):
-                self.pending.cue[cue.iteration] = cue.cue
-                self._pump()
+            if self.role == "leader":
+                n_cues = None if self.settings is None else self.settings.n_cues
+                if turn.cue is None or (n_cues is not None and turn.cue >= n_cues):
+                    self.counters["invalid_cue"] += 1
+                    self.log.warning("dropped a turn with cue %s (%s cues)", turn.cue, n_cues)
+                    return
+                self.pending.cue[iteration] = turn.cue
+            else:
+                self.ticked_at.setdefault(iteration, time.monotonic())
+            self.sensors.on_reading(iteration, turn.sensors)
+            self._pump()
 
     def on_radio(self, radio: RadioFrame) -> None:
         if self._foreign(radio):
@@ -388,14 +396,6 @@ class RobotNode:
         self._send_action(action)
         self.counters["decisions_repeated"] += 1
 
-    def on_tick(self, tick: Tick) -> None:
-        if self._foreign(tick):
-            return
-        with self._lock:
-            self._repeat_decision(tick.iteration)
-            if tick.iteration > self.learned_through:
-                self.ticked_at.setdefault(tick.iteration, time.monotonic())
-
     def expire_silent_transmissions(self, *, timeout_secs: float) -> None:
         """A follower whose iteration started timeout_secs ago without a transmission acts on
         silence: the bus lost the transmission (the simulated air never does this), which is
@@ -417,44 +417,47 @@ class RobotNode:
         if self._foreign(message):
             return
         with self._lock:
-            iteration = message.iteration
-            if self.brain is None:
-                # Not started yet (a restarted robot before the world's start): the start
-                # says where the run is.
-                self.counters["before_start"] += 1
-                return
-            if self._stale(iteration):
-                return
-            if iteration != self.learned_through + 1:
-                self.log.warning(
-                    "reinforcement of %d before %d; catching up",
-                    iteration,
-                    self.learned_through + 1,
-                )
-            if self.awaiting is not None and self.awaiting[0] == iteration:
-                self._learn(self.awaiting, message.reinforcement)
-            else:
-                self.counters["missed_iterations"] += 1
-                self.log.warning("no decision of mine for iteration %d", iteration)
-            self.awaiting = None
-            self.learned_through = iteration
-            self.log.iteration = iteration
-            self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
-            self.sensors.forget_through(iteration)
-            self.ticked_at = {i: t for i, t in self.ticked_at.items() if i > iteration}
-            self.pending.transmission = {
-                i: t for i, t in self.pending.transmission.items() if i > iteration
-            }
-            if self.checkpoint is not None and iteration % self.checkpoint_every == 0:
-                self._save_checkpoint()
-            if self.snapshot_every and iteration % self.snapshot_every == 0:
-                self._send_table(self.snapshot(final=False))
-                if self.link is not None:
-                    self._send_radio_stats(self.radio_stats(final=False))
-            if self.stop_after is not None and iteration >= self.stop_after:
-                self._stop()
-                return
-            self._pump()
+            if self._take_reinforcement(message.iteration, message.reinforcement):
+                self._pump()
+
+    def _take_reinforcement(self, iteration: int, reinforcement: int) -> bool:
+        """Learn from an iteration's reinforcement (under the lock); False once the robot
+        stopped on it (it was the last), or when it could not be taken."""
+        if self.brain is None:
+            # Not started yet (a restarted robot before the world's start): the start says
+            # where the run is.
+            self.counters["before_start"] += 1
+            return False
+        if self._stale(iteration):
+            return False
+        if iteration != self.learned_through + 1:
+            self.log.warning(
+                "reinforcement of %d before %d; catching up", iteration, self.learned_through + 1
+            )
+        if self.awaiting is not None and self.awaiting[0] == iteration:
+            self._learn(self.awaiting, reinforcement)
+        else:
+            self.counters["missed_iterations"] += 1
+            self.log.warning("no decision of mine for iteration %d", iteration)
+        self.awaiting = None
+        self.learned_through = iteration
+        self.log.iteration = iteration
+        self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
+        self.sensors.forget_through(iteration)
+        self.ticked_at = {i: t for i, t in self.ticked_at.items() if i > iteration}
+        self.pending.transmission = {
+            i: t for i, t in self.pending.transmission.items() if i > iteration
+        }
+        if self.checkpoint is not None and iteration % self.checkpoint_every == 0:
+            self._save_checkpoint()
+        if self.snapshot_every and iteration % self.snapshot_every == 0:
+            self._send_table(self.snapshot(final=False))
+            if self.link is not None:
+                self._send_radio_stats(self.radio_stats(final=False))
+        if self.stop_after is not None and iteration >= self.stop_after:
+            self._stop()
+            return False
+        return True
 
     # -- decisions ------------------------------------------------------------------------------
     def _pump(self) -> None:
@@ -586,6 +589,10 @@ class RobotNode:
             self._send_final_table(self.snapshot(final=True))
         if self.link is not None:
             self._send_final_radio_stats(self.radio_stats(final=True))
+        if not self.flush_checkpoints():
+            self.log.warning("the last checkpoint was not on disk in %.0f s", CHECKPOINT_FLUSH_SECS)
+        if self._checkpoints is not None and self._checkpoints.failed:
+            self.counters["checkpoint_failures"] = self._checkpoints.failed
         rejected = sum(self.bus.counters.rejected.values())
         self.counters["rejected_payloads"] = rejected
         self.counters["peak_rss_kib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

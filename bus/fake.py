@@ -49,6 +49,20 @@ class FakeNetwork:
         self.deliver(key, payload)
 
 
+@dataclass
+class FakeSender:
+    key: str
+    network: FakeNetwork
+    counters: BusCounters
+
+    def __call__(self, message: Message, /) -> None:
+        self.network.deliver(self.key, message.model_dump_json().encode())
+        self.counters.count_sent(message.kind)  # type: ignore[attr-defined]
+
+    def listened(self) -> bool:
+        return any(key_matches(e, self.key) for e, _ in self.network.subscriptions)
+
+
 class FakeBus:
     def __init__(self, network: FakeNetwork | None = None, *, strict: bool = False) -> None:
         self.network = network or FakeNetwork()
@@ -63,13 +77,7 @@ class FakeBus:
         self.close()
 
     def sender(self, key: str, *, lossy: bool = False) -> Sender:
-        counters, network = self.counters, self.network
-
-        def send(message: Message) -> None:
-            network.deliver(key, message.model_dump_json().encode())
-            counters.count_sent(message.kind)  # type: ignore[attr-defined]
-
-        return send
+        return FakeSender(key, self.network, self.counters)
 
     def put_raw(self, key: str, payload: bytes) -> None:
         self.network.deliver(key, payload)

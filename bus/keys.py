@@ -1,10 +1,9 @@
 """The key space: every key expression is built here, nowhere else.
 
-talkbots/{run}/world/cue            Cue             world -> leader
-talkbots/{run}/world/tick           Tick            world -> robots
-talkbots/{run}/world/reinforcement  Reinforcement   world -> robots
+talkbots/{run}/world/reinforcement  Reinforcement   world -> robots (when no turn carries it)
 talkbots/{run}/world/control        RunControl      world, launcher -> everyone
-talkbots/{run}/robot/{id}/sensors   SensorReading   world -> robot id
+talkbots/{run}/world/state          WorldState      world -> dashboards
+talkbots/{run}/robot/{id}/turn      Turn            world -> robot id
 talkbots/{run}/robot/{id}/action    Action          robot id -> world
 talkbots/{run}/robot/{id}/radio/tx  RadioFrame      robot id -> robots
 talkbots/{run}/robot/{id}/table     TableSnapshot   robot id -> world, dashboards
@@ -35,14 +34,6 @@ def world(run: str, topic: str) -> str:
     return f"{ROOT}/{_chunk(run, 'run id')}/world/{topic}"
 
 
-def cue(run: str) -> str:
-    return world(run, "cue")
-
-
-def tick(run: str) -> str:
-    return world(run, "tick")
-
-
 def reinforcement(run: str) -> str:
     return world(run, "reinforcement")
 
@@ -59,8 +50,8 @@ def robot(run: str, robot_id: str, topic: str) -> str:
     return f"{ROOT}/{_chunk(run, 'run id')}/robot/{_chunk(robot_id, 'robot id')}/{topic}"
 
 
-def sensors(run: str, robot_id: str) -> str:
-    return robot(run, robot_id, "sensors")
+def turn(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "turn")
 
 
 def action(run: str, robot_id: str) -> str:

@@ -23,6 +23,11 @@ LOG_EVERY_NTH_REJECTION = 1000
 class Sender(Protocol):
     def __call__(self, message: Message, /) -> None: ...
 
+    def listened(self) -> bool:
+        """Whether anyone subscribes to this sender's key now: a message nobody would get
+        need not be built at all."""
+        ...
+
 
 class BusPort(Protocol):
     counters: BusCounters

@@ -28,6 +28,21 @@ class BusUnavailable(ConnectionError):
     """The session could not be opened (no router reachable in time, refused credentials)."""
 
 
+class ZenohSender:
+    def __init__(self, publisher: zenoh.Publisher, counters: BusCounters) -> None:
+        self.publisher = publisher
+        self.counters = counters
+
+    def __call__(self, message: Message, /) -> None:
+        self.publisher.put(message.model_dump_json())
+        self.counters.count_sent(message.kind)  # type: ignore[attr-defined]
+
+    def listened(self) -> bool:
+        # The stub says bool; zenoh 1.10 returns a MatchingStatus, which is always truthy.
+        status: Any = self.publisher.matching_status
+        return bool(status.matching)
+
+
 class ZenohBus:
     """One zenoh session with typed senders and subscribers. Use as a context manager."""
 
@@ -71,13 +86,7 @@ class ZenohBus:
             express=True,
         )
         self._declared.append(publisher)
-        counters = self.counters
-
-        def send(message: Message) -> None:
-            publisher.put(message.model_dump_json())
-            counters.count_sent(message.kind)  # type: ignore[attr-defined]
-
-        return send
+        return ZenohSender(publisher, self.counters)
 
     def put_raw(self, key: str, payload: bytes) -> None:
         """Put arbitrary bytes on a key, as a foreign or broken program would (for tests)."""

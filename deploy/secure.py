@@ -4,12 +4,13 @@ Every process of a secure troupe connects to a router over mutual TLS with its o
 whose common name is the process's id (world, leader, f1, ..., dashboard, launcher; the router's
 own is `router`). The router's access control, default deny, lets:
 
-- the world publish cues, ticks, reinforcement, run control, world state and every robot's
-  sensor readings, and no robot's keys;
+- the world publish reinforcement, run control, world state and every robot's turn (its
+  readings, and the cue in the leader's), and no robot's keys;
 - each robot publish only on its own keys (action, radio, table, status) and hold only its own
   presence token;
 - the dashboard and the launcher read and announce their own presence, nothing else;
-- every certificate read what its process subscribes to;
+- every certificate read what its process subscribes to: a robot only its own turn, the
+  leader's radio, run control and reinforcement (never the world state, which tells the cue);
 
 and nobody else (no certificate, or one of another CA) connects at all.
 """
@@ -163,7 +164,7 @@ def access_control(robots: list[str]) -> dict[str, Any]:
             "world-publish",
             ["put", "delete"],
             ["ingress"],
-            [f"{RUN}/world/**", f"{RUN}/robot/*/sensors"],
+            [f"{RUN}/world/**", f"{RUN}/robot/*/turn"],
         ),
         _allow("world-present", ["liveliness_token"], ["ingress"], [f"{RUN}/alive/{WORLD_ID}/*"]),
         _allow(
@@ -208,7 +209,12 @@ def access_control(robots: list[str]) -> dict[str, Any]:
     ]
     for robot in robots:
         robot_keys = [f"{RUN}/robot/{robot}/{topic}" for topic in ROBOT_TOPICS]
-        reads = [f"{RUN}/world/**", f"{RUN}/robot/{robot}/sensors", f"{RUN}/robot/leader/radio/tx"]
+        reads = [
+            f"{RUN}/world/control",
+            f"{RUN}/world/reinforcement",
+            f"{RUN}/robot/{robot}/turn",
+            f"{RUN}/robot/leader/radio/tx",
+        ]
         rules += [
             _allow(f"{robot}-publish", ["put", "delete"], ["ingress"], robot_keys),
             _allow(

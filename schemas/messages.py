@@ -9,42 +9,27 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.settings import GameSettings, Task
 
-SCHEMA_VERSION = 1
+#: 2: one turn per robot and iteration replaced the cue, tick and sensors messages.
+SCHEMA_VERSION = 2
 
 #: A key-expression chunk: no '/', no wildcards, nothing zenoh would read as syntax.
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]
 Iteration = Annotated[int, Field(ge=1)]
 Count = Annotated[int, Field(ge=0)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+Reward = Annotated[int, Field(ge=0, le=1)]
 
 
 class Message(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     run: Name
 
 
-class Cue(Message):
-    """World -> leader: the cue of an iteration."""
+class SensorReading(BaseModel):
+    """What a robot's sensors read at the start of an iteration."""
 
-    kind: Literal["cue"] = "cue"
-    iteration: Iteration
-    cue: Count
-
-
-class Tick(Message):
-    """World -> every robot: an iteration has started."""
-
-    kind: Literal["tick"] = "tick"
-    iteration: Iteration
-
-
-class SensorReading(Message):
-    """World -> one robot: what its sensors read at the start of an iteration."""
-
-    kind: Literal["sensors"] = "sensors"
-    iteration: Iteration
-    robot: Name
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
     bump_front: bool = False
     bump_rear: bool = False
     bump_left: bool = False
@@ -54,6 +39,21 @@ class SensorReading(Message):
     light_level: Finite = 0.0
     heat_level: Finite = 0.0
     infrared_robots: Count = 0
+
+
+class Turn(Message):
+    """World -> one robot: iteration t begins. One message per robot and iteration carries all
+    the world tells it: its sensor readings, the cue (to the leader only) and the
+    reinforcement of t-1, which the robot learns from before it decides t."""
+
+    kind: Literal["turn"] = "turn"
+    iteration: Iteration
+    robot: Name
+    sensors: SensorReading = SensorReading()
+    cue: Count | None = None
+    #: The reinforcement of iteration - 1, unless the world sent it on its own already (before
+    #: a pause or at the end) or there was none.
+    reinforcement_before: Reward | None = None
 
 
 class Action(Message):
@@ -99,11 +99,12 @@ class RadioStats(Message):
 
 
 class Reinforcement(Message):
-    """World -> every robot: the task-based reinforcement of an iteration."""
+    """World -> every robot: the task-based reinforcement of an iteration, sent on its own
+    only when no turn follows at once to carry it (the last iteration, a pause)."""
 
     kind: Literal["reinforcement"] = "reinforcement"
     iteration: Iteration
-    reinforcement: Annotated[int, Field(ge=0, le=1)]
+    reinforcement: Reward
     missing: tuple[Name, ...] = ()
 
 
@@ -124,7 +125,7 @@ class WorldState(Message):
     actions: dict[Name, Count | None]
     word: Count | None
     heard: dict[Name, Count | None]
-    reinforcement: Annotated[int, Field(ge=0, le=1)]
+    reinforcement: Reward
     missing: tuple[Name, ...] = ()
     poses: dict[Name, RobotPose]
 
@@ -174,9 +175,7 @@ class RunControl(Message):
 
 
 ALL_MESSAGES: tuple[type[Message], ...] = (
-    Cue,
-    Tick,
-    SensorReading,
+    Turn,
     Action,
     RadioFrame,
     RadioStats,

@@ -1,8 +1,10 @@
 """The world process's logic: the iteration clock, the reinforcement and the run's log.
 
 Like the robot node it is driven through a BusPort. It waits for the whole troupe, then for
-each iteration publishes sensors, tick and cue, waits for every robot's action (a robot that is
-late counts as acting wrongly), moves the bodies, and publishes the reinforcement.
+each iteration sends every robot its turn (readings, the leader's cue, the reinforcement of the
+iteration before), waits for every robot's action (a robot that is late counts as acting
+wrongly), moves the bodies, and logs the iteration; its reinforcement goes out with the next
+turn, or on its own when no turn follows at once (the end, a pause).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
     Action,
-    Cue,
     RadioStats,
     Reinforcement,
     RobotPose,
@@ -27,7 +28,7 @@ from schemas.messages import (
     SensorReading,
     Status,
     TableSnapshot,
-    Tick,
+    Turn,
     WorldState,
 )
 from schemas.settings import GameSettings, robot_ids
@@ -113,7 +114,11 @@ class WorldNode:
         self._returned_in: set[str] = set()
         #: Seconds the world spent paused for absent robots.
         self.paused_secs = 0.0
-        self._inputs: tuple[int, dict[str, Any]] = (0, {})
+        #: This iteration's turns, kept to send again to a robot that comes back.
+        self._turns: dict[str, Turn] = {}
+        #: (iteration, reinforcement, missing) concluded but not sent yet: the next turn
+        #: carries it.
+        self._held: tuple[int, int, tuple[str, ...]] | None = None
         self._returning_resend_at = 0.0
         #: Seconds each iteration took, and when (epoch seconds) the troupe was ready.
         self.latencies: list[float] = []
@@ -131,14 +136,10 @@ class WorldNode:
         self._changed = threading.Condition()
         self._stop_requested = threading.Event()
         self._paused = threading.Event()
-        self._send_cue = bus.sender(keys.cue(run))
-        self._send_tick = bus.sender(keys.tick(run))
         self._send_reinforcement = bus.sender(keys.reinforcement(run))
         self._send_control = bus.sender(keys.control(run))
         self._send_state = bus.sender(keys.state(run), lossy=True)
-        self._send_sensors = {
-            rid: bus.sender(keys.sensors(run, rid)) for rid in self.troupe.expected
-        }
+        self._send_turn = {rid: bus.sender(keys.turn(run, rid)) for rid in self.troupe.expected}
 
     def connect(self) -> None:
         run = self.run
@@ -378,16 +379,21 @@ class WorldNode:
         skip = self.troupe.gone | self._returned_in
         return [r for r in expected if r not in self._actions and r not in skip]
 
-    def _send_inputs(self, iteration: int, robot_ids: list[str]) -> None:
-        """This iteration's readings for these robots, its tick and its cue."""
-        cue, readings = self._inputs
+    def _send_turns(self, robot_ids: list[str]) -> None:
         for robot_id in robot_ids:
-            values = vars(readings[robot_id])
-            self._send_sensors[robot_id](
-                SensorReading(run=self.run, iteration=iteration, robot=robot_id, **values)
+            self._send_turn[robot_id](self._turns[robot_id])
+
+    def flush_reinforcement(self) -> None:
+        """Send the last reinforcement on its own, when no turn follows at once to carry it."""
+        if self._held is None:
+            return
+        iteration, reinforcement, missing = self._held
+        self._held = None
+        self._send_reinforcement(
+            Reinforcement(
+                run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
             )
-        self._send_tick(Tick(run=self.run, iteration=iteration))
-        self._send_cue(Cue(run=self.run, iteration=iteration, cue=cue))
+        )
 
     def _restart_returned(self, iteration: int, *, inputs: bool = True) -> None:
         """Tell a returned robot (and everyone, for the new roster) to take up the run, and
@@ -406,7 +412,7 @@ class WorldNode:
             )
         )
         if inputs:
-            self._send_inputs(iteration, sorted(self.returning))
+            self._send_turns(sorted(self.returning))
 
     def _wait_until(self, deadline: float) -> bool:
         remaining = deadline - time.monotonic()
@@ -432,6 +438,8 @@ class WorldNode:
             if self._stop_requested.is_set():
                 reason = "stopped"
                 break
+            if self._paused.is_set() or period:
+                self.flush_reinforcement()
             while self._paused.is_set() and not self._stop_requested.is_set():
                 with self._changed:
                     self._changed.wait(0.5)
@@ -441,6 +449,7 @@ class WorldNode:
             if period:
                 self._stop_requested.wait(max(0.0, period - (time.perf_counter() - begun)))
         wall = time.perf_counter() - started
+        self.flush_reinforcement()
         self.finish()
         return WorldOutcome(
             records,
@@ -460,6 +469,7 @@ class WorldNode:
         with self._changed:
             if not self.troupe.gone and not self.returning:
                 return
+            self.flush_reinforcement()
             gone = sorted(self.troupe.gone | self.returning)
             log.warning(
                 "[run %s world it %d] pausing: %s gone", self.run, iteration, ", ".join(gone)
@@ -494,8 +504,20 @@ class WorldNode:
             self._actions = {}
             self._returned_in = set()
         cue, readings = self.model.begin(iteration)
-        self._inputs = (cue, readings)
-        self._send_inputs(iteration, list(self._send_sensors))
+        held, self._held = self._held, None
+        before = held[1] if held is not None and held[0] == iteration - 1 else None
+        self._turns = {
+            robot_id: Turn(
+                run=self.run,
+                iteration=iteration,
+                robot=robot_id,
+                sensors=SensorReading(**vars(readings[robot_id])),
+                cue=cue if index == 0 else None,
+                reinforcement_before=before,
+            )
+            for index, robot_id in enumerate(self.troupe.expected)
+        }
+        self._send_turns(self.troupe.expected)
         deadline = time.monotonic() + self.action_timeout_secs
         expected = self.troupe.expected
         with self._changed:
@@ -533,25 +555,10 @@ class WorldNode:
             reinforcement=reinforcement,
             heard=heard,
         )
-        poses = {r: self.model.pose(r) for r in expected}
-        self._send_state(
-            WorldState(
-                run=self.run,
-                iteration=iteration,
-                scenario=self.settings.scenario,
-                cue=cue,
-                actions=chosen,
-                word=None if leader is None else leader.word,
-                heard=dict(zip(expected[1:], heard, strict=True)),
-                reinforcement=reinforcement,
-                missing=missing,
-                poses={
-                    r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
-                    for r, p in poses.items()
-                    if p is not None
-                },
-            )
-        )
+        # The dashboard's view; built only when someone watches (with none, building it was
+        # a tenth of the world's time per iteration).
+        if self._send_state.listened():
+            self._send_world_state(record, chosen, missing)
         if self.log_file is not None:
             line = record.as_json()
             line["missing"] = list(missing)
@@ -561,12 +568,32 @@ class WorldNode:
             self.log_file.flush()
         # Logged first: a world killed in between leaves an iteration the robots never learned
         # from (a restarted world plays on after it), never one they learned from unlogged.
-        self._send_reinforcement(
-            Reinforcement(
-                run=self.run, iteration=iteration, reinforcement=reinforcement, missing=missing
+        self._held = (iteration, reinforcement, missing)
+        return record
+
+    def _send_world_state(
+        self, record: IterationRecord, chosen: dict[str, int | None], missing: tuple[str, ...]
+    ) -> None:
+        expected = self.troupe.expected
+        poses = {r: self.model.pose(r) for r in expected}
+        self._send_state(
+            WorldState(
+                run=self.run,
+                iteration=record.iteration,
+                scenario=self.settings.scenario,
+                cue=record.cue,
+                actions=chosen,
+                word=None if record.word < 0 else record.word,
+                heard=dict(zip(expected[1:], record.heard, strict=True)),
+                reinforcement=record.reinforcement,
+                missing=missing,
+                poses={
+                    r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
+                    for r, p in poses.items()
+                    if p is not None
+                },
             )
         )
-        return record
 
     def _pose_json(self, robot_id: str) -> list[float]:
         pose = self.model.pose(robot_id)

@@ -10,7 +10,7 @@ from bus import keys
 from bus.fake import FakeBus, FakeNetwork, key_matches
 from bus.session import ZenohBus
 from deploy.launch import free_port
-from schemas.messages import Action, Cue
+from schemas.messages import Action, Turn
 from schemas.transport import TransportSettings
 from tests.helpers import wait_until
 
@@ -59,7 +59,9 @@ def scenario(pair):
             what="the first token",
         )
         send_action = b.sender(keys.action(RUN, "f1"))
-        b.sender(keys.cue(RUN))(Cue(run=RUN, iteration=1, cue=0))  # a does not listen here
+        b.sender(keys.turn(RUN, "leader"))(  # a does not listen here
+            Turn(run=RUN, iteration=1, robot="leader", cue=0)
+        )
         send_action(Action(run=RUN, iteration=1, robot="f1", instance="i", action=0))
         b.put_raw(keys.action(RUN, "f1"), b"{broken")
         send_action(Action(run=RUN, iteration=2, robot="f1b", instance="i", action=1))

@@ -7,7 +7,6 @@ from schemas.export import SCHEMA_DIR, rendered_schemas
 from schemas.messages import (
     ALL_MESSAGES,
     Action,
-    Cue,
     RadioFrame,
     RadioStats,
     Reinforcement,
@@ -16,15 +15,20 @@ from schemas.messages import (
     SensorReading,
     Status,
     TableSnapshot,
-    Tick,
+    Turn,
     WorldState,
 )
 from schemas.settings import GameSettings
 
 EXAMPLES = [
-    Cue(run="r1", iteration=3, cue=1),
-    Tick(run="r1", iteration=3),
-    SensorReading(run="r1", iteration=3, robot="f1", bump_front=True, encoder_left_m=0.1),
+    Turn(
+        run="r1",
+        iteration=3,
+        robot="leader",
+        sensors=SensorReading(bump_front=True, encoder_left_m=0.1),
+        cue=1,
+        reinforcement_before=0,
+    ),
     Action(run="r1", iteration=3, robot="leader", instance="abc", action=1, word=0),
     RadioFrame(run="r1", iteration=3, sender="leader", instance="abc", packets=(1, 15)),
     RadioStats(
@@ -95,22 +99,26 @@ def test_truncated_payloads_are_rejected(message):
 @pytest.mark.parametrize(
     ("payload", "problem"),
     [
-        ({"run": "r1", "iteration": "3", "cue": 1}, "Input should be a valid integer"),
-        ({"run": "r1", "iteration": 0, "cue": 1}, "greater than or equal to 1"),
-        ({"run": "r/1", "iteration": 1, "cue": 1}, "String should match pattern"),
-        ({"run": "r1", "iteration": 1, "cue": 1, "schema_version": 2}, "Input should be 1"),
-        ({"run": "r1", "iteration": 1, "cue": 1, "kind": "tick"}, "Input should be 'cue'"),
+        ({"iteration": "3"}, "Input should be a valid integer"),
+        ({"iteration": 0}, "greater than or equal to 1"),
+        ({"run": "r/1"}, "String should match pattern"),
+        ({"schema_version": 1}, "Input should be 2"),
+        ({"kind": "tick"}, "Input should be 'turn'"),
+        ({"reinforcement_before": 2}, "less than or equal to 1"),
+        ({"cue": -1}, "greater than or equal to 0"),
+        ({"sensors": {"light_level": 0.5, "smell": 1.0}}, "Extra inputs are not permitted"),
     ],
 )
 def test_wrong_values_are_rejected(payload, problem):
+    turn = {"run": "r1", "iteration": 1, "robot": "leader", "cue": 1, **payload}
     with pytest.raises(ValidationError, match=problem):
-        Cue.model_validate_json(json.dumps(payload))
+        Turn.model_validate_json(json.dumps(turn))
 
 
 def test_nan_and_out_of_range_packets_are_rejected():
     with pytest.raises(ValidationError):
-        SensorReading.model_validate_json(
-            '{"run": "r1", "iteration": 1, "robot": "f1", "light_level": NaN}'
+        Turn.model_validate_json(
+            '{"run": "r1", "iteration": 1, "robot": "f1", "sensors": {"light_level": NaN}}'
         )
     with pytest.raises(ValidationError, match="less than or equal to 15"):
         RadioFrame(run="r1", iteration=1, sender="leader", instance="a", packets=(16,))

@@ -42,11 +42,9 @@ def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
         )
         endpoint = (run_dir / "endpoint").read_text().strip()
         targets = [
-            keys.cue("fuzz"),
-            keys.tick("fuzz"),
             keys.reinforcement("fuzz"),
             keys.control("fuzz"),
-            *(keys.sensors("fuzz", r) for r in ("leader", "f1")),
+            *(keys.turn("fuzz", r) for r in ("leader", "f1")),
             *(keys.action("fuzz", r) for r in ("leader", "f1", "f2")),
             keys.radio_tx("fuzz", "leader"),
             keys.status("fuzz", "f1"),

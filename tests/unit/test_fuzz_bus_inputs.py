@@ -8,14 +8,14 @@ from hypothesis import strategies as st
 
 from bus import keys
 from bus.fake import FakeNetwork, key_matches
-from schemas.messages import Action, Cue, RadioFrame, Reinforcement, RunControl, Tick
+from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Turn
 from schemas.settings import GameSettings
 from tests.unit.test_nodes_on_fake_bus import RUN, build
 from world.engine import play
 
 LISTENED = [
-    keys.cue(RUN),
-    keys.tick(RUN),
+    keys.turn(RUN, "leader"),
+    keys.turn(RUN, "f1"),
     keys.reinforcement(RUN),
     keys.control(RUN),
     keys.action(RUN, "leader"),
@@ -24,12 +24,9 @@ LISTENED = [
     keys.status(RUN, "f1"),
     keys.table(RUN, "f1"),
     keys.radio_stats(RUN, "f1"),
-    keys.sensors(RUN, "leader"),
-    keys.sensors(RUN, "f1"),
 ]
 VALID = [
-    Cue(run=RUN, iteration=1, cue=0),
-    Tick(run=RUN, iteration=1),
+    Turn(run=RUN, iteration=1, robot="leader", cue=0, reinforcement_before=1),
     Reinforcement(run=RUN, iteration=1, reinforcement=1),
     RunControl(run=RUN, command="pause"),
     Action(run=RUN, iteration=1, robot="f1", instance="f1-1", action=0),
@@ -83,11 +80,13 @@ def test_garbage_on_every_key_is_rejected_and_changes_nothing(data):
     assert sent > 0
 
 
-def test_a_valid_cue_out_of_the_games_range_is_counted_and_dropped():
+def test_a_leader_turn_with_a_cue_out_of_range_or_none_is_counted_and_dropped():
     game = GameSettings(robots=2, words=2, seed=3, iterations=5)
     network = FakeNetwork()
     world, robots = build(game, network)
     assert world.wait_for_troupe(timeout_secs=1.0)
-    network.raw_put(keys.cue(RUN), Cue(run=RUN, iteration=1, cue=10**30).model_dump_json().encode())
-    assert robots[0].counters["invalid_cue"] == 1
+    for cue in (10**30, None):
+        turn = Turn(run=RUN, iteration=1, robot="leader", cue=cue)
+        network.raw_put(keys.turn(RUN, "leader"), turn.model_dump_json().encode())
+    assert robots[0].counters["invalid_cue"] == 2
     assert world.play().completed

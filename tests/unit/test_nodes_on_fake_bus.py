@@ -7,7 +7,7 @@ import pytest
 from agents.node import RobotNode
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
-from schemas.messages import Action, Cue, RadioFrame, Reinforcement, RunControl, Tick
+from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Turn
 from schemas.settings import GameSettings
 from world.engine import play, robot_ids
 from world.node import WorldNode
@@ -112,20 +112,21 @@ def test_bad_input_is_counted_and_dropped_and_the_run_goes_on():
     stranger = FakeBus(network)
     # Malformed payloads on every key the robots and world listen to.
     for key in (
-        keys.cue(RUN),
+        keys.turn(RUN, "leader"),
         keys.reinforcement(RUN),
         keys.control(RUN),
-        keys.tick(RUN),
         keys.action(RUN, "leader"),
         keys.radio_tx(RUN, "leader"),
         keys.status(RUN, "f1"),
         keys.table(RUN, "f1"),
-        keys.sensors(RUN, "f1"),
+        keys.turn(RUN, "f1"),
     ):
         network.raw_put(key, b"{not json")
-        network.raw_put(key, b'{"kind": "cue", "extra": 1}')
+        network.raw_put(key, b'{"kind": "turn", "extra": 1}')
     # A message for another run, an unknown robot and an action for a past iteration.
-    stranger.sender(keys.cue(RUN))(Cue(run="other-run", iteration=1, cue=0))
+    stranger.sender(keys.turn(RUN, "leader"))(
+        Turn(run="other-run", iteration=1, robot="leader", cue=0)
+    )
     stranger.sender(keys.action(RUN, "f9"))(
         Action(run=RUN, iteration=1, robot="f9", instance="x", action=0)
     )
@@ -181,10 +182,28 @@ def test_a_follower_waits_for_the_last_reinforcement_before_deciding():
     assert [a.iteration for a in actions] == [1, 2]
 
 
+def test_a_follower_learns_from_the_reinforcement_its_next_turn_carries():
+    network = FakeNetwork()
+    follower, actions = lone_follower(network)
+    leader_radio = FakeBus(network).sender(keys.radio_tx(RUN, "leader"))
+    turns = FakeBus(network).sender(keys.turn(RUN, "f1"))
+    turns(Turn(run=RUN, iteration=1, robot="f1"))
+    leader_radio(RadioFrame(run=RUN, iteration=1, sender="leader", instance="l1", packets=(0,)))
+    leader_radio(RadioFrame(run=RUN, iteration=2, sender="leader", instance="l1", packets=(1,)))
+    assert [a.iteration for a in actions] == [1]
+    turns(Turn(run=RUN, iteration=2, robot="f1", reinforcement_before=1))
+    assert [a.iteration for a in actions] == [1, 2]
+    assert follower.learned_through == 1 and follower.counters["updates"] == 1
+    assert follower.brain.tables[0].successes.sum() == 1
+    # The same turn again (sent to a robot that came back): only the turn is stale.
+    turns(Turn(run=RUN, iteration=2, robot="f1", reinforcement_before=1))
+    assert follower.counters["updates"] == 1 and follower.counters["stale"] == 0
+
+
 def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
     network = FakeNetwork()
     follower, actions = lone_follower(network, leader_present=True)
-    FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
+    FakeBus(network).sender(keys.turn(RUN, "f1"))(Turn(run=RUN, iteration=1, robot="f1"))
     follower.expire_silent_transmissions(timeout_secs=60.0)
     assert actions == []
     follower.expire_silent_transmissions(timeout_secs=0.0)
@@ -212,7 +231,7 @@ def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_
 def test_a_follower_with_no_leader_present_acts_on_silence_at_once():
     network = FakeNetwork()
     follower, actions = lone_follower(network)
-    FakeBus(network).sender(keys.tick(RUN))(Tick(run=RUN, iteration=1))
+    FakeBus(network).sender(keys.turn(RUN, "f1"))(Turn(run=RUN, iteration=1, robot="f1"))
     follower.expire_silent_transmissions(timeout_secs=60.0)
     assert [(a.iteration, a.heard) for a in actions] == [(1, None)]
 
@@ -227,6 +246,8 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
     assert world.wait_for_troupe(timeout_secs=1.0)
     for iteration in range(1, 13):
         world.play_iteration(iteration)
+    world.flush_reinforcement()
+    assert leader.flush_checkpoints(10.0)
     assert (tmp_path / "leader.npz").exists()
     reborn = RobotNode(
         bus=FakeBus(network),
