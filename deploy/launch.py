@@ -91,7 +91,9 @@ class TroupeRun:
 
 
 def cli_command(*arguments: str, log_level: str) -> list[str]:
-    return [sys.executable, "-m", "deploy.cli", "--log-level", log_level, *arguments]
+    # Robots start through their lean entry point (agents/__main__.py: less memory each).
+    module = "agents" if arguments[:1] == ("robot",) else "deploy.cli"
+    return [sys.executable, "-m", module, "--log-level", log_level, *arguments]
 
 
 def _start_process(command: list[str], log_path: Path, *, append: bool) -> subprocess.Popen[bytes]:
@@ -274,11 +276,11 @@ def supervise(
     after the run until Ctrl-C."""
     world = next(c for c in troupe.children if c.role == "world")
     log_path = troupe.run_dir / "log.jsonl"
-    seen_lines = 0
 
     def interrupt(signum: int, frame: Any) -> None:
         troupe.interrupted = True
 
+    progress = LineCounter(log_path)
     previous = signal.signal(signal.SIGINT, interrupt)
     try:
         while world.process.poll() is None or _restart_world(
@@ -308,10 +310,8 @@ def supervise(
                     troupe.failure = f"{child.name} (pid {child.pid}) exited with {code}"
                     log.error("%s; stopping the troupe", troupe.failure)
                     signal_children([world], signal.SIGTERM)
-            if on_progress is not None and log_path.exists():
-                with log_path.open("rb") as lines:
-                    seen_lines = sum(1 for _ in lines)
-                on_progress(seen_lines)
+            if on_progress is not None:
+                on_progress(progress.count())
             with contextlib.suppress(subprocess.TimeoutExpired):
                 world.process.wait(timeout=POLL_SECS)
         serving = [c for c in troupe.children if c.role == "dashboard" and keep_serving]
@@ -326,6 +326,30 @@ def supervise(
     finally:
         signal.signal(signal.SIGINT, previous)
         end_troupe(troupe)
+
+
+class LineCounter:
+    """Lines in a growing file, reading only what was added since the last count (counting
+    the whole log every poll made the launcher's cost grow with the run)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.offset = 0
+        self.lines = 0
+
+    def count(self) -> int:
+        try:
+            with self.path.open("rb") as file:
+                if file.seek(0, os.SEEK_END) < self.offset:
+                    self.offset = self.lines = 0  # cut shorter (a resumed world's torn line)
+                file.seek(self.offset)
+                added = file.read()
+        except FileNotFoundError:
+            return self.lines
+        complete = added.rfind(b"\n") + 1
+        self.lines += added.count(b"\n", 0, complete)
+        self.offset += complete
+        return self.lines
 
 
 def _restart_world(troupe: TroupeRun, world: Child, policy: str, max_restarts: int) -> bool:

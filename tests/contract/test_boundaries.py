@@ -39,3 +39,26 @@ def test_a_robot_process_imports_neither_rerun_nor_pymunk():
         [sys.executable, "-c", probe], capture_output=True, text=True, timeout=50, cwd=ROOT
     )
     assert completed.stdout.strip() == "[]", completed.stderr
+
+
+@pytest.mark.timeout(60)
+def test_robots_start_through_the_lean_entry_that_leaves_openssl_out():
+    from deploy.launch import cli_command
+
+    assert cli_command("robot", "--id", "f1", log_level="INFO")[1:3] == ["-m", "agents"]
+    assert cli_command("world", log_level="INFO")[1:3] == ["-m", "deploy.cli"]
+    probe = (
+        "import runpy, sys\n"
+        "sys.argv = ['agents', 'robot', '--help']\n"
+        "try:\n"
+        "    runpy.run_module('agents', run_name='__main__')\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "import deploy.processes, agents.node, bus.session, hashlib, hmac\n"
+        "hashlib.sha256(b'still works').hexdigest()\n"
+        "print(sys.modules.get('_hashlib'), 'pydantic' in sys.modules)\n"
+    )
+    completed = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=50, cwd=ROOT
+    )
+    assert completed.stdout.strip().splitlines()[-1] == "None True", completed.stderr

@@ -1,0 +1,15 @@
+"""`python -m agents robot ...`: a robot process, started lean; the launcher starts robots so.
+
+It is the talkbots command line with one difference. A robot hashes nothing, yet pydantic
+imports `secrets`, which loads OpenSSL's libcrypto through `_hashlib`: 3.6 MiB of every robot's
+resident memory, against a budget of 60 MB. With `_hashlib` marked missing, hashlib and hmac
+fall back to their built-in implementations; TLS is zenoh's own (rustls) and is untouched.
+"""
+
+import sys
+
+sys.modules["_hashlib"] = None  # type: ignore[assignment]
+
+from deploy.cli import main  # noqa: E402
+
+main(prog_name="talkbots")
