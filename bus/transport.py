@@ -18,6 +18,10 @@ Mode = Literal["peer", "client", "router"]
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
 RECONNECT_RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}
+#: Link buffers (zenoh's default 64 KiB each way per link): every message here is under 1 KiB
+#: but a large table snapshot, which travels in fragments. In peer mode every robot holds a link
+#: to every other: 8 KiB took 32 robots' peak RSS from 62-63 to 59-60 MiB each.
+LINK_BUFFER_BYTES = 8192
 
 
 def transport_options(command: F) -> F:
@@ -165,6 +169,11 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
         # Reconnect within a second of a restarted world or router coming back (zenoh's
         # default backoff grows to 4 s between attempts).
         config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
+        config.insert_json5("transport/link/tx/batch_size", str(LINK_BUFFER_BYTES))
+        config.insert_json5("transport/link/rx/buffer_size", str(LINK_BUFFER_BYTES))
+        # Shared memory only carries payloads over 3 KiB (large table snapshots), and would
+        # map a 16 MiB pool in a robot the first time it sent one.
+        config.insert_json5("transport/shared_memory/enabled", "false")
         if transport.mode == "client":
             # A client started before its router keeps trying for a while rather than fail:
             # the processes of a launch plan start on their hosts in no particular order.
