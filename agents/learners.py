@@ -8,6 +8,7 @@ Randomness arrives as uniforms in [0, 1), one block per decision; rules never dr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -39,6 +40,36 @@ def interval_upper_bound(
         denominator = 1.0 + (z2_over_n if formula == "wilson" else z2_over_n / 2.0)
         bound = (p + z2_over_n / 2.0 + spread) / denominator
     return np.where(tries > 0, bound, 1.0)
+
+
+def interval_upper_bound_row(
+    successes: list[float], tries: list[float], *, z: float, formula: Formula = "wilson"
+) -> list[float]:
+    """interval_upper_bound for one row of plain floats, operation for operation the same
+    IEEE arithmetic (+ - * / and sqrt are correctly rounded in numpy and in math alike)."""
+    bounds = []
+    for x, n in zip(successes, tries, strict=True):
+        if n > 0:
+            p = x / n
+            z2_over_n = (z * z) / n
+            spread = (z / math.sqrt(n)) * math.sqrt(p * (1.0 - p) + z2_over_n / 4.0)
+            denominator = 1.0 + (z2_over_n if formula == "wilson" else z2_over_n / 2.0)
+            bounds.append((p + z2_over_n / 2.0 + spread) / denominator)
+        else:
+            bounds.append(1.0)
+    return bounds
+
+
+def select_best_row(
+    scores: list[float], tie_uniform: float, preference: list[float] | None = None
+) -> int:
+    """select_best for one row of plain floats: the same choice."""
+    best = max(scores)
+    tied = [i for i, score in enumerate(scores) if score >= best - TIE_TOLERANCE]
+    if preference is not None:
+        most = max(preference[i] for i in tied)
+        tied = [i for i in tied if preference[i] >= most]
+    return tied[min(math.floor(tie_uniform * len(tied)), len(tied) - 1)]
 
 
 def select_best(
@@ -122,6 +153,14 @@ class Rule:
             self.scores(successes, tries, noise), noise[..., -1], self.preference(successes, tries)
         )
 
+    def choose_row(
+        self, successes: list[float], tries: list[float], noise: list[float]
+    ) -> int | None:
+        """The choice `choose` makes, for one row of plain floats, or None if this rule has
+        no such version. A robot decides one row at a time, where numpy's cost per call
+        outweighs the arithmetic (12% of a 3-robot troupe's rate)."""
+        return None
+
     def decay(self) -> float:
         """Factor applied to a row's counters before each update (1: remember everything)."""
         return 1.0
@@ -140,12 +179,20 @@ class Rule:
 @dataclass(frozen=True)
 class IntervalEstimation(Rule):
     name: ClassVar[str] = "ie"
+    #: Whether ties go to the choice that has succeeded most (the preference, as a flag).
+    wins_stay: ClassVar[bool] = False
     summary: ClassVar[str] = "Kaelbling's interval estimation, the paper's Figure 1"
     z: float = 1.96
     formula: Formula = "wilson"
 
     def scores(self, successes: FloatArray, tries: FloatArray, noise: FloatArray) -> FloatArray:
         return interval_upper_bound(successes, tries, z=self.z, formula=self.formula)
+
+    def choose_row(
+        self, successes: list[float], tries: list[float], noise: list[float]
+    ) -> int | None:
+        bounds = interval_upper_bound_row(successes, tries, z=self.z, formula=self.formula)
+        return select_best_row(bounds, noise[-1], successes if self.wins_stay else None)
 
 
 @dataclass(frozen=True)
@@ -158,6 +205,7 @@ class WinStayIntervalEstimation(IntervalEstimation):
     """
 
     name: ClassVar[str] = "ie-stay"
+    wins_stay: ClassVar[bool] = True
     summary: ClassVar[str] = "IE, ties go to the most successful choice (ours: win-stay)"
 
     def preference(self, successes: FloatArray, tries: FloatArray) -> FloatArray | None:
@@ -309,7 +357,11 @@ class TableLearner:
         return self.rule.noise_width(self.state.choices)
 
     def choose(self, row: int, noise: FloatArray) -> int:
-        return int(self.rule.choose(self.state, (row,), noise))
+        state = self.state
+        chosen = self.rule.choose_row(
+            state.successes[row].tolist(), state.tries[row].tolist(), noise.tolist()
+        )
+        return int(self.rule.choose(state, (row,), noise)) if chosen is None else chosen
 
     def update(self, row: int, choice: int, reinforcement: int) -> None:
         # 0-d arrays: the rules' array arithmetic, on one row.

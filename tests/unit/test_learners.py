@@ -6,7 +6,9 @@ from hypothesis import strategies as st
 from agents.learners import (
     RULES,
     TableLearner,
+    TableState,
     interval_upper_bound,
+    interval_upper_bound_row,
     make_rule,
     select_best,
     upper_bound_scalar,
@@ -97,3 +99,33 @@ def test_forgetting_fades_counters():
     learner.update(0, 1, 0)
     assert learner.successes[0].tolist() == [0.5, 0.0]
     assert learner.tries[0].tolist() == [0.5, 1.0]
+
+
+counters = st.lists(
+    st.tuples(st.integers(0, 40), st.integers(0, 40), st.sampled_from([1.0, 0.8, 0.3])),
+    min_size=1,
+    max_size=12,
+)
+
+
+@given(
+    row=counters,
+    z=st.sampled_from([1.0, 1.96, 2.58]),
+    formula=st.sampled_from(["wilson", "printed"]),
+    name=st.sampled_from(["ie", "ie-stay", "ie-forget"]),
+    tie_uniform=st.floats(0.0, 1.0, exclude_max=True),
+)
+def test_a_row_decided_in_plain_floats_is_the_choice_numpy_makes(
+    row, z, formula, name, tie_uniform
+):
+    # Faded counters (ie-forget) are fractions; some rows tie at bound 1 (untried, all-success).
+    tries = [float(n + x) * fade for x, n, fade in row]
+    successes = [float(x) * fade for x, _, fade in row]
+    rule = make_rule(name, z=z, formula=formula)
+    state = TableState.zeros(rows=1, choices=len(row))
+    state.successes[0], state.tries[0] = successes, tries
+    noise = np.array([tie_uniform])
+    assert rule.choose_row(successes, tries, [tie_uniform]) == int(rule.choose(state, (0,), noise))
+    assert interval_upper_bound_row(successes, tries, z=z, formula=formula) == list(
+        interval_upper_bound(np.array(successes), np.array(tries), z=z, formula=formula)
+    )
