@@ -9,6 +9,7 @@ a distributed run makes exactly the choices of the in-process engine.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import resource
 import threading
@@ -112,6 +113,7 @@ class RobotNode:
         snapshot_every: int = 10,
         checkpoint_dir: Path | None = None,
         checkpoint_every: int = 10,
+        checkpoint_min_secs: float = 0.0,
     ) -> None:
         self.bus = bus
         self.run = run
@@ -128,6 +130,10 @@ class RobotNode:
             None if checkpoint_dir is None else checkpoint_path(checkpoint_dir, robot_id)
         )
         self.checkpoint_every = checkpoint_every
+        #: ... and at least this long apart: a fast troupe would otherwise spend more on its
+        #: checkpoints than on learning (a tenth of a robot's CPU at 400 iterations/s).
+        self.checkpoint_min_secs = checkpoint_min_secs
+        self._checkpointed_at = -math.inf
         self._checkpoints: CheckpointWriter | None = None
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
@@ -449,7 +455,10 @@ class RobotNode:
             i: t for i, t in self.pending.transmission.items() if i > iteration
         }
         if self.checkpoint is not None and iteration % self.checkpoint_every == 0:
-            self._save_checkpoint()
+            now = time.monotonic()
+            if now - self._checkpointed_at >= self.checkpoint_min_secs:
+                self._checkpointed_at = now
+                self._save_checkpoint()
         if self.snapshot_every and iteration % self.snapshot_every == 0:
             self._send_table(self.snapshot(final=False))
             if self.link is not None:

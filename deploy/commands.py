@@ -118,6 +118,13 @@ def run_distributed(
     show_default=True,
     help="Checkpoint every N iterations.",
 )
+@click.option(
+    "--checkpoint-min-secs",
+    type=click.FloatRange(min=0.0),
+    default=0.5,
+    show_default=True,
+    help="... and no more often than this.",
+)
 @transport_options
 @click.pass_context
 def robot(
@@ -130,6 +137,7 @@ def robot(
     snapshot_every: int,
     checkpoint_dir: Path | None,
     checkpoint_every: int,
+    checkpoint_min_secs: float,
     **flags: Any,
 ) -> None:
     """One robot process: learner, sensor and radio modules on the bus."""
@@ -154,6 +162,7 @@ def robot(
             snapshot_every=snapshot_every,
             checkpoint_dir=checkpoint_dir,
             checkpoint_every=checkpoint_every,
+            checkpoint_min_secs=checkpoint_min_secs,
         )
     )
 

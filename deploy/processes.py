@@ -64,6 +64,7 @@ def robot_main(
     snapshot_every: int,
     checkpoint_dir: Path | None = None,
     checkpoint_every: int = 10,
+    checkpoint_min_secs: float = 0.0,
 ) -> int:
     stop = threading.Event()
     if checkpoint_dir is not None:
@@ -80,6 +81,7 @@ def robot_main(
             snapshot_every=snapshot_every,
             checkpoint_dir=checkpoint_dir,
             checkpoint_every=checkpoint_every,
+            checkpoint_min_secs=checkpoint_min_secs,
         )
         node.connect()
         node.log.info("present (pid %d), waiting for the world", os.getpid())
