@@ -50,6 +50,9 @@ from schemas.settings import GameSettings
 
 LEADER_ID = "leader"
 WORLD_ID = "world"
+#: Periodic table snapshots (for dashboards) go out every snapshot_every iterations, and at
+#: least this long apart: a viewer needs a few a second, not one per 10 of 400 iterations/s.
+SNAPSHOT_MIN_SECS = 0.2
 #: A stopping robot waits this long for its last checkpoint to reach the disk.
 CHECKPOINT_FLUSH_SECS = 2.0
 Role = Literal["leader", "follower"]
@@ -134,6 +137,7 @@ class RobotNode:
         #: checkpoints than on learning (a tenth of a robot's CPU at 400 iterations/s).
         self.checkpoint_min_secs = checkpoint_min_secs
         self._checkpointed_at = -math.inf
+        self._snapshot_at = -math.inf
         self._checkpoints: CheckpointWriter | None = None
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
@@ -460,9 +464,12 @@ class RobotNode:
                 self._checkpointed_at = now
                 self._save_checkpoint()
         if self.snapshot_every and iteration % self.snapshot_every == 0:
-            self._send_table(self.snapshot(final=False))
-            if self.link is not None:
-                self._send_radio_stats(self.radio_stats(final=False))
+            now = time.monotonic()
+            if now - self._snapshot_at >= SNAPSHOT_MIN_SECS:
+                self._snapshot_at = now
+                self._send_table(self.snapshot(final=False))
+                if self.link is not None:
+                    self._send_radio_stats(self.radio_stats(final=False))
         if self.stop_after is not None and iteration >= self.stop_after:
             self._stop()
             return False

@@ -103,7 +103,8 @@ def run_distributed(
     type=click.IntRange(min=0),
     default=10,
     show_default=True,
-    help="Publish the learner table every N iterations (0: only at the end).",
+    help="Publish the learner table every N iterations, at most 5 times a second (0: only "
+    "at the end).",
 )
 @click.option(
     "--checkpoint-dir",
