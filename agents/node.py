@@ -138,6 +138,8 @@ class RobotNode:
         self.checkpoint_min_secs = checkpoint_min_secs
         self._checkpointed_at = -math.inf
         self._snapshot_at = -math.inf
+        #: This process's CPU seconds when it said ready: what the run cost it is the rest.
+        self._cpu_at_ready: float | None = None
         self._checkpoints: CheckpointWriter | None = None
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
@@ -336,6 +338,7 @@ class RobotNode:
         expected = set(self.roster) | {WORLD_ID}
         if all(self.present.get(robot_id) for robot_id in expected):
             self.ready_sent = True
+            self._cpu_at_ready = time.process_time()
             self._send_status(self._status("ready"))
 
     def _stale(self, iteration: int) -> bool:
@@ -612,6 +615,10 @@ class RobotNode:
         rejected = sum(self.bus.counters.rejected.values())
         self.counters["rejected_payloads"] = rejected
         self.counters["peak_rss_kib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        if self._cpu_at_ready is not None:
+            self.counters["cpu_ms_in_run"] = round(
+                1000 * (time.process_time() - self._cpu_at_ready)
+            )
         self._send_status(self._status("stopping"))
         self.log.info("stopping after iteration %d", self.learned_through)
         self.stopped.set()

@@ -90,13 +90,21 @@ def talkbots_chain(*, robots: int, iterations: int, runs_dir: Path) -> dict[str,
     summary = launch.finish_summary(troupe)
     if launch.exit_code(troupe) != 0:
         raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
-    rss = [c.get("peak_rss_kib", 0) for c in summary["robot_counters"].values()]
+    counters = summary["robot_counters"].values()
+    rss = [c.get("peak_rss_kib", 0) for c in counters]
+    robot_cpu = [c["cpu_ms_in_run"] / 1000 for c in counters if "cpu_ms_in_run" in c]
+    played = summary["iterations_run"]
     return {
         "iterations_per_second": summary["iterations_per_second"],
         "latency_p50_ms": summary["iteration_latency_ms"]["p50"],
         "latency_p99_ms": summary["iteration_latency_ms"]["p99"],
         "startup_seconds": summary["startup_seconds"],
         "robot_peak_rss_mib_max": max(rss) / 1024 if rss else None,
+        # CPU per iteration, all threads: where a 2-core machine's time goes.
+        "world_cpu_us_per_iteration": 1e6 * summary["world_cpu_seconds"] / played,
+        "robot_cpu_us_per_iteration_mean": 1e6 * sum(robot_cpu) / len(robot_cpu) / played
+        if robot_cpu
+        else None,
     }
 
 
@@ -152,18 +160,30 @@ def write(path: Path, figures: dict[str, Any]) -> None:
     path.write_text(json.dumps(figures, indent=1) + "\n", encoding="utf-8")
 
 
-def chains(*, robot_counts: list[int], iterations: int, runs_dir: Path) -> list[dict[str, Any]]:
-    """Bare zenoh against talkbots, side by side, for each troupe size."""
+def chains(
+    *, robot_counts: list[int], iterations: int, runs_dir: Path, repeats: int = 1
+) -> list[dict[str, Any]]:
+    """Bare zenoh against talkbots, side by side for each troupe size: the best of `repeats`
+    runs of each, alternated, so that a busy moment of the machine spoils neither alone."""
     rows = []
     for robots in robot_counts:
-        bare = bare_chain(robots=robots, iterations=iterations)
-        ours = talkbots_chain(robots=robots, iterations=iterations, runs_dir=runs_dir)
+        bares, ours = [], []
+        for _ in range(repeats):
+            bares.append(bare_chain(robots=robots, iterations=iterations))
+            ours.append(talkbots_chain(robots=robots, iterations=iterations, runs_dir=runs_dir))
+        bare = max(bares, key=lambda run: run["iterations_per_second"])
+        best = dict(max(ours, key=lambda run: run["iterations_per_second"]))
+        best["robot_peak_rss_mib_max"] = max(run["robot_peak_rss_mib_max"] or 0 for run in ours)
         rows.append(
             {
                 "robots": robots,
                 "bare": bare,
-                "talkbots": ours,
-                "ratio": ours["iterations_per_second"] / bare["iterations_per_second"],
+                "talkbots": best,
+                "ratio": best["iterations_per_second"] / bare["iterations_per_second"],
+                "runs": {
+                    "bare": [run["iterations_per_second"] for run in bares],
+                    "talkbots": [run["iterations_per_second"] for run in ours],
+                },
             }
         )
     return rows

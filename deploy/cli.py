@@ -313,12 +313,20 @@ def schemas(out: Path | None) -> None:
 )
 @click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
 @click.option("--dashboard-repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option(
+    "--repeats",
+    type=click.IntRange(min=1),
+    default=3,
+    show_default=True,
+    help="Runs of each chain per troupe size (best taken, alternated).",
+)
 @click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
 @click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None)
 def bench(
     robot_counts: tuple[int, ...],
     iterations: int,
     dashboard_repeats: int,
+    repeats: int,
     json_path: Path | None,
     plot_path: Path | None,
 ) -> None:
@@ -330,19 +338,24 @@ def bench(
 
     with tempfile.TemporaryDirectory() as folder:
         rows = measure.chains(
-            robot_counts=list(robot_counts), iterations=iterations, runs_dir=Path(folder)
+            robot_counts=list(robot_counts),
+            iterations=iterations,
+            runs_dir=Path(folder),
+            repeats=repeats,
         )
     click.echo(
-        "robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms | "
-        "start-up s | robot peak RSS MiB"
+        f"best of {repeats}: robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms "
+        "| start-up s | robot peak RSS MiB | CPU us/iteration world, robot"
     )
     for row in rows:
         ours, bare = row["talkbots"], row["bare"]
+        robot_cpu = ours["robot_cpu_us_per_iteration_mean"] or 0.0
         click.echo(
             f"{row['robots']:6} | {bare['iterations_per_second']:9,.0f} | "
             f"{ours['iterations_per_second']:13,.0f} | {row['ratio']:5.2f} | "
             f"{ours['latency_p50_ms']:6.2f} / {ours['latency_p99_ms']:6.2f} | "
-            f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f}"
+            f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f} | "
+            f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f}"
         )
     engines = measure.engines(seeds=10_000, iterations=200)
     click.echo(

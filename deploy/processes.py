@@ -231,6 +231,7 @@ def write_summary(run_dir: Path, node: Any, outcome: Any, bus: ZenohBus, *, reas
         "radio": {"links": node.radio_links()},
         "troupe_ready_at": node.ready_at,
         "iteration_latency_ms": latency_percentiles(node.latencies),
+        "world_cpu_seconds": round(node.cpu_seconds, 3),
     }
     path = run_dir / "summary.json"
     path.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")

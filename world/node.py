@@ -123,6 +123,8 @@ class WorldNode:
         #: Seconds each iteration took, and when (epoch seconds) the troupe was ready.
         self.latencies: list[float] = []
         self.ready_at: float | None = None
+        #: CPU seconds this process spent playing (all its threads).
+        self.cpu_seconds = 0.0
         self.troupe = Troupe(expected=robot_ids(settings.robots))
         # The world process always moves the bodies: the log and the dashboard show them.
         self.model = WorldModel(settings, self.troupe.expected, physics=True)
@@ -423,6 +425,7 @@ class WorldNode:
 
     def play(self) -> WorldOutcome:
         started = time.perf_counter()
+        cpu_started = time.process_time()
         records = [IterationRecord.from_json(entry) for entry in self.resumed]
         if self.resumed:
             self.model.restore(self.resumed)
@@ -449,6 +452,7 @@ class WorldNode:
             if period:
                 self._stop_requested.wait(max(0.0, period - (time.perf_counter() - begun)))
         wall = time.perf_counter() - started
+        self.cpu_seconds = time.process_time() - cpu_started
         self.flush_reinforcement()
         self.finish()
         return WorldOutcome(

@@ -22,6 +22,8 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
             "20",
             "--dashboard-repeats",
             "1",
+            "--repeats",
+            "2",
             "--json",
             str(path),
             "--plot",
@@ -37,6 +39,9 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert row["bare"]["iterations_per_second"] > 0
     assert row["talkbots"]["iterations_per_second"] > 0
     assert row["talkbots"]["robot_peak_rss_mib_max"] > 0
+    assert len(row["runs"]["bare"]) == len(row["runs"]["talkbots"]) == 2
+    assert row["talkbots"]["world_cpu_us_per_iteration"] > 0
+    assert row["talkbots"]["robot_cpu_us_per_iteration_mean"] > 0
     assert figures["engines"]["batched_game_iterations_per_second"] > 0
     assert figures["dashboard"]["ratio"] > 0
     assert (tmp_path / "plot.png").stat().st_size > 5_000
