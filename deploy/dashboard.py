@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -21,7 +22,7 @@ import rerun.blueprint as rrb
 
 from bus import keys
 from bus.port import BusPort
-from schemas.messages import RadioStats, RunControl, TableSnapshot, WorldState
+from schemas.messages import IterationView, RadioStats, RunControl, TableSnapshot, WorldState
 from schemas.settings import MANNERS, GameSettings, action_name, robot_ids
 from world.convergence import convergence_iteration
 from world.physics import (
@@ -50,6 +51,8 @@ ROBOT_COLOURS = [(230, 80, 60), (60, 140, 230), (80, 190, 90), (200, 120, 220), 
 
 #: Iterations buffered before they are sent as columns (also flushed every 0.2 s).
 FLUSH_EVERY = 25
+#: After the stop, how long to wait for iterations still on their way.
+LAST_STATES_WAIT_SECS = 2.0
 
 
 @dataclass
@@ -103,6 +106,9 @@ class Dashboard:
         self.last_iteration = 0
         self.pending: list[PendingIteration] = []
         self.finished = threading.Event()
+        #: The run's last iteration once the stop came, and when it came.
+        self.stop_after: int | None = None
+        self.stop_seen_at: float | None = None
         self.final_tables: set[str] = set()
         self.log_static()
 
@@ -150,9 +156,12 @@ class Dashboard:
         if state.run != self.run:
             return
         with self._lock:
-            self._log_state(state)
+            for view in state.iterations:
+                if view.iteration > self.last_iteration:
+                    self._log_state(view)
+            self._finish_if_complete()
 
-    def _log_state(self, state: WorldState) -> None:
+    def _log_state(self, state: IterationView) -> None:
         """Buffer one iteration; flush() sends buffered iterations as columns (rerun's cheap
         path), so the dashboard keeps up with the fastest run."""
         ids = [r for r in self.ids if r in state.poses]
@@ -405,9 +414,29 @@ class Dashboard:
     def on_control(self, control: RunControl) -> None:
         if control.run == self.run and control.command == "stop":
             with self._lock:
-                self._flush()
-                self._log_convergence()
+                # The last iterations travel at the state's lower priority: the stop can
+                # overtake them. Finish once they are in (or the main loop gives up on them).
+                self.stop_after = control.last_iteration or 0
+                self.stop_seen_at = time.monotonic()
+                self._finish_if_complete()
+
+    def _finish_if_complete(self, *, give_up: bool = False) -> None:
+        if self.stop_after is None or self.finished.is_set():
+            return
+        if self.last_iteration >= self.stop_after or give_up:
+            self._flush()
+            self._log_convergence()
             self.finished.set()
+
+    def poll(self) -> None:
+        """Flush what is buffered; finish a stopped run whose last iterations never came."""
+        with self._lock:
+            self._flush()
+            overdue = (
+                self.stop_seen_at is not None
+                and time.monotonic() - self.stop_seen_at > LAST_STATES_WAIT_SECS
+            )
+            self._finish_if_complete(give_up=overdue)
 
 
 def dashboard_main(
@@ -448,7 +477,7 @@ def dashboard_main(
         bus.declare_presence(keys.alive(run, f"dashboard-{instance}") + f"/{instance}")
         while not stop.is_set() and not dashboard.finished.is_set():
             dashboard.finished.wait(0.2)
-            dashboard.flush()
+            dashboard.poll()
         if dashboard.finished.is_set():
             deadline = FINAL_TABLES_WAIT_SECS
             waited = threading.Event()

@@ -115,12 +115,11 @@ class RobotPose(BaseModel):
     heading_rad: Finite
 
 
-class WorldState(Message):
-    """World -> dashboards: what happened in an iteration, poses after it included."""
+class IterationView(BaseModel):
+    """What happened in one iteration, poses after it included."""
 
-    kind: Literal["state"] = "state"
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
     iteration: Iteration
-    scenario: str
     cue: Count
     actions: dict[Name, Count | None]
     word: Count | None
@@ -128,6 +127,16 @@ class WorldState(Message):
     reinforcement: Reward
     missing: tuple[Name, ...] = ()
     poses: dict[Name, RobotPose]
+
+
+class WorldState(Message):
+    """World -> dashboards: the iterations played since the last state, in order; a few at a
+    time (at most STATE_BATCH_SECS apart), since a message per iteration cost the world and a
+    dashboard more than drawing it."""
+
+    kind: Literal["state"] = "state"
+    scenario: str
+    iterations: tuple[IterationView, ...] = Field(min_length=1)
 
 
 class TableSnapshot(Message):

@@ -21,6 +21,7 @@ from bus import keys
 from bus.port import BusPort
 from schemas.messages import (
     Action,
+    IterationView,
     RadioStats,
     Reinforcement,
     RobotPose,
@@ -38,6 +39,8 @@ from world.model import WorldModel
 
 log = logging.getLogger("talkbots.world")
 START_RESEND_SECS = 0.5
+#: Iterations go to dashboards in batches at most this far apart (a viewer cannot tell).
+STATE_BATCH_SECS = 0.05
 OBSERVER_PREFIX = "dashboard-"
 WORLD_ID = "world"
 
@@ -119,6 +122,9 @@ class WorldNode:
         #: (iteration, reinforcement, missing) concluded but not sent yet: the next turn
         #: carries it.
         self._held: tuple[int, int, tuple[str, ...]] | None = None
+        #: Iterations not yet sent to dashboards, and when the last batch went.
+        self._views: list[IterationView] = []
+        self._views_sent_at = 0.0
         self._returning_resend_at = 0.0
         #: Seconds each iteration took, and when (epoch seconds) the troupe was ready.
         self.latencies: list[float] = []
@@ -386,7 +392,9 @@ class WorldNode:
             self._send_turn[robot_id](self._turns[robot_id])
 
     def flush_reinforcement(self) -> None:
-        """Send the last reinforcement on its own, when no turn follows at once to carry it."""
+        """Send the last reinforcement on its own, when no turn follows at once to carry it
+        (and dashboards the iterations they have not had)."""
+        self.flush_views()
         if self._held is None:
             return
         iteration, reinforcement, missing = self._held
@@ -562,7 +570,9 @@ class WorldNode:
         # The dashboard's view; built only when someone watches (with none, building it was
         # a tenth of the world's time per iteration).
         if self._send_state.listened():
-            self._send_world_state(record, chosen, missing)
+            self._views.append(self._view(record, chosen, missing))
+            if time.monotonic() - self._views_sent_at >= STATE_BATCH_SECS:
+                self.flush_views()
         if self.log_file is not None:
             line = record.as_json()
             line["missing"] = list(missing)
@@ -575,29 +585,34 @@ class WorldNode:
         self._held = (iteration, reinforcement, missing)
         return record
 
-    def _send_world_state(
+    def _view(
         self, record: IterationRecord, chosen: dict[str, int | None], missing: tuple[str, ...]
-    ) -> None:
+    ) -> IterationView:
         expected = self.troupe.expected
         poses = {r: self.model.pose(r) for r in expected}
-        self._send_state(
-            WorldState(
-                run=self.run,
-                iteration=record.iteration,
-                scenario=self.settings.scenario,
-                cue=record.cue,
-                actions=chosen,
-                word=None if record.word < 0 else record.word,
-                heard=dict(zip(expected[1:], record.heard, strict=True)),
-                reinforcement=record.reinforcement,
-                missing=missing,
-                poses={
-                    r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
-                    for r, p in poses.items()
-                    if p is not None
-                },
-            )
+        return IterationView(
+            iteration=record.iteration,
+            cue=record.cue,
+            actions=chosen,
+            word=None if record.word < 0 else record.word,
+            heard=dict(zip(expected[1:], record.heard, strict=True)),
+            reinforcement=record.reinforcement,
+            missing=missing,
+            poses={
+                r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
+                for r, p in poses.items()
+                if p is not None
+            },
         )
+
+    def flush_views(self) -> None:
+        """Send dashboards the iterations they have not had yet."""
+        views, self._views = self._views, []
+        self._views_sent_at = time.monotonic()
+        if views:
+            self._send_state(
+                WorldState(run=self.run, scenario=self.settings.scenario, iterations=tuple(views))
+            )
 
     def _pose_json(self, robot_id: str) -> list[float]:
         pose = self.model.pose(robot_id)

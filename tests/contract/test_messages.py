@@ -7,6 +7,7 @@ from schemas.export import SCHEMA_DIR, rendered_schemas
 from schemas.messages import (
     ALL_MESSAGES,
     Action,
+    IterationView,
     RadioFrame,
     RadioStats,
     Reinforcement,
@@ -60,15 +61,19 @@ EXAMPLES = [
     RunControl(run="r1", command="start", settings=GameSettings(robots=3), roster={"f1": "a"}),
     WorldState(
         run="r1",
-        iteration=3,
         scenario="paper",
-        cue=1,
-        actions={"leader": 1, "f1": None},
-        word=0,
-        heard={"f1": None},
-        reinforcement=0,
-        missing=("f1",),
-        poses={"leader": RobotPose(x_m=1.0, y_m=0.5, heading_rad=0.1)},
+        iterations=(
+            IterationView(
+                iteration=3,
+                cue=1,
+                actions={"leader": 1, "f1": None},
+                word=0,
+                heard={"f1": None},
+                reinforcement=0,
+                missing=("f1",),
+                poses={"leader": RobotPose(x_m=1.0, y_m=0.5, heading_rad=0.1)},
+            ),
+        ),
     ),
 ]
 
