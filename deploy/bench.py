@@ -82,10 +82,14 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
                 child.wait()
 
 
-def talkbots_chain(*, robots: int, iterations: int, runs_dir: Path) -> dict[str, Any]:
+def talkbots_chain(
+    *, robots: int, iterations: int, runs_dir: Path, topology: str = "peer"
+) -> dict[str, Any]:
     """One distributed talkbots run: rate, latency, start-up time and robots' peak RSS."""
     settings = GameSettings(robots=robots, words=2, iterations=iterations, seed=1)
-    troupe = launch.start_troupe(settings, runs_dir=runs_dir, log_level="WARNING")
+    troupe = launch.start_troupe(
+        settings, runs_dir=runs_dir, log_level="WARNING", topology=topology
+    )
     launch.supervise(troupe)
     summary = launch.finish_summary(troupe)
     if launch.exit_code(troupe) != 0:
@@ -161,22 +165,37 @@ def write(path: Path, figures: dict[str, Any]) -> None:
 
 
 def chains(
-    *, robot_counts: list[int], iterations: int, runs_dir: Path, repeats: int = 1
+    *,
+    robot_counts: list[int],
+    iterations: int,
+    runs_dir: Path,
+    repeats: int = 1,
+    router_too: bool = True,
 ) -> list[dict[str, Any]]:
     """Bare zenoh against talkbots, side by side for each troupe size: the best of `repeats`
-    runs of each, alternated, so that a busy moment of the machine spoils neither alone."""
+    runs of each, alternated, so that a busy moment of the machine spoils neither alone.
+    router_too: the largest troupe once more with every process a client of a router (each
+    robot then holds one link instead of one to every other process: less memory)."""
     rows = []
-    for robots in robot_counts:
+    sizes = [(robots, "peer") for robots in robot_counts]
+    if router_too:
+        sizes.append((max(robot_counts), "router"))
+    for robots, topology in sizes:
         bares, ours = [], []
         for _ in range(repeats):
             bares.append(bare_chain(robots=robots, iterations=iterations))
-            ours.append(talkbots_chain(robots=robots, iterations=iterations, runs_dir=runs_dir))
+            ours.append(
+                talkbots_chain(
+                    robots=robots, iterations=iterations, runs_dir=runs_dir, topology=topology
+                )
+            )
         bare = max(bares, key=lambda run: run["iterations_per_second"])
         best = dict(max(ours, key=lambda run: run["iterations_per_second"]))
         best["robot_peak_rss_mib_max"] = max(run["robot_peak_rss_mib_max"] or 0 for run in ours)
         rows.append(
             {
                 "robots": robots,
+                "topology": topology,
                 "bare": bare,
                 "talkbots": best,
                 "ratio": best["iterations_per_second"] / bare["iterations_per_second"],
@@ -196,6 +215,8 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    router = [row for row in rows if row.get("topology") == "router"]
+    rows = [row for row in rows if row.get("topology", "peer") == "peer"]
     robots = [row["robots"] for row in rows]
     figure, ax = plt.subplots(figsize=(6, 4))
     ax.plot(
@@ -207,6 +228,13 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
         "s-",
         label="talkbots (distributed)",
     )
+    if router:
+        ax.plot(
+            [r["robots"] for r in router],
+            [r["talkbots"]["iterations_per_second"] for r in router],
+            "^",
+            label="talkbots through a router",
+        )
     ax.axhline(100, color="grey", lw=0.8, ls="--", label="target for 32 robots")
     ax.set(
         xscale="log",

@@ -350,8 +350,9 @@ def bench(
     for row in rows:
         ours, bare = row["talkbots"], row["bare"]
         robot_cpu = ours["robot_cpu_us_per_iteration_mean"] or 0.0
+        size = f"{row['robots']}" + (" router" if row["topology"] == "router" else "")
         click.echo(
-            f"{row['robots']:6} | {bare['iterations_per_second']:9,.0f} | "
+            f"{size:>9} | {bare['iterations_per_second']:9,.0f} | "
             f"{ours['iterations_per_second']:13,.0f} | {row['ratio']:5.2f} | "
             f"{ours['latency_p50_ms']:6.2f} / {ours['latency_p99_ms']:6.2f} | "
             f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f} | "

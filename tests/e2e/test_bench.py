@@ -34,8 +34,10 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert result.exit_code == 0
     assert "robots | bare it/s | talkbots it/s" in result.output
     figures = json.loads(path.read_text())
-    (row,) = figures["chains"]
-    assert row["robots"] == 2
+    row, through_router = figures["chains"]
+    assert (row["robots"], row["topology"]) == (2, "peer")
+    assert (through_router["robots"], through_router["topology"]) == (2, "router")
+    assert through_router["talkbots"]["iterations_per_second"] > 0
     assert row["bare"]["iterations_per_second"] > 0
     assert row["talkbots"]["iterations_per_second"] > 0
     assert row["talkbots"]["robot_peak_rss_mib_max"] > 0
