@@ -33,7 +33,7 @@ from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from agents.sensing import light_context
 from bus import keys
-from bus.port import BusPort
+from bus.port import BusPort, Sender
 from schemas.messages import (
     Action,
     Message,
@@ -162,6 +162,9 @@ class RobotNode:
         #: Since when no world has been present (a crash, a restart, a partition), if it left.
         self.world_absent_since: float | None = None
         self.stopped = threading.Event()
+        #: Set once the world says it holds this robot's final messages.
+        self.acknowledged = threading.Event()
+        self._finals: list[tuple[Sender, Message]] = []
         self._lock = threading.RLock()
         self.log = RobotLog(logging.getLogger("talkbots.robot"), run=run, robot=robot_id)
         self._send_action = bus.sender(keys.action(run, robot_id))
@@ -235,9 +238,12 @@ class RobotNode:
                 self._maybe_ready()
             elif control.command == "stop":
                 self.stop_after = control.last_iteration or 0
-                self.stop_requested_at = time.monotonic()
+                if self.stop_requested_at is None:  # the world repeats its stop
+                    self.stop_requested_at = time.monotonic()
                 if self.learned_through >= self.stop_after:
                     self._stop()
+                if self.robot_id in control.acknowledged:
+                    self.acknowledged.set()
 
     def _start(self, settings: GameSettings, roster: dict[str, str]) -> None:
         if self.index >= settings.robots:
@@ -601,13 +607,24 @@ class RobotNode:
                 self.log.warning("stopping: %s", reason)
             self._stop()
 
+    def resend_finals(self) -> None:
+        """Say the final messages again: the world has not acknowledged them."""
+        with self._lock:
+            self.log.info("no acknowledgement of my final messages yet; saying them again")
+            for send, message in self._finals:
+                send(message)
+
+    def world_present(self) -> bool:
+        with self._lock:
+            return bool(self.present.get(WORLD_ID))
+
     def _stop(self) -> None:
         if self.stopped.is_set():
             return
         if self.brain is not None:
-            self._send_final_table(self.snapshot(final=True))
+            self._finals.append((self._send_final_table, self.snapshot(final=True)))
         if self.link is not None:
-            self._send_final_radio_stats(self.radio_stats(final=True))
+            self._finals.append((self._send_final_radio_stats, self.radio_stats(final=True)))
         if not self.flush_checkpoints():
             self.log.warning("the last checkpoint was not on disk in %.0f s", CHECKPOINT_FLUSH_SECS)
         if self._checkpoints is not None and self._checkpoints.failed:
@@ -619,6 +636,8 @@ class RobotNode:
             self.counters["cpu_ms_in_run"] = round(
                 1000 * (time.process_time() - self._cpu_at_ready)
             )
-        self._send_status(self._status("stopping"))
+        self._finals.append((self._send_status, self._status("stopping")))
+        for send, message in self._finals:
+            send(message)
         self.log.info("stopping after iteration %d", self.learned_through)
         self.stopped.set()

@@ -32,6 +32,11 @@ STOP_GRACE_SECS = 2.0
 RADIO_TIMEOUT_SECS = 5.0
 #: A robot whose world has left waits this long for it (a restart, a healed partition).
 WORLD_GRACE_SECS = 30.0
+#: A stopped robot waits this long for the world to acknowledge its final messages, saying
+#: them again every FINALS_RESEND_SECS: leaving at once could take them with it (seen under
+#: 20% loss, where a robot's final status missed the world's 15 s wait).
+FINALS_ACK_SECS = 10.0
+FINALS_RESEND_SECS = 1.0
 
 
 def new_instance() -> str:
@@ -103,7 +108,19 @@ def robot_main(
             if node.world_gone(grace_secs=WORLD_GRACE_SECS):
                 node.force_stop(f"the world has been gone {WORLD_GRACE_SECS:.0f} s")
             node.stopped.wait(0.2)
+        if code == EXIT_OK:
+            wait_for_acknowledgement(node, stop)
     return exit_now_if_stuck(bus, code)
+
+
+def wait_for_acknowledgement(node: RobotNode, interrupted: threading.Event) -> None:
+    deadline = time.monotonic() + FINALS_ACK_SECS
+    while not node.acknowledged.wait(FINALS_RESEND_SECS):
+        if interrupted.is_set() or not node.world_present() or time.monotonic() > deadline:
+            if node.world_present() and not interrupted.is_set():
+                node.log.warning("the world never acknowledged my final messages")
+            return
+        node.resend_finals()
 
 
 def world_main(

@@ -178,6 +178,9 @@ class RunControl(Message):
     roster: dict[Name, Name] | None = None
     #: With stop: the last iteration played; robots stop once they have learned from it.
     last_iteration: Count | None = None
+    #: With stop: the robots whose final table and status the world holds; they may leave (a
+    #: robot that left at once could take its last messages with it, under loss).
+    acknowledged: tuple[Name, ...] = ()
     #: With a start sent mid-run (a robot came back): the iteration the world is playing; a
     #: returning robot takes up the run from the next one.
     playing: Count | None = None

@@ -622,22 +622,40 @@ class WorldNode:
     def finish(self, *, wait_secs: float | None = None) -> None:
         """Tell everyone to stop and collect the robots' final tables and statuses."""
         wait_secs = self.final_wait_secs if wait_secs is None else wait_secs
-        self._send_control(RunControl(run=self.run, command="stop", last_iteration=self.iteration))
         deadline = time.monotonic() + wait_secs
         with self._changed:
 
-            def all_final() -> bool:
-                return all(
+            def final(r: str) -> bool:
+                return (
                     (t := self.tables.get(r)) is not None
                     and t.final
                     and (s := self.troupe.statuses.get(r)) is not None
                     and s.state == "stopping"
                     and (r == "leader" or ((q := self.radio_stats.get(r)) is not None and q.final))
-                    for r in self.troupe.expected
                 )
 
-            while not all_final():
-                if not self._wait_until(deadline):
+            def stop(acknowledged: tuple[str, ...]) -> None:
+                self._send_control(
+                    RunControl(
+                        run=self.run,
+                        command="stop",
+                        last_iteration=self.iteration,
+                        acknowledged=acknowledged,
+                    )
+                )
+
+            # The stop goes out again whenever another robot's finals are in, so each robot
+            # leaves as soon as the world holds them, and now and then in case one was lost.
+            told: tuple[str, ...] | None = None
+            resend_at = 0.0
+            while True:
+                done = tuple(r for r in self.troupe.expected if final(r))
+                if done != told or time.monotonic() >= resend_at:
+                    stop(done)
+                    told, resend_at = done, time.monotonic() + START_RESEND_SECS
+                if len(done) == len(self.troupe.expected):
+                    break
+                if time.monotonic() >= deadline:
                     log.warning(
                         "[run %s world it %d] final tables missing from %s",
                         self.run,
@@ -649,6 +667,7 @@ class WorldNode:
                         ],
                     )
                     break
+                self._wait_until(min(deadline, resend_at))
 
     def lexicon(self) -> dict[str, Any] | None:
         leader = self.tables.get("leader")

@@ -86,11 +86,9 @@ def test_twenty_percent_loss_between_hosts_slows_the_run_which_still_completes(t
     audit = subprocess.run(
         talkbots("check", str(run_dir)), capture_output=True, text=True, timeout=60
     )
-    # Known, left open: under this loss a robot's final status can miss the world's 15 s wait
-    # (it exits before its last message is through), so its counters are absent from the
-    # summary; every other check must hold.
-    findings = [line for line in audit.stdout.splitlines() if line.startswith("FAILED")]
-    assert all("(None)" in f or "None decisions" in f for f in findings), audit.stdout
+    # A robot stays until the world acknowledges its final messages (it once left with them
+    # under this loss): every check holds.
+    assert "FAILED" not in audit.stdout, audit.stdout
     same = logged == expected_records()
     print(
         f"\n20% loss: {summary['iterations_per_second']:.1f} iterations/s, {dropped} packets "

@@ -7,7 +7,7 @@ import pytest
 from agents.node import RobotNode
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
-from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Turn
+from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Status, Turn
 from schemas.settings import GameSettings
 from world.engine import play, robot_ids
 from world.node import WorldNode
@@ -275,3 +275,16 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
     restored = reborn.brain.tables[0]
     assert restored.tries.sum() == reborn.counters["updates"] == 10
     assert saved.tries.sum() == 12
+
+
+def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_them_again():
+    settings = GameSettings(robots=3, words=2, seed=1, iterations=5)
+    network = FakeNetwork()
+    world, nodes = build(settings, network)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    assert world.play().completed
+    assert all(node.acknowledged.is_set() for node in nodes)
+    statuses = []
+    FakeBus(network).subscribe(keys.status(RUN, "f1"), Status, statuses.append)
+    nodes[1].resend_finals()
+    assert [s.state for s in statuses] == ["stopping"]
