@@ -157,7 +157,7 @@ class RobotNode:
         self.repeat_for: int | None = None
         self.ready_sent = False
         self.stop_after: int | None = None
-        self.ticked_at: dict[int, float] = {}
+        self.turn_came_at: dict[int, float] = {}
         self.stop_requested_at: float | None = None
         #: Since when no world has been present (a crash, a restart, a partition), if it left.
         self.world_absent_since: float | None = None
@@ -315,7 +315,7 @@ class RobotNode:
             self.pending.transmission = {
                 i: t for i, t in self.pending.transmission.items() if i >= playing
             }
-            self.ticked_at = {i: t for i, t in self.ticked_at.items() if i >= playing}
+            self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i >= playing}
             self.sensors.forget_through(playing - 1)
 
     def _save_checkpoint(self) -> None:
@@ -379,7 +379,7 @@ class RobotNode:
                     return
                 self.pending.cue[iteration] = turn.cue
             else:
-                self.ticked_at.setdefault(iteration, time.monotonic())
+                self.turn_came_at.setdefault(iteration, time.monotonic())
             self.sensors.on_reading(iteration, turn.sensors)
             self._pump()
 
@@ -423,7 +423,7 @@ class RobotNode:
         with self._lock:
             now = time.monotonic()
             leader_away = self.brain is not None and not self.present.get(LEADER_ID)
-            for iteration, started in sorted(self.ticked_at.items()):
+            for iteration, started in sorted(self.turn_came_at.items()):
                 overdue = leader_away or now - started > timeout_secs
                 unheard = iteration not in self.pending.transmission
                 if overdue and unheard and iteration > self.learned_through:
@@ -463,7 +463,7 @@ class RobotNode:
         self.log.iteration = iteration
         self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
         self.sensors.forget_through(iteration)
-        self.ticked_at = {i: t for i, t in self.ticked_at.items() if i > iteration}
+        self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i > iteration}
         self.pending.transmission = {
             i: t for i, t in self.pending.transmission.items() if i > iteration
         }
