@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from schemas.settings import GameSettings
+from pydantic import ValidationError
+
+from schemas.settings import GameSettings, Task
 from world.task import task_reinforcement
 
 
@@ -89,10 +91,17 @@ def _reinforcements(audit: Audit, settings: GameSettings, records: list[dict[str
         )
         return
     wrong = []
+    changed: Task | None = None  # by a change-task control, logged where it first judged
     for record in records:
         actions = [record["leader_action"], *record["follower_actions"]]
         done = [None if a < 0 else a for a in actions]
-        task = settings.task_at(record["iteration"])
+        if "task_override" in record:
+            try:
+                changed = Task.model_validate_json(json.dumps(record["task_override"]))
+            except ValidationError:
+                wrong.append(record["iteration"])  # a changed task the audit cannot read
+                continue
+        task = changed or settings.task_at(record["iteration"])
         if task_reinforcement(task, record["cue"], done) != record["reinforcement"]:
             wrong.append(record["iteration"])
     audit.expect(

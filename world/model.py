@@ -8,6 +8,7 @@ actions received, so a distributed run and an in-process run see the same world.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -165,6 +166,12 @@ class WorldModel:
             for robot_id, (x_m, y_m, heading_rad) in entries[-1].get("poses", {}).items():
                 if robot_id in self.robot_ids:
                     self.arena.place(robot_id, Pose(x_m, y_m, heading_rad))
+        for entry in entries:
+            # A task changed by control mid-run is in the log from the iteration it first
+            # judged: a resumed world judges by it too.
+            if "task_override" in entry:
+                # From JSON, as written: strict models take arrays for tuples only there.
+                self.task_override = Task.model_validate_json(json.dumps(entry["task_override"]))
         if self.settings.scenario == "bright-dark-warm":
             for entry in entries:
                 reached = entry["reinforcement"] == 1

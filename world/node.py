@@ -32,7 +32,7 @@ from schemas.messages import (
     Turn,
     WorldState,
 )
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings, Task, robot_ids
 from world.engine import IterationRecord
 from world.lexicon import lexicon_from_tables, snapshot_tables
 from world.model import WorldModel
@@ -134,6 +134,8 @@ class WorldNode:
         self.troupe = Troupe(expected=robot_ids(settings.robots))
         # The world process always moves the bodies: the log and the dashboard show them.
         self.model = WorldModel(settings, self.troupe.expected, physics=True)
+        #: The changed task last written to the log (written again only when it changes).
+        self._logged_override: Task | None = None
         self.counters: Counter[str] = Counter()
         self.iteration = 0
         self.tables: dict[str, TableSnapshot] = {}
@@ -437,6 +439,7 @@ class WorldNode:
         records = [IterationRecord.from_json(entry) for entry in self.resumed]
         if self.resumed:
             self.model.restore(self.resumed)
+            self._logged_override = self.model.task_override
             log.warning(
                 "[run %s world it %d] resuming the run after iteration %d",
                 self.run,
@@ -578,6 +581,10 @@ class WorldNode:
             line["missing"] = list(missing)
             line["at"] = round(time.time(), 4)  # epoch seconds the iteration ended
             line["poses"] = {r: self._pose_json(r) for r in expected}
+            override = self.model.task_override
+            if override is not None and override is not self._logged_override:
+                line["task_override"] = override.model_dump(mode="json")
+                self._logged_override = override
             self.log_file.write(json.dumps(line) + "\n")
             self.log_file.flush()
         # Logged first: a world killed in between leaves an iteration the robots never learned

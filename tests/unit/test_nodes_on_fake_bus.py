@@ -288,3 +288,31 @@ def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_
     FakeBus(network).subscribe(keys.status(RUN, "f1"), Status, statuses.append)
     nodes[1].resend_finals()
     assert [s.state for s in statuses] == ["stopping"]
+
+
+def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_world(tmp_path):
+    from deploy.check import Audit, _reinforcements
+    from schemas.settings import Task
+    from world.model import WorldModel
+
+    settings = GameSettings(robots=2, words=2, seed=1, iterations=12)
+    swapped = Task(appropriate=((1, 1), (0, 0)))
+    path = tmp_path / "log.jsonl"
+    network = FakeNetwork()
+    with path.open("w") as log_file:
+        world, _ = build(settings, network, log_file=log_file)
+        assert world.wait_for_troupe(timeout_secs=1.0)
+        for iteration in range(1, 5):
+            world.play_iteration(iteration)
+        change = RunControl(run=RUN, command="change-task", task=swapped)
+        FakeBus(network).sender(keys.control(RUN))(change)
+        for iteration in range(5, 9):
+            world.play_iteration(iteration)
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert ["task_override" in line for line in lines] == [False] * 4 + [True] + [False] * 3
+    audit = Audit()
+    _reinforcements(audit, settings, lines)
+    assert audit.ok, audit.failed
+    resumed = WorldModel(settings, ["leader", "f1"], physics=False)
+    resumed.restore(lines)
+    assert resumed.task_override == swapped
