@@ -417,7 +417,8 @@ class Dashboard:
                 # The last iterations travel at the state's lower priority: the stop can
                 # overtake them. Finish once they are in (or the main loop gives up on them).
                 self.stop_after = control.last_iteration or 0
-                self.stop_seen_at = time.monotonic()
+                if self.stop_seen_at is None:  # the world repeats its stop
+                    self.stop_seen_at = time.monotonic()
                 self._finish_if_complete()
 
     def _finish_if_complete(self, *, give_up: bool = False) -> None:
