@@ -10,9 +10,10 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -88,6 +89,18 @@ class TroupeRun:
 
     def alive(self) -> list[Child]:
         return [c for c in self.children if c.process.poll() is None]
+
+
+@contextlib.contextmanager
+def ctrl_c_caught() -> Iterator[threading.Event]:
+    """While inside: a Ctrl-C (SIGINT) sets the event instead of raising, so the supervisor
+    can stop its processes in order; the previous handler comes back afterwards."""
+    caught = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.set())
+    try:
+        yield caught
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def cli_command(*arguments: str, log_level: str) -> list[str]:

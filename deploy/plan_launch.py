@@ -11,7 +11,15 @@ import time
 from pathlib import Path
 
 from bus import keys
-from deploy.launch import Child, TroupeRun, cli_command, end_troupe, spawn, wait_for_listener
+from deploy.launch import (
+    Child,
+    TroupeRun,
+    cli_command,
+    ctrl_c_caught,
+    end_troupe,
+    spawn,
+    wait_for_listener,
+)
 from schemas.plan import HostPlan, LaunchPlan
 from schemas.settings import robot_ids
 from schemas.transport import TransportSettings
@@ -182,18 +190,11 @@ def serve_until_world_leaves(
 
 def supervise_host(troupe: TroupeRun) -> int:
     """Until every local process has exited: Ctrl-C stops them, a failure stops the others."""
-    interrupted = False
-
-    def interrupt(signum: int, frame: object) -> None:
-        nonlocal interrupted
-        interrupted = True
-
-    previous = signal.signal(signal.SIGINT, interrupt)
-    try:
+    with ctrl_c_caught() as interrupted:
         workers = [c for c in troupe.children if c.role != "router"]
         while any(c.process.poll() is None for c in workers):
             failed = [c for c in workers if c.process.poll() not in (None, 0)]
-            if interrupted or failed:
+            if interrupted.is_set() or failed:
                 break
             with contextlib.suppress(subprocess.TimeoutExpired):
                 next(c for c in workers if c.process.poll() is None).process.wait(POLL_SECS)
@@ -202,8 +203,6 @@ def supervise_host(troupe: TroupeRun) -> int:
             with contextlib.suppress(ProcessLookupError):
                 router.process.send_signal(signal.SIGTERM)
         end_troupe(troupe)
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if interrupted:
+    if interrupted.is_set():
         return 130
     return 0 if all(c.process.returncode == 0 for c in troupe.children) else 1

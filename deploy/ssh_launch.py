@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
+from deploy.launch import ctrl_c_caught
 from schemas.plan import HostPlan, LaunchPlan
 
 POLL_SECS = 0.2
@@ -84,36 +85,29 @@ def launch_everywhere(
         shares.append(Share(host.name, process, log_path, log_file))
         where = host.ssh or "this machine"
         print(f"{host.name}: started on {where} (pid {process.pid})", file=sys.stderr)
-    interrupted = False
-
-    def interrupt(signum: int, frame: object) -> None:
-        nonlocal interrupted
-        interrupted = True
-
-    previous = signal.signal(signal.SIGINT, interrupt)
     try:
-        while not interrupted and any(s.process.poll() is None for s in shares):
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                next(s for s in shares if s.process.poll() is None).process.wait(POLL_SECS)
-        if interrupted:
-            for share in shares:
-                if share.process.poll() is None:
-                    share.process.send_signal(signal.SIGINT)
-            deadline = time.monotonic() + 10
-            for share in shares:
+        with ctrl_c_caught() as interrupted:
+            while not interrupted.is_set() and any(s.process.poll() is None for s in shares):
                 with contextlib.suppress(subprocess.TimeoutExpired):
-                    share.process.wait(timeout=max(0.1, deadline - time.monotonic()))
-                if share.process.poll() is None:
-                    share.process.kill()
-                    share.process.wait()
+                    next(s for s in shares if s.process.poll() is None).process.wait(POLL_SECS)
+            if interrupted.is_set():
+                for share in shares:
+                    if share.process.poll() is None:
+                        share.process.send_signal(signal.SIGINT)
+                deadline = time.monotonic() + 10
+                for share in shares:
+                    with contextlib.suppress(subprocess.TimeoutExpired):
+                        share.process.wait(timeout=max(0.1, deadline - time.monotonic()))
+                    if share.process.poll() is None:
+                        share.process.kill()
+                        share.process.wait()
     finally:
-        signal.signal(signal.SIGINT, previous)
         for share in shares:
             share.log_file.close()
     for share in shares:
         code = share.process.returncode
         outcome = "ended well" if code == 0 else f"failed (exit code {code})"
         print(f"{share.host}: {outcome}; log {share.log_path}", file=sys.stderr)
-    if interrupted:
+    if interrupted.is_set():
         return 130
     return 0 if all(s.process.returncode == 0 for s in shares) else 1
