@@ -113,25 +113,29 @@ class CheckpointWriter:
     another is being written replaces any still waiting, so a slow disk costs checkpoints, never
     the game's pace. What a checkpoint holds is copied at submission: the tables learn on."""
 
-    def __init__(self, path: Path, *, where: str = "") -> None:
-        self.path = path
+    def __init__(self, *, where: str = "") -> None:
         self.where = where
         self.written = 0
         self.failed = 0
-        self._waiting: Checkpoint | None = None
+        self._waiting: tuple[Path, Checkpoint] | None = None
         self._writing = False
         self._changed = threading.Condition()
         self._thread: threading.Thread | None = None
 
     def submit(
-        self, *, learned_through: int, states: tuple[TableState, ...], counters: dict[str, int]
+        self,
+        path: Path,
+        *,
+        learned_through: int,
+        states: tuple[TableState, ...],
+        counters: dict[str, int],
     ) -> None:
         copies = tuple(
             replace(state, **{name: getattr(state, name).copy() for name in FIELDS})
             for state in states
         )
         with self._changed:
-            self._waiting = Checkpoint(learned_through, copies, dict(counters))
+            self._waiting = (path, Checkpoint(learned_through, copies, dict(counters)))
             if self._thread is None:
                 self._thread = threading.Thread(
                     target=self._write_forever, name="checkpoint-writer", daemon=True
@@ -153,17 +157,18 @@ class CheckpointWriter:
                 job, self._waiting = self._waiting, None
                 self._writing = True
             assert job is not None
+            path, checkpoint = job
             try:
                 save_checkpoint(
-                    self.path,
-                    learned_through=job.learned_through,
-                    states=job.states,
-                    counters=job.counters,
+                    path,
+                    learned_through=checkpoint.learned_through,
+                    states=checkpoint.states,
+                    counters=checkpoint.counters,
                 )
                 self.written += 1
             except OSError as error:
                 self.failed += 1
-                log.error("[%s] checkpoint %s not written: %s", self.where, self.path, error)
+                log.error("[%s] checkpoint %s not written: %s", self.where, path, error)
             finally:
                 with self._changed:
                     self._writing = False

@@ -140,7 +140,7 @@ class RobotNode:
         self._snapshot_at = -math.inf
         #: This process's CPU seconds when it said ready: what the run cost it is the rest.
         self._cpu_at_ready: float | None = None
-        self._checkpoints: CheckpointWriter | None = None
+        self._checkpoints = CheckpointWriter(where=f"run {run} robot {robot_id}")
         self.counters: Counter[str] = Counter()
         self.sensors = SensorModule()
         self.settings: GameSettings | None = None
@@ -311,12 +311,16 @@ class RobotNode:
             self.log.iteration = self.learned_through
             if self.awaiting is not None and self.awaiting[0] <= self.learned_through:
                 self.awaiting = None  # its reinforcement was lost with the link
-            self.pending.cue = {i: c for i, c in self.pending.cue.items() if i >= playing}
-            self.pending.transmission = {
-                i: t for i, t in self.pending.transmission.items() if i >= playing
-            }
-            self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i >= playing}
-            self.sensors.forget_through(playing - 1)
+            self._forget_through(playing - 1)
+
+    def _forget_through(self, iteration: int) -> None:
+        """Drop the inputs held for iterations up to this one: they are over."""
+        self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
+        self.pending.transmission = {
+            i: t for i, t in self.pending.transmission.items() if i > iteration
+        }
+        self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i > iteration}
+        self.sensors.forget_through(iteration)
 
     def _save_checkpoint(self) -> None:
         if self.checkpoint is None or self.brain is None:
@@ -325,9 +329,8 @@ class RobotNode:
         if self.link is not None:
             counters["link_in_burst"] = int(self.link.in_burst)
             counters.update({f"link_{k}": v for k, v in self.link.stats.as_dict().items()})
-        if self._checkpoints is None or self._checkpoints.path != self.checkpoint:
-            self._checkpoints = CheckpointWriter(self.checkpoint, where=self.log.where)
         self._checkpoints.submit(
+            self.checkpoint,
             learned_through=self.learned_through,
             states=tuple(t.state for t in self.brain.tables),
             counters=counters,
@@ -335,8 +338,7 @@ class RobotNode:
 
     def flush_checkpoints(self, timeout_secs: float = CHECKPOINT_FLUSH_SECS) -> bool:
         """Wait until the checkpoints submitted so far are on disk."""
-        writer = self._checkpoints
-        return writer is None or writer.flush(timeout_secs)
+        return self._checkpoints.flush(timeout_secs)
 
     def _maybe_ready(self) -> None:
         if self.ready_sent or self.settings is None or self.brain is None:
@@ -461,12 +463,7 @@ class RobotNode:
         self.awaiting = None
         self.learned_through = iteration
         self.log.iteration = iteration
-        self.pending.cue = {i: c for i, c in self.pending.cue.items() if i > iteration}
-        self.sensors.forget_through(iteration)
-        self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i > iteration}
-        self.pending.transmission = {
-            i: t for i, t in self.pending.transmission.items() if i > iteration
-        }
+        self._forget_through(iteration)
         if self.checkpoint is not None and iteration % self.checkpoint_every == 0:
             now = time.monotonic()
             if now - self._checkpointed_at >= self.checkpoint_min_secs:
@@ -627,7 +624,7 @@ class RobotNode:
             self._finals.append((self._send_final_radio_stats, self.radio_stats(final=True)))
         if not self.flush_checkpoints():
             self.log.warning("the last checkpoint was not on disk in %.0f s", CHECKPOINT_FLUSH_SECS)
-        if self._checkpoints is not None and self._checkpoints.failed:
+        if self._checkpoints.failed:
             self.counters["checkpoint_failures"] = self._checkpoints.failed
         rejected = sum(self.bus.counters.rejected.values())
         self.counters["rejected_payloads"] = rejected

@@ -48,17 +48,18 @@ def test_orphaned_temporary_files_are_removed(tmp_path):
 
 @pytest.mark.timeout(30)
 def test_the_writer_saves_what_was_submitted_not_what_the_table_became(tmp_path):
-    writer = CheckpointWriter(checkpoint_path(tmp_path, "f1"))
+    writer = CheckpointWriter()
+    path = checkpoint_path(tmp_path, "f1")
     state = table(2)
     expected = state.tries.copy()
-    writer.submit(learned_through=7, states=(state,), counters={"updates": 7})
+    writer.submit(path, learned_through=7, states=(state,), counters={"updates": 7})
     state.tries[:] = -1  # the table learns on while the writer writes
     assert writer.flush(10.0)
     loaded = load_checkpoint(checkpoint_path(tmp_path, "f1"))
     assert loaded is not None and loaded.learned_through == 7
     assert np.array_equal(loaded.state.tries, expected) and loaded.counters == {"updates": 7}
     for iteration in range(8, 40):
-        writer.submit(learned_through=iteration, states=(state,), counters={})
+        writer.submit(path, learned_through=iteration, states=(state,), counters={})
     assert writer.flush(10.0)
     loaded = load_checkpoint(checkpoint_path(tmp_path, "f1"))
     assert loaded is not None and loaded.learned_through == 39  # the newest always lands
@@ -67,12 +68,15 @@ def test_the_writer_saves_what_was_submitted_not_what_the_table_became(tmp_path)
 
 @pytest.mark.timeout(30)
 def test_a_checkpoint_that_cannot_be_written_is_counted_and_the_writer_goes_on(tmp_path):
-    writer = CheckpointWriter(tmp_path / "no-such-folder" / "f1.npz")
-    writer.submit(learned_through=1, states=(table(0),), counters={})
+    writer = CheckpointWriter()
+    writer.submit(
+        tmp_path / "no-such-folder" / "f1.npz", learned_through=1, states=(table(0),), counters={}
+    )
     assert writer.flush(10.0)
     assert writer.failed == 1 and writer.written == 0
-    writer.path = checkpoint_path(tmp_path, "f1")
-    writer.submit(learned_through=2, states=(table(0),), counters={})
+    writer.submit(
+        checkpoint_path(tmp_path, "f1"), learned_through=2, states=(table(0),), counters={}
+    )
     assert writer.flush(10.0) and writer.written == 1
 
 
