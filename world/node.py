@@ -393,9 +393,10 @@ class WorldNode:
         for robot_id in robot_ids:
             self._send_turn[robot_id](self._turns[robot_id])
 
-    def flush_reinforcement(self) -> None:
-        """Send the last reinforcement on its own, when no turn follows at once to carry it
-        (and dashboards the iterations they have not had)."""
+    def send_held(self) -> None:
+        """Send what waits for the next turn or batch, when none follows at once (the end, a
+        pause, a paced run): the last reinforcement on its own, and dashboards the iterations
+        they have not had."""
         self.flush_views()
         if self._held is None:
             return
@@ -426,6 +427,12 @@ class WorldNode:
         if inputs:
             self._send_turns(sorted(self.returning))
 
+    def _wait_restarting(self, deadline: float) -> bool:
+        """Wait for a change, waking in time to tell returning robots again; False once the
+        deadline has passed (under the lock)."""
+        wake = min(deadline, self._returning_resend_at) if self.returning else deadline
+        return self._wait_until(wake) or time.monotonic() < deadline
+
     def _wait_until(self, deadline: float) -> bool:
         remaining = deadline - time.monotonic()
         if remaining <= 0:
@@ -453,7 +460,7 @@ class WorldNode:
                 reason = "stopped"
                 break
             if self._paused.is_set() or period:
-                self.flush_reinforcement()
+                self.send_held()
             while self._paused.is_set() and not self._stop_requested.is_set():
                 with self._changed:
                     self._changed.wait(0.5)
@@ -464,7 +471,7 @@ class WorldNode:
                 self._stop_requested.wait(max(0.0, period - (time.perf_counter() - begun)))
         wall = time.perf_counter() - started
         self.cpu_seconds = time.process_time() - cpu_started
-        self.flush_reinforcement()
+        self.send_held()
         self.finish()
         return WorldOutcome(
             records,
@@ -484,7 +491,7 @@ class WorldNode:
         with self._changed:
             if not self.troupe.gone and not self.returning:
                 return
-            self.flush_reinforcement()
+            self.send_held()
             gone = sorted(self.troupe.gone | self.returning)
             log.warning(
                 "[run %s world it %d] pausing: %s gone", self.run, iteration, ", ".join(gone)
@@ -494,8 +501,7 @@ class WorldNode:
             # Until every robot is back and has said ready (so it hears the next iteration).
             while (self.troupe.gone or self.returning) and not self._stop_requested.is_set():
                 self._restart_returned(iteration, inputs=False)
-                wake = min(deadline, self._returning_resend_at) if self.returning else deadline
-                if not self._wait_until(wake) and time.monotonic() >= deadline:
+                if not self._wait_restarting(deadline):
                     break
             waited = time.monotonic() - paused
             self.paused_secs += waited
@@ -538,8 +544,7 @@ class WorldNode:
         with self._changed:
             while self._awaited(expected) and not self._stop_requested.is_set():
                 self._restart_returned(iteration)
-                wake = min(deadline, self._returning_resend_at) if self.returning else deadline
-                if not self._wait_until(wake) and time.monotonic() >= deadline:
+                if not self._wait_restarting(deadline):
                     break
             self._restart_returned(iteration)
             actions = dict(self._actions)

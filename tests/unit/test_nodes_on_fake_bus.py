@@ -246,7 +246,7 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
     assert world.wait_for_troupe(timeout_secs=1.0)
     for iteration in range(1, 13):
         world.play_iteration(iteration)
-    world.flush_reinforcement()
+    world.send_held()
     assert leader.flush_checkpoints(10.0)
     assert (tmp_path / "leader.npz").exists()
     reborn = RobotNode(
