@@ -1,10 +1,12 @@
 """Every key the world and robots listen on, fed garbage: nothing crashes, everything is counted
 as rejected, and the run's result does not change."""
 
+import contextlib
 import json
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from bus import keys
 from bus.fake import FakeNetwork, key_matches
@@ -40,7 +42,9 @@ def broken(message, how: str, data) -> bytes:
     if how == "wrong-type":
         field = data.draw(st.sampled_from(sorted(document)))
         document[field] = data.draw(st.sampled_from([[1, 2], {"x": 1}, "?", 1.5, -1]))
-        if json.dumps(document) == message.model_dump_json():
+        # Some replacements still validate (two radio packets instead of one): make sure.
+        with contextlib.suppress(ValidationError):
+            type(message).model_validate_json(json.dumps(document))
             document["extra"] = 1
         return json.dumps(document).encode()
     if how == "extra-key":
