@@ -138,3 +138,9 @@ def test_checked_in_json_schemas_are_current():
     rendered = rendered_schemas()
     on_disk = {p.name: p.read_text() for p in SCHEMA_DIR.glob("*.schema.json")}
     assert on_disk == rendered, "run `talkbots schemas` and commit schemas/json/"
+
+
+def test_a_stop_acknowledging_a_name_that_is_no_robot_id_is_rejected():
+    stop = {"run": "r1", "command": "stop", "last_iteration": 3, "acknowledged": ["f1", "f/2"]}
+    with pytest.raises(ValidationError, match="String should match pattern"):
+        RunControl.model_validate_json(json.dumps(stop))

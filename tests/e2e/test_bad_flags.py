@@ -36,3 +36,19 @@ def test_bad_flags_get_one_line(tmp_path, argv, message):
     assert completed.returncode == 2
     (line,) = completed.stderr.strip().splitlines()
     assert line.startswith("talkbots: error: ") and message in line
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["robot", "--id", "f1", "--role", "follower", "--run", "r"], "--checkpoint-min-secs"),
+        (["bench"], "--repeats"),
+    ],
+)
+def test_out_of_range_numbers_of_this_stop_are_refused_by_name(argv, flag):
+    completed = subprocess.run(
+        talkbots(*argv, flag, "-1"), capture_output=True, text=True, timeout=50
+    )
+    assert completed.returncode == 2
+    assert f"Invalid value for '{flag}'" in completed.stderr

@@ -73,3 +73,13 @@ def test_a_table_with_more_tries_than_updates_and_unbalanced_packets_are_found(r
     (run_dir / "summary.json").write_text(json.dumps(summary))
     failed = audit_run(run_dir).failed
     assert [f.split(":")[0] for f in failed] == ["f1", "radio leader->f2"]
+
+
+def test_a_changed_task_the_audit_cannot_read_is_a_finding_not_a_crash(run_dir):
+    lines = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+    lines[30]["task_override"] = {"appropriate": "spin"}
+    (run_dir / "log.jsonl").write_text("\n".join(json.dumps(line) for line in lines) + "\n")
+    assert audit_run(run_dir).failed == [
+        "all 60 reinforcements agree with the task and the recorded actions: "
+        "iterations [31] disagree"
+    ]
