@@ -1,6 +1,6 @@
 """`python -m agents robot ...`: a robot process, started lean; the launcher starts robots so.
 
-It is the talkbots command line with one difference. A robot hashes nothing, yet pydantic
+It imports nothing of the command line's other commands. A robot hashes nothing, yet pydantic
 imports `secrets`, which loads OpenSSL's libcrypto through `_hashlib`: 3.6 MiB of every robot's
 resident memory, against a budget of 60 MB. With `_hashlib` marked missing, hashlib and hmac
 fall back to their built-in implementations; TLS is zenoh's own (rustls) and is untouched.
@@ -10,6 +10,9 @@ import sys
 
 sys.modules["_hashlib"] = None  # type: ignore[assignment]
 
-from deploy.cli import main  # noqa: E402
+from agents.process import robot  # noqa: E402
+from schemas.command_line import command_group  # noqa: E402
 
-main(prog_name="talkbots")
+entry = command_group("A talkbots robot process.")
+entry.add_command(robot)
+entry(prog_name="talkbots")

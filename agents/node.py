@@ -46,7 +46,8 @@ from schemas.messages import (
     TableSnapshot,
     Turn,
 )
-from schemas.settings import GameSettings
+from schemas.processes import RobotOptions, Role
+from schemas.settings import GameSettings, robot_index
 
 LEADER_ID = "leader"
 WORLD_ID = "world"
@@ -55,16 +56,6 @@ WORLD_ID = "world"
 SNAPSHOT_MIN_SECS = 0.2
 #: A stopping robot waits this long for its last checkpoint to reach the disk.
 CHECKPOINT_FLUSH_SECS = 2.0
-Role = Literal["leader", "follower"]
-
-
-def robot_index(robot_id: str) -> int:
-    """leader -> 0, f1 -> 1, f2 -> 2, ..."""
-    if robot_id == LEADER_ID:
-        return 0
-    if robot_id.startswith("f") and robot_id[1:].isdigit() and int(robot_id[1:]) >= 1:
-        return int(robot_id[1:])
-    raise ValueError(f"robot id {robot_id!r} is neither 'leader' nor f1, f2, ...")
 
 
 class RobotLog(logging.LoggerAdapter[logging.Logger]):
@@ -177,6 +168,22 @@ class RobotNode:
         self._send_final_radio_stats = bus.sender(keys.radio_stats(run, robot_id))
         self.link: RadioLink | None = None
         self._send_status = bus.sender(keys.status(run, robot_id))
+
+    @classmethod
+    def from_options(
+        cls, bus: BusPort, options: RobotOptions, *, instance: str | None = None
+    ) -> RobotNode:
+        return cls(
+            bus=bus,
+            run=options.run,
+            robot_id=options.robot_id,
+            role=options.role,
+            instance=instance or keys.new_instance(),
+            snapshot_every=options.snapshot_every,
+            checkpoint_dir=options.checkpoint_dir,
+            checkpoint_every=options.checkpoint_every,
+            checkpoint_min_secs=options.checkpoint_min_secs,
+        )
 
     # -- wiring ---------------------------------------------------------------------------------
     def connect(self) -> None:

@@ -14,10 +14,16 @@ talkbots/{run}/alive/{id}           liveliness token of robot id (or "world")
 from __future__ import annotations
 
 import re
+import uuid
 
 ROOT = "talkbots"
 _CHUNK = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 ANY = "*"
+
+
+def new_instance() -> str:
+    """A process's instance id: the last chunk of its presence token, new at every start."""
+    return uuid.uuid4().hex[:12]
 
 
 def is_valid_chunk(value: str) -> bool:

@@ -1,19 +1,12 @@
-"""Transport flags (`--mode --connect --listen --config`) and the zenoh.Config built from them."""
+"""The zenoh.Config a process opens its session with, built from its TransportSettings."""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any, Literal, TypeVar
 
-import click
 import zenoh
 
-from schemas.transport import TransportSettings
-
-F = TypeVar("F", bound=Callable[..., Any])
-Mode = Literal["peer", "client", "router"]
+from schemas.transport import TransportSettings, check_secure
 
 #: A peer that is told nothing listens on loopback only, on a port the OS picks.
 DEFAULT_PEER_LISTEN = ("tcp/127.0.0.1:0",)
@@ -22,119 +15,6 @@ RECONNECT_RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increas
 #: but a large table snapshot, which travels in fragments. In peer mode every robot holds a link
 #: to every other: 8 KiB took 32 robots' peak RSS from 62-63 to 59-60 MiB each.
 LINK_BUFFER_BYTES = 8192
-
-
-def transport_options(command: F) -> F:
-    """Add the shared transport flags; the command receives `transport: TransportSettings`."""
-    options = [
-        click.option(
-            "--mode",
-            type=click.Choice(["peer", "client", "router"]),
-            default="peer",
-            show_default=True,
-            help="zenoh session mode.",
-        ),
-        click.option(
-            "--connect",
-            multiple=True,
-            metavar="ENDPOINT",
-            help="Endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable).",
-        ),
-        click.option(
-            "--listen",
-            multiple=True,
-            metavar="ENDPOINT",
-            help="Endpoint to listen on (repeatable).",
-        ),
-        click.option(
-            "--config",
-            "zenoh_config",
-            type=click.Path(path_type=Path, exists=True, dir_okay=False),
-            default=None,
-            help="A zenoh JSON5 config file to start from.",
-        ),
-        click.option(
-            "--secure",
-            "credentials",
-            type=click.Path(path_type=Path, exists=True, file_okay=False),
-            default=None,
-            metavar="DIR",
-            help="Mutual TLS with this process's certificate from DIR (talkbots secure init); "
-            "a router also enforces DIR's access control.",
-        ),
-    ]
-    for option in reversed(options):
-        command = option(command)
-    return command
-
-
-def transport_from_flags(
-    flags: dict[str, Any], *, identity: str, mode: Mode | None = None
-) -> TransportSettings:
-    """Pop the transport flags out of a command's keyword arguments; `identity` is whose
-    certificate the process shows under --secure. Bad --secure use is a one-line error."""
-    transport = TransportSettings(
-        mode=mode or flags.pop("mode"),
-        connect=tuple(flags.pop("connect")),
-        listen=tuple(flags.pop("listen")),
-        config=flags.pop("zenoh_config"),
-        credentials=flags.pop("credentials"),
-        identity=identity,
-    )
-    if mode is not None:
-        flags.pop("mode")
-    try:
-        check_secure(transport)
-    except CredentialsError as error:
-        raise TransportFlagError(str(error)) from error
-    return transport
-
-
-class TransportFlagError(click.ClickException):
-    exit_code = 2
-
-    def show(self, file: Any = None) -> None:
-        click.echo(f"talkbots: error: {self.message}", err=True)
-
-
-def transport_arguments(transport: TransportSettings) -> list[str]:
-    """The same settings as flags, for starting a child process."""
-    arguments = ["--mode", transport.mode]
-    for endpoint in transport.connect:
-        arguments += ["--connect", endpoint]
-    for endpoint in transport.listen:
-        arguments += ["--listen", endpoint]
-    if transport.config is not None:
-        arguments += ["--config", str(transport.config)]
-    if transport.credentials is not None:
-        arguments += ["--secure", str(transport.credentials)]
-    return arguments
-
-
-class CredentialsError(ValueError):
-    """--secure cannot be honoured: the message names the file or flag at fault."""
-
-
-def check_secure(transport: TransportSettings) -> None:
-    """Refuse, with one line, what a secure session cannot be."""
-    folder = transport.credentials
-    if folder is None:
-        return
-    if transport.mode == "peer":
-        raise CredentialsError(
-            "--secure: a secure process is a client of a router (--mode client --connect "
-            "tls/HOST:PORT) or the router itself"
-        )
-    for endpoint in (*transport.connect, *transport.listen):
-        if not endpoint.startswith("tls/"):
-            raise CredentialsError(f"--secure: endpoint {endpoint} is not tls/HOST:PORT")
-    if transport.identity is None:
-        raise CredentialsError("--secure: this process has no identity to present")
-    for name in ("ca.pem", f"{transport.identity}.pem", f"{transport.identity}.key"):
-        if not (folder / name).is_file():
-            raise CredentialsError(f"--secure {folder}: no {name} (made by talkbots secure init)")
-    if transport.mode == "router" and not (folder / "acl.json5").is_file():
-        raise CredentialsError(f"--secure {folder}: no acl.json5 (made by talkbots secure init)")
 
 
 def _secure(config: zenoh.Config, transport: TransportSettings) -> None:

@@ -8,8 +8,24 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from schemas.flags import Flag
+
 Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 LinkName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+->[A-Za-z0-9_.-]+$")]
+
+
+def _burst(text: str) -> dict[str, float]:
+    try:
+        enter, leave = (float(part) for part in text.split(","))
+    except ValueError as error:
+        raise ValueError(f"expected ENTER,LEAVE probabilities, got {text!r}") from error
+    return {"burst_enter": enter, "burst_leave": leave}
+
+
+def _show_burst(faults: RadioFaults) -> str | None:
+    if (faults.burst_enter, faults.burst_leave) == (0.0, 1.0):
+        return None
+    return f"{faults.burst_enter!r},{faults.burst_leave!r}"
 
 
 class RadioFaults(BaseModel):
@@ -24,14 +40,36 @@ class RadioFaults(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
-    drop: Probability = 0.0
-    burst_enter: Probability = 0.0
+    drop: Annotated[
+        Probability, Flag("--radio-drop", help="Chance each 4-bit radio packet is lost.")
+    ] = 0.0
+    burst_enter: Annotated[
+        Probability,
+        Flag(
+            "--radio-burst",
+            metavar="ENTER,LEAVE",
+            parse=_burst,
+            show=_show_burst,
+            help="Gilbert-Elliott bursts: chance per packet of entering and of leaving a burst, "
+            "in which every packet is lost.",
+        ),
+    ] = 0.0
     burst_leave: Probability = 1.0
     burst_drop: Probability = 1.0
-    late: Probability = 0.0
-    corrupt: Probability = 0.0
-    duplicate: Probability = 0.0
-    reorder: Probability = 0.0
+    late: Annotated[
+        Probability,
+        Flag("--radio-late", help="Chance a packet arrives after its word's reassembly window."),
+    ] = 0.0
+    corrupt: Annotated[
+        Probability, Flag("--radio-corrupt", help="Chance one bit of a packet flips.")
+    ] = 0.0
+    duplicate: Annotated[
+        Probability, Flag("--radio-duplicate", help="Chance a packet arrives twice.")
+    ] = 0.0
+    reorder: Annotated[
+        Probability,
+        Flag("--radio-reorder", help="Chance a transmission's packets arrive shuffled."),
+    ] = 0.0
 
     @property
     def faultless(self) -> bool:

@@ -9,7 +9,8 @@ from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from schemas.radio import RadioSettings
+from schemas.flags import Flag
+from schemas.radio import RadioSettings, load_radio_config
 
 ScenarioName = Literal["paper", "bright-dark-warm", "context-words", "compositional"]
 
@@ -101,6 +102,15 @@ def robot_ids(robots: int) -> list[str]:
     return ["leader", *(f"f{i}" for i in range(1, robots))]
 
 
+def robot_index(robot_id: str) -> int:
+    """leader -> 0, f1 -> 1, f2 -> 2, ..."""
+    if robot_id == "leader":
+        return 0
+    if robot_id.startswith("f") and robot_id[1:].isdigit() and int(robot_id[1:]) >= 1:
+        return int(robot_id[1:])
+    raise ValueError(f"robot id {robot_id!r} is neither 'leader' nor f1, f2, ...")
+
+
 def action_name(action: int) -> str:
     return ACTION_NAMES[action] if action < len(ACTION_NAMES) else f"action-{action}"
 
@@ -117,11 +127,20 @@ class StrictModel(BaseModel):
 
 
 class LearnerSettings(StrictModel):
-    name: LearnerName = "ie"
-    z: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1.96
-    formula: Literal["wilson", "printed"] = "wilson"
-    forgetting: Annotated[float, Field(gt=0, le=1)] = 0.8
-    exploration: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 2.0
+    name: Annotated[LearnerName, Flag("--learner", help="See `talkbots learners`.")] = "ie"
+    z: Annotated[
+        float, Field(gt=0, allow_inf_nan=False), Flag("--z", help="IE's z: how wide its bound.")
+    ] = 1.96
+    formula: Annotated[
+        Literal["wilson", "printed"],
+        Flag(help="IE bound's denominator: 1+z^2/n or the paper's 1+z^2/(2n)."),
+    ] = "wilson"
+    forgetting: Annotated[
+        float, Field(gt=0, le=1), Flag(help="ie-forget's fading factor per update.")
+    ] = 0.8
+    exploration: Annotated[
+        float, Field(gt=0, allow_inf_nan=False), Flag(help="ucb1's exploration constant.")
+    ] = 2.0
 
 
 class Task(StrictModel):
@@ -140,29 +159,82 @@ class Task(StrictModel):
         return cls(appropriate=tuple(tuple(k for _ in range(robots)) for k in range(cues)))
 
 
+def _task_file(path: Path) -> Task:
+    return load_task(path)
+
+
+TASK_FILE = {"dir_okay": False}
+Count = Annotated[int, Field(ge=1, le=100_000)]
+
+
 class GameSettings(StrictModel):
-    robots: Annotated[int, Field(ge=2, le=1024)] = 2
-    cues: Annotated[int, Field(ge=1, le=100_000)] | None = None
-    words: Annotated[int, Field(ge=1, le=100_000)] | None = None
-    actions: Annotated[int, Field(ge=1, le=100_000)] | None = None
-    leader: LeaderMode = "pair"
+    robots: Annotated[
+        int, Field(ge=2, le=1024), Flag(help="Troupe size: one leader and robots-1 followers.")
+    ] = 2
+    cues: Annotated[Count | None, Flag(help="Number of cues K (default: words).")] = None
+    words: Annotated[Count | None, Flag(help="Vocabulary size V (default: cues).")] = None
+    actions: Annotated[Count | None, Flag(help="Actions per robot A (default: max(2, cues)).")] = (
+        None
+    )
+    leader: Annotated[
+        LeaderMode, Flag(help="pair: learn (action, word) per cue; bound: word tied to action.")
+    ] = "pair"
     learner: LearnerSettings = LearnerSettings()
-    task: Task | None = None
-    task_change_at: Annotated[int, Field(ge=1)] | None = None
-    new_task: Task | None = None
-    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
-    iterations: Annotated[int, Field(ge=1, le=10_000_000)] = 200
-    radio: RadioSettings = RadioSettings()
-    scenario: ScenarioName = "paper"
+    task: Annotated[
+        Task | None,
+        Flag(
+            metavar="FILE",
+            load=_task_file,
+            path=TASK_FILE,
+            help="Task TOML: appropriate = [[leader, follower...], ...] per cue.",
+        ),
+    ] = None
+    task_change_at: Annotated[
+        Annotated[int, Field(ge=1)] | None,
+        Flag(help="Change to --new-task after this iteration."),
+    ] = None
+    new_task: Annotated[Task | None, Flag(metavar="FILE", load=_task_file, path=TASK_FILE)] = None
+    seed: Annotated[
+        int, Field(ge=0, le=2**63 - 1), Flag(help="The seed of every random choice.")
+    ] = 0
+    iterations: Annotated[int, Field(ge=1, le=10_000_000), Flag(help="Iterations to play.")] = 200
+    radio: Annotated[
+        RadioSettings,
+        Flag(
+            "--radio-config",
+            metavar="FILE",
+            load=load_radio_config,
+            path={"dir_okay": False},
+            help='TOML: fault fields for every link, and [links."leader->f1"] overrides.',
+        ),
+    ] = RadioSettings()
+    scenario: Annotated[ScenarioName, Flag(help="See `talkbots scenarios`.")] = "paper"
     #: Whether followers use the context their scenario offers (--no-context: they do not).
-    context: bool = True
+    context: Annotated[
+        bool,
+        Flag(switch_off="--no-context", help="Followers ignore the context their scenario offers."),
+    ] = True
     #: Standard deviation of the Gaussian noise on light and heat readings (0: none).
-    sensor_noise: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.0
+    sensor_noise: Annotated[
+        float,
+        Field(ge=0.0, le=1.0, allow_inf_nan=False),
+        Flag(help="Std of Gaussian noise on light and heat."),
+    ] = 0.0
     #: The compositional scenario's verbs (motions) and modifiers (manners: speeds).
-    verbs: Annotated[int, Field(ge=1, le=MAX_VERBS)] | None = None
-    modifiers: Annotated[int, Field(ge=1, le=len(MANNERS))] | None = None
+    verbs: Annotated[
+        Annotated[int, Field(ge=1, le=MAX_VERBS)] | None,
+        Flag(help=f"Compositional: motions (default {DEFAULT_VERBS})."),
+    ] = None
+    modifiers: Annotated[
+        Annotated[int, Field(ge=1, le=len(MANNERS))] | None,
+        Flag(help=f"Compositional: speeds (default {DEFAULT_MODIFIERS})."),
+    ] = None
     #: Compositional: this many verb x modifier combinations are never cued while learning.
-    held_out: Annotated[int, Field(ge=0, le=MAX_VERBS)] = 0
+    held_out: Annotated[
+        int,
+        Field(ge=0, le=MAX_VERBS),
+        Flag(help="Compositional: verb x modifier combinations never cued while learning."),
+    ] = 0
 
     @model_validator(mode="after")
     def _fill_and_check(self) -> Self:

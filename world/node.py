@@ -32,8 +32,9 @@ from schemas.messages import (
     Turn,
     WorldState,
 )
+from schemas.processes import Absent, WorldOptions
 from schemas.settings import GameSettings, Task, robot_ids
-from world.engine import IterationRecord
+from world.engines.scalar import IterationRecord
 from world.lexicon import lexicon_from_tables, snapshot_tables
 from world.model import WorldModel
 
@@ -90,7 +91,7 @@ class WorldNode:
         pace_hz: float | None = None,
         final_wait_secs: float = 15.0,
         observers: int = 0,
-        absent: str = "pause",
+        absent: Absent = "pause",
         absent_timeout_secs: float = 60.0,
         resumed: list[dict[str, Any]] | None = None,
     ) -> None:
@@ -150,6 +151,30 @@ class WorldNode:
         self._send_control = bus.sender(keys.control(run))
         self._send_state = bus.sender(keys.state(run), lossy=True)
         self._send_turn = {rid: bus.sender(keys.turn(run, rid)) for rid in self.troupe.expected}
+
+    @classmethod
+    def from_options(
+        cls,
+        bus: BusPort,
+        options: WorldOptions,
+        settings: GameSettings,
+        *,
+        log_file: IO[str] | None = None,
+        resumed: list[dict[str, Any]] | None = None,
+    ) -> WorldNode:
+        return cls(
+            bus=bus,
+            settings=settings,
+            run=options.run,
+            instance=keys.new_instance(),
+            log_file=log_file,
+            action_timeout_secs=options.action_timeout_secs,
+            pace_hz=options.pace_hz,
+            observers=options.observers,
+            absent=options.absent,
+            absent_timeout_secs=options.absent_timeout_secs,
+            resumed=resumed,
+        )
 
     def connect(self) -> None:
         run = self.run

@@ -10,7 +10,7 @@ from bus.session import ZenohBus
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
 from tests.helpers import line_count, start_paced_troupe, wait_until
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 

@@ -9,7 +9,7 @@ import pytest
 from deploy.launch import free_port
 from schemas.settings import GameSettings
 from tests.helpers import talkbots
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 PLANS = Path(__file__).resolve().parents[2] / "deploy" / "plans"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from deploy.netns import (
+from deploy.rigs.netns import (
     NamespacesUnavailable,
     Network,
     heal,
@@ -25,7 +25,7 @@ from deploy.netns import (
 )
 from schemas.settings import GameSettings
 from tests.helpers import kill_quietly, line_count, talkbots, wait_until
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 

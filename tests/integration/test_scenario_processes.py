@@ -7,7 +7,7 @@ import pytest
 
 from schemas.settings import GameSettings
 from tests.helpers import run_troupe, talkbots
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 

@@ -15,7 +15,7 @@ from schemas.messages import Action, RadioFrame, Reinforcement
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
 from tests.helpers import line_count, start_paced_troupe, talkbots, wait_until
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 

@@ -18,7 +18,7 @@ from tests.helpers import (
     talkbots,
     wait_until,
 )
-from world.engine import play
+from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
 

@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from deploy.check import audit_run
+from deploy.analysis.check import audit_run
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, robot_ids
-from world.engine import play, tables
+from world.engines.scalar import play, tables
 
 
 def write_run(run_dir, settings):

@@ -15,11 +15,11 @@ from agents.radio import (
     encode_word,
 )
 from agents.randomness import DecisionSource
-from deploy.sweep import sweep
+from deploy.experiments.sweep import sweep
 from schemas.radio import RadioFaults
 from schemas.settings import GameSettings, LearnerSettings, robot_ids
-from world.batched_compositional import play_compositional_batched
-from world.engine import Troupe, lexicon, play
+from world.engines.batched_compositional import play_compositional_batched
+from world.engines.scalar import Troupe, lexicon, play
 from world.model import WorldModel
 
 pytestmark = pytest.mark.timeout(120)

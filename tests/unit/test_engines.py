@@ -4,8 +4,8 @@ import pytest
 from agents.learners import RULES
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, LearnerSettings, Task
-from world.batched import play_batched
-from world.engine import play
+from world.engines.batched import play_batched
+from world.engines.scalar import play
 
 NOISY_AIR = RadioSettings(
     default=RadioFaults(

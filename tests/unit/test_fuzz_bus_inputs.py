@@ -13,7 +13,7 @@ from bus.fake import FakeNetwork, key_matches
 from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Turn
 from schemas.settings import GameSettings
 from tests.unit.test_nodes_on_fake_bus import RUN, build
-from world.engine import play
+from world.engines.scalar import play
 
 LISTENED = [
     keys.turn(RUN, "leader"),

@@ -6,7 +6,7 @@ pytest.importorskip("pettingzoo")
 
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test
 
-from world.game_env import env, parallel_env
+from world.engines.game_env import env, parallel_env
 
 
 def test_parallel_api():

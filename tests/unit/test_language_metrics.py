@@ -5,7 +5,7 @@ import random
 
 import pytest
 
-from deploy.language_metrics import (
+from deploy.analysis.language_metrics import (
     all_metrics,
     bag_of_symbols_disentanglement,
     context_independence,

@@ -1,6 +1,10 @@
+import json
+import os
+import signal
+
 import pytest
 
-from deploy.launch import LineCounter
+from deploy.launch import LineCounter, Supervisor
 
 
 def test_the_progress_counter_reads_only_what_was_added_and_only_whole_lines(tmp_path):
@@ -18,14 +22,14 @@ def test_the_progress_counter_reads_only_what_was_added_and_only_whole_lines(tmp
 
 
 @pytest.mark.timeout(10)
-def test_a_ctrl_c_inside_is_caught_as_an_event_and_the_old_handler_comes_back():
-    import os
-    import signal
-
-    from deploy.launch import ctrl_c_caught
-
-    before = signal.getsignal(signal.SIGINT)
-    with ctrl_c_caught() as caught:
-        os.kill(os.getpid(), signal.SIGINT)
-        assert caught.wait(5.0)
-    assert signal.getsignal(signal.SIGINT) is before
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_an_ending_signal_inside_is_caught_as_an_event_and_the_old_handler_comes_back(
+    tmp_path, signum
+):
+    before = signal.getsignal(signum)
+    with Supervisor(tmp_path, who="test") as supervisor:
+        os.kill(os.getpid(), signum)
+        assert supervisor.interrupted.wait(5.0)
+    assert signal.getsignal(signum) is before
+    ended = json.loads((tmp_path / "ended-test.json").read_text())
+    assert (ended["how"], ended["signal"]) == ("signal", signal.Signals(signum).name)

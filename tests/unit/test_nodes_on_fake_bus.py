@@ -9,7 +9,7 @@ from bus import keys
 from bus.fake import FakeBus, FakeNetwork
 from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Status, Turn
 from schemas.settings import GameSettings
-from world.engine import play, robot_ids
+from world.engines.scalar import play, robot_ids
 from world.node import WorldNode
 
 RUN = "test-run"
@@ -291,7 +291,7 @@ def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_
 
 
 def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_world(tmp_path):
-    from deploy.check import Audit, _reinforcements
+    from deploy.analysis.check import Audit, _reinforcements
     from schemas.settings import Task
     from world.model import WorldModel
 

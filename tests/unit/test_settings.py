@@ -1,7 +1,7 @@
 import pytest
 from pydantic import ValidationError
 
-from deploy.settings_cli import describe_validation_error
+from schemas.flags import describe as describe_validation_error
 from schemas.settings import GameSettings, LearnerSettings, Task, load_task
 
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from deploy.sweep import sweep
+from deploy.experiments.sweep import sweep
 from schemas.settings import GameSettings, Task
-from world.engine import play
+from world.engines.scalar import play
 from world.judge import observed_action
 from world.model import WorldModel
 from world.physics import ARENA_WIDTH_M, Arena, Pose, zone_at

@@ -3,7 +3,7 @@
 The troupe runs unpaced with the supervisor restarting robots; every `kill_every` seconds one
 robot (in turn) is killed with SIGKILL; radio loss bursts come from the game's radio flags.
 After `seconds` the world is told to stop (SIGTERM: it ends the iteration, tells the robots,
-writes its summary), and deploy.check audits the run.
+writes its summary), and deploy.analysis.check audits the run.
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from deploy import launch
-from deploy.check import Audit, audit_run
-from deploy.partition import PortPartition, check_partitions
+from deploy.analysis.check import Audit, audit_run
+from deploy.rigs.partition import PortPartition, check_partitions
+from schemas.processes import TroupeOptions
 from schemas.settings import GameSettings
 
 log = logging.getLogger("talkbots.soak")
@@ -39,6 +40,8 @@ class SoakResult:
     #: Per partition: (seconds into the soak, how long it lasted, seconds from the heal to
     #: the next iteration the whole troupe played, None if none).
     partitions: list[tuple[float, float, float | None]] = field(default_factory=list)
+    #: Per partition: (seconds into the soak, how long it lasted, epoch seconds of the heal).
+    heals: list[tuple[float, float, float]] = field(default_factory=list)
 
 
 def soak(
@@ -54,12 +57,44 @@ def soak(
 ) -> SoakResult:
     if partition_every:
         check_partitions()  # before any process is started
-    troupe = launch.start_troupe(settings, runs_dir=runs_dir, run_id=run_id, log_level="INFO")
+    with launch.Supervisor(runs_dir, who="soak") as supervisor:
+        troupe = launch.start_troupe(
+            settings, TroupeOptions(runs_dir=runs_dir, run_id=run_id), supervisor
+        )
+        result = _soak_troupe(
+            troupe,
+            seconds=seconds,
+            kill_every=kill_every,
+            kill_world=kill_world,
+            partition_every=partition_every,
+            partition_secs=partition_secs,
+        )
+    launch.finish_summary(troupe)
+    result.audit = audit_run(troupe.run_dir)
+    result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
+    lines = (troupe.run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
+    records = [json.loads(line) for line in lines]
+    for at, lasted, healed_at in result.heals:
+        back = next((r["at"] for r in records if r["at"] > healed_at and not r["missing"]), None)
+        result.partitions.append((at, lasted, None if back is None else back - healed_at))
+    return result
+
+
+def _soak_troupe(
+    troupe: launch.TroupeRun,
+    *,
+    seconds: float,
+    kill_every: float,
+    kill_world: bool,
+    partition_every: float,
+    partition_secs: float,
+) -> SoakResult:
+    """Kill and partition on schedule while the supervisor keeps the troupe going."""
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
     port = int((troupe.run_dir / "endpoint").read_text().strip().rsplit(":", 1)[1])
     partition = PortPartition(port) if partition_every else None
-    heals: list[tuple[float, float, float]] = []
+    heals = result.heals
 
     def partitions() -> None:
         assert partition is not None
@@ -122,14 +157,6 @@ def soak(
         if partition is not None:
             cutter.join(timeout=partition_secs + 10)
             partition.heal()
-        launch.finish_summary(troupe)
-    result.audit = audit_run(troupe.run_dir)
-    result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
-    lines = (troupe.run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
-    records = [json.loads(line) for line in lines]
-    for at, lasted, healed_at in heals:
-        back = next((r["at"] for r in records if r["at"] > healed_at and not r["missing"]), None)
-        result.partitions.append((at, lasted, None if back is None else back - healed_at))
     return result
 
 

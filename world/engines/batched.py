@@ -100,7 +100,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     """Play `settings` once per seed (settings.seed is ignored).
 
     The paper's scenario only: where the world's bodies decide the outcome, each seed needs its
-    own physics, and deploy.sweep plays them on the scalar engine instead.
+    own physics, and deploy.experiments.sweep plays them on the scalar engine instead.
     """
     if not batchable(settings):
         raise ValueError(

@@ -3,7 +3,8 @@ compositional learners, for sweeps and the report's learning-time figure.
 
 Per seed it makes exactly the choices of the scalar engine (tested against it): the same cue
 draws over the training cues, the same noise slots split between a robot's tables, the same
-bound-mode word maps. A faultless radio only: with faults, deploy.sweep plays the scalar engine.
+bound-mode word maps. A faultless radio only: with faults, the sweep plays the scalar
+engine.
 """
 
 from __future__ import annotations

@@ -2,25 +2,26 @@
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import signal
-import subprocess
 import threading
 import time
 from pathlib import Path
 
+from pydantic import BaseModel
+
 from bus import keys
-from deploy.launch import (
+from deploy.launch.children import (
     Child,
-    TroupeRun,
-    cli_command,
-    ctrl_c_caught,
-    end_troupe,
-    spawn,
+    child_command,
+    end_children,
+    signal_children,
+    start_child,
     wait_for_listener,
 )
+from deploy.launch.supervisor import Supervisor
 from schemas.plan import HostPlan, LaunchPlan
+from schemas.processes import RobotOptions, RouterOptions, WorldOptions, role_of
 from schemas.settings import robot_ids
 from schemas.transport import TransportSettings
 
@@ -46,81 +47,84 @@ def check_secure_plan(plan: LaunchPlan) -> None:
                 )
 
 
-def host_transport(plan: LaunchPlan, host: HostPlan, secure: Path | None = None) -> list[str]:
-    """Transport flags for the processes of one host (other than its router)."""
-    has_router = any(h.router for h in plan.hosts)
-    credentials = [] if secure is None else ["--secure", str(secure)]
+def host_transport(
+    plan: LaunchPlan, host: HostPlan, secure: Path | None = None
+) -> TransportSettings:
+    """How the processes of one host (other than its router) reach the troupe."""
     if host.router:
-        connect = [f for e in host.listen for f in ("--connect", local(e))]
-        return ["--mode", "client", *connect, *credentials]
-    if has_router:
-        connect = [f for e in host.connect for f in ("--connect", e)]
-        return ["--mode", "client", *connect, *credentials]
+        local_router = tuple(local(e) for e in host.listen)
+        return TransportSettings(mode="client", connect=local_router, credentials=secure)
+    if any(h.router for h in plan.hosts):
+        return TransportSettings(mode="client", connect=host.connect, credentials=secure)
     if host.world:
-        return [*(f for e in host.listen for f in ("--listen", e))]
-    return [*(f for e in host.connect for f in ("--connect", e))]
+        return TransportSettings(listen=host.listen)
+    return TransportSettings(connect=host.connect)
 
 
 def watch_transport(
     plan: LaunchPlan, host: HostPlan, secure: Path | None = None
 ) -> TransportSettings:
-    flags = host_transport(plan, host)
-    if host.world and "--listen" in flags:  # peer world on this host: watch it from beside
+    """How this host's launcher watches the troupe's presence."""
+    transport = host_transport(plan, host, secure)
+    if transport.listen:  # peer world on this host: watch it from beside
         return TransportSettings(connect=tuple(local(e) for e in host.listen))
-    connect = tuple(flags[i + 1] for i, f in enumerate(flags) if f == "--connect")
-    return TransportSettings(
-        mode="client" if "client" in flags else "peer",
-        connect=connect,
-        credentials=secure,
-        identity="launcher",
-    )
+    return transport.model_copy(update={"identity": "launcher"})
 
 
 def start_host(
-    plan: LaunchPlan, host: HostPlan, *, runs_dir: Path, log_level: str, secure: Path | None = None
-) -> TroupeRun:
+    plan: LaunchPlan,
+    host: HostPlan,
+    supervisor: Supervisor,
+    *,
+    runs_dir: Path,
+    log_level: str,
+    secure: Path | None = None,
+) -> list[Child]:
+    """Start this host's share of the plan under `supervisor`."""
     run_dir = runs_dir / plan.run
     run_dir.mkdir(parents=True, exist_ok=True)
     settings_path = run_dir / "settings.json"
     settings_path.write_text(plan.game.model_dump_json(indent=1) + "\n", encoding="utf-8")
-    troupe = TroupeRun(run_id=plan.run, run_dir=run_dir)
+
+    def spawn(name: str, role: str, robot_id: str | None, options: BaseModel) -> None:
+        command = child_command(options, log_level=log_level)
+        supervisor.children.append(start_child(run_dir, name, role, robot_id, command))
+
     if host.router:
-        listen = [f for e in host.listen for f in ("--listen", e)]
-        if secure is not None:
-            listen += ["--secure", str(secure)]
-        spawn(troupe, "router", "router", None, cli_command("router", *listen, log_level=log_level))
+        router = RouterOptions(transport=TransportSettings(listen=host.listen, credentials=secure))
+        spawn("router", "router", None, router)
         for endpoint in host.listen:
-            port = int(endpoint.rsplit(":", 1)[1])
-            if not wait_for_listener(port):
+            if not wait_for_listener(port_of(endpoint)):
                 log.error("the router is not listening on %s after 30 s", endpoint)
     transport = host_transport(plan, host, secure)
     if host.world:
-        world = [
-            "world",
-            "--run",
-            plan.run,
-            "--settings",
-            str(settings_path),
-            "--runs-dir",
-            str(runs_dir),
-            *transport,
-            *([] if plan.pace is None else ["--pace", str(plan.pace)]),
-        ]
-        spawn(troupe, "world", "world", None, cli_command(*world, log_level=log_level))
+        world = WorldOptions(
+            run=plan.run,
+            settings_path=settings_path,
+            runs_dir=runs_dir,
+            transport=transport,
+            pace_hz=plan.pace,
+        )
+        spawn("world", "world", None, world)
         if not host.router:
             for endpoint in host.listen:
-                wait_for_listener(int(endpoint.rsplit(":", 1)[1]))
+                wait_for_listener(port_of(endpoint))
     for robot_id in host.robots:
-        role = "leader" if robot_id == "leader" else "follower"
-        robot = ["robot", "--id", robot_id, "--role", role, "--run", plan.run, *transport]
-        spawn(troupe, robot_id, role, robot_id, cli_command(*robot, log_level=log_level))
-    return troupe
+        robot = RobotOptions(
+            robot_id=robot_id, role=role_of(robot_id), run=plan.run, transport=transport
+        )
+        spawn(robot_id, robot.role, robot_id, robot)
+    return supervisor.children
+
+
+def port_of(endpoint: str) -> int:
+    return int(endpoint.rsplit(":", 1)[1])
 
 
 def wait_for_troupe(
     plan: LaunchPlan,
     host: HostPlan,
-    troupe: TroupeRun,
+    supervisor: Supervisor,
     *,
     timeout_secs: float,
     secure: Path | None = None,
@@ -143,10 +147,11 @@ def wait_for_troupe(
                 complete.set()
 
     deadline = time.monotonic() + timeout_secs
-    workers = [c for c in troupe.children if c.role != "router"]
+    workers = [c for c in supervisor.children if c.role != "router"]
 
     def share_ended() -> bool:
-        return bool(workers) and all(c.process.poll() is not None for c in workers)
+        ended = bool(workers) and not any(c.running() for c in workers)
+        return ended or supervisor.interrupted.is_set()
 
     # Short connection attempts, so that a run over before the watcher met the router (which
     # then stops) ends the wait instead of a minute-long attempt.
@@ -169,40 +174,35 @@ def wait_for_troupe(
 
 
 def serve_until_world_leaves(
-    plan: LaunchPlan, host: HostPlan, *, stop: threading.Event, secure: Path | None = None
+    plan: LaunchPlan, host: HostPlan, supervisor: Supervisor, *, secure: Path | None = None
 ) -> None:
     """A host with only a router serves the troupe until the world has come and gone (the
-    run is over) or `stop` is set (Ctrl-C)."""
+    run is over) or an ending signal comes."""
     from bus.session import ZenohBus
 
-    seen = threading.Event()
+    seen, left = threading.Event(), threading.Event()
 
     def on_presence(key: str, alive: bool) -> None:
         if alive:
             seen.set()
         elif seen.is_set():
-            stop.set()
+            left.set()
 
     with ZenohBus(watch_transport(plan, host, secure)) as bus:
         bus.watch_presence(keys.alive(plan.run, "world") + "/*", on_presence)
-        stop.wait()
+        while not left.wait(POLL_SECS) and not supervisor.interrupted.is_set():
+            pass
 
 
-def supervise_host(troupe: TroupeRun) -> int:
-    """Until every local process has exited: Ctrl-C stops them, a failure stops the others."""
-    with ctrl_c_caught() as interrupted:
-        workers = [c for c in troupe.children if c.role != "router"]
-        while any(c.process.poll() is None for c in workers):
-            failed = [c for c in workers if c.process.poll() not in (None, 0)]
-            if interrupted.is_set() or failed:
-                break
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                next(c for c in workers if c.process.poll() is None).process.wait(POLL_SECS)
-        routers: list[Child] = [c for c in troupe.children if c.role == "router"]
-        for router in routers:
-            with contextlib.suppress(ProcessLookupError):
-                router.process.send_signal(signal.SIGTERM)
-        end_troupe(troupe)
-    if interrupted.is_set():
-        return 130
-    return 0 if all(c.process.returncode == 0 for c in troupe.children) else 1
+def supervise_host(supervisor: Supervisor) -> int:
+    """Until every local process has exited: a signal stops them, a failure stops the others."""
+    workers = [c for c in supervisor.children if c.role != "router"]
+    while any(c.running() for c in workers):
+        failed = [c for c in workers if c.process.poll() not in (None, 0)]
+        if supervisor.interrupted.is_set() or failed:
+            break
+        supervisor.wait_on(workers)
+    routers = [c for c in supervisor.children if c.role == "router"]
+    signal_children(routers, signal.SIGTERM)
+    end_children(supervisor.children)
+    return supervisor.exit_code()

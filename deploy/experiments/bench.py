@@ -10,28 +10,27 @@ from pathlib import Path
 from typing import Any
 
 from deploy import launch
+from schemas.processes import DashboardChoice, Topology, TroupeOptions
 from schemas.settings import GameSettings
 
 
 def distributed_rate(
     settings: GameSettings,
     *,
-    dashboard: str,
+    dashboard: DashboardChoice,
     runs_dir: Path,
-    topology: str = "peer",
+    topology: Topology = "peer",
     secure: Path | None = None,
 ) -> float:
     """Iterations per second of one distributed run, as its world measured it."""
-    troupe = launch.start_troupe(
-        settings,
+    options = TroupeOptions(
         runs_dir=runs_dir,
         dashboard=dashboard,
         log_level="WARNING",
         topology=topology,
         secure=secure,
     )
-    launch.supervise(troupe)
-    summary = launch.finish_summary(troupe)
+    troupe, summary = launch.play_to_end(settings, options, who="bench")
     if launch.exit_code(troupe) != 0 or not summary.get("iterations_per_second"):
         raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
     return float(summary["iterations_per_second"])
@@ -41,7 +40,7 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
     """The bare zenoh chain: one world and `robots` robot processes of bus/chain.py."""
     port = launch.free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    command = [sys.executable, "-m", "bus.chain"]
+    command = [sys.executable, "-m", "bus.bare_chain"]
     world = subprocess.Popen(
         [
             *command,
@@ -83,15 +82,12 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
 
 
 def talkbots_chain(
-    *, robots: int, iterations: int, runs_dir: Path, topology: str = "peer"
+    *, robots: int, iterations: int, runs_dir: Path, topology: Topology = "peer"
 ) -> dict[str, Any]:
     """One distributed talkbots run: rate, latency, start-up time and robots' peak RSS."""
     settings = GameSettings(robots=robots, words=2, iterations=iterations, seed=1)
-    troupe = launch.start_troupe(
-        settings, runs_dir=runs_dir, log_level="WARNING", topology=topology
-    )
-    launch.supervise(troupe)
-    summary = launch.finish_summary(troupe)
+    options = TroupeOptions(runs_dir=runs_dir, log_level="WARNING", topology=topology)
+    troupe, summary = launch.play_to_end(settings, options, who="bench")
     if launch.exit_code(troupe) != 0:
         raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
     counters = summary["robot_counters"].values()
@@ -119,8 +115,8 @@ def engines(*, seeds: int, iterations: int) -> dict[str, float]:
 
     import numpy as np
 
-    from world.batched import play_batched
-    from world.engine import play
+    from world.engines.batched import play_batched
+    from world.engines.scalar import play
 
     settings = GameSettings(robots=2, words=2, iterations=iterations)
     started = time.perf_counter()
@@ -177,7 +173,7 @@ def chains(
     router_too: the largest troupe once more with every process a client of a router (each
     robot then holds one link instead of one to every other process: less memory)."""
     rows = []
-    sizes = [(robots, "peer") for robots in robot_counts]
+    sizes: list[tuple[int, Topology]] = [(robots, "peer") for robots in robot_counts]
     if router_too:
         sizes.append((max(robot_counts), "router"))
     for robots, topology in sizes:

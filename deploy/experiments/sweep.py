@@ -12,9 +12,9 @@ import numpy.typing as npt
 
 from agents.brains import table_memory
 from schemas.settings import GameSettings, robot_ids
-from world.batched import batchable, play_batched
-from world.batched_compositional import compositional_batchable, play_compositional_batched
-from world.engine import GameResult, Troupe, brain_tables, play
+from world.engines.batched import batchable, play_batched
+from world.engines.batched_compositional import compositional_batchable, play_compositional_batched
+from world.engines.scalar import GameResult, Troupe, brain_tables, play
 from world.lexicon import held_out_success
 
 #: Seeds per batched call: large enough to amortise numpy's per-call cost, small enough that the
@@ -115,8 +115,9 @@ def sweep(
     *,
     on_progress: Callable[[int], None] | None = None,
 ) -> SweepResult:
-    """Play seeds 0..seeds-1 in chunks; `on_progress(done)` after each chunk."""
-    all_seeds = np.arange(seeds, dtype=np.int64)
+    """Play seeds S..S+seeds-1 (S: the settings' seed) in chunks; `on_progress(done)` after
+    each chunk."""
+    all_seeds = np.arange(settings.seed, settings.seed + seeds, dtype=np.int64)
     convergence: list[npt.NDArray[np.int64]] = []
     relearning: list[npt.NDArray[np.int64]] = []
     generalisation: list[float] = []
@@ -131,7 +132,7 @@ def sweep(
             if on_progress is not None:
                 on_progress(begin + len(batched.seeds))
     elif not batchable(settings):
-        for seed in all_seeds:
+        for done, seed in enumerate(all_seeds, start=1):
             played = play(settings.model_copy(update={"seed": int(seed)}))
             convergence.append(np.array([_or_minus_one(played.convergence_iteration)]))
             if settings.task_change_at is not None:
@@ -139,7 +140,7 @@ def sweep(
             if settings.held_out_cues:
                 generalisation.append(generalisation_of(played) or 0.0)
             if on_progress is not None:
-                on_progress(int(seed) + 1)
+                on_progress(done)
     for begin in range(0, seeds if batchable(settings) else 0, CHUNK_SEEDS):
         chunk = all_seeds[begin : begin + CHUNK_SEEDS]
         result = play_batched(settings, chunk)

@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 from schemas.settings import GameSettings, action_name, word_name
-from world.engine import IterationRecord
+from world.engines.scalar import IterationRecord
 
 #: Longer runs show their first rows up to convergence, then one line for the rest.
 MAX_TRACE_ROWS = 60

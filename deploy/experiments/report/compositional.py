@@ -4,12 +4,10 @@ holistic against compositional, and what each makes of combinations it never hea
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from deploy.experiments.report.common import Experiment, Outcome, fmt
 from schemas.settings import GameSettings, LearnerName, LearnerSettings
-
-if TYPE_CHECKING:
-    from deploy.report import Experiment, Outcome
 
 STRUCTURES: tuple[LearnerName, ...] = ("holistic", "compositional")
 #: verbs x modifiers, and iterations per run: about four times holistic's mean there, so
@@ -45,7 +43,6 @@ def grid(max_words: int) -> list[tuple[int, int, int]]:
 
 
 def compositional_experiments(seeds: int, *, max_words: int) -> list[Experiment]:
-    from deploy.report import Experiment
 
     found = []
     for learner in STRUCTURES:
@@ -107,16 +104,14 @@ def write_compositional_plot(outcomes: dict[str, Outcome], out: Path, *, max_wor
 
 
 def _cell(stats: dict[str, Any], iterations: int) -> str:
-    from deploy.report import _fmt
 
     if stats["median"] is None:
         return f"none of {stats['seeds']} in {iterations:,}"
     missing = f", {stats['not_converged']} not converged" if stats["not_converged"] else ""
-    return f"{_fmt(stats['median'])} ({_fmt(stats['p5'])}-{_fmt(stats['p95'])}){missing}"
+    return f"{fmt(stats['median'])} ({fmt(stats['p5'])}-{fmt(stats['p95'])}){missing}"
 
 
 def compositional_section(outcomes: dict[str, Outcome], *, max_words: int) -> list[str]:
-    from deploy.report import _fmt
 
     lines = [
         "## Compositional utterances: learning each concept once",
@@ -165,6 +160,6 @@ def compositional_section(outcomes: dict[str, Outcome], *, max_words: int) -> li
         solved = outcome.held_out_success
         lines.append(
             f"| {learner} | {'' if solved is None else f'{solved:.0%}'} | "
-            f"{_fmt(outcome.stats['median'])} |"
+            f"{fmt(outcome.stats['median'])} |"
         )
     return [*lines, ""]

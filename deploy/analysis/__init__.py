@@ -1,0 +1,1 @@
+"""Offline analysis of what runs left behind: the audit and the language metrics."""

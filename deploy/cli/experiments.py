@@ -1,0 +1,290 @@
+"""The experiment commands: `sweep`, `report`, `bench`, `bench-hosts` and `soak`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from deploy.cli.game_flags import game_options
+from deploy.cli.offline import report_audit
+from deploy.cli.output import wide_console, write_json
+from schemas.command_line import FlagError
+from schemas.processes import Topology
+from schemas.settings import GameSettings
+
+
+@click.command()
+@click.option("--seeds", type=click.IntRange(min=1), default=1000, show_default=True)
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
+@game_options(default_iterations=2000)
+def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
+    """Convergence over seeds S..S+N-1 (S: --seed) on the batched engine."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from deploy.experiments.sweep import sweep as run_sweep
+
+    console = Console(stderr=True)
+    with Progress(console=console, transient=True) as progress:
+        bar = progress.add_task("seeds", total=seeds)
+        result = run_sweep(
+            settings, seeds, on_progress=lambda done: progress.update(bar, completed=done)
+        )
+    document = result.as_json()
+    stats = document["convergence"]
+    out = wide_console()
+    out.print(
+        f"{settings.robots} robots, {settings.n_words} words, leader {settings.leader}, "
+        f"learner {settings.learner.name} ({settings.learner.formula}, z={settings.learner.z}), "
+        f"{seeds} seeds x {settings.iterations} iterations"
+    )
+    if stats["mean"] is None:
+        out.print(f"no seed converged ({stats['not_converged']} of {seeds})")
+    else:
+        out.print(
+            f"convergence: mean {stats['mean']:.1f}, median {stats['median']:.0f}, "
+            f"p5 {stats['p5']:.0f}, p95 {stats['p95']:.0f}, min {stats['min']}, "
+            f"max {stats['max']}, not converged {stats['not_converged']}"
+        )
+    if "relearning" in document and document["relearning"]["mean"] is not None:
+        again = document["relearning"]
+        out.print(
+            f"relearning: mean {again['mean']:.1f}, median {again['median']:.0f}, "
+            f"not relearned {again['not_converged']}"
+        )
+    out.print(
+        f"{result.game_iterations_per_second:,.0f} game-iterations/s ({result.wall_seconds:.2f} s)"
+    )
+    if json_path is not None:
+        write_json(json_path, document)
+
+
+@click.command()
+@click.option("--out", type=click.Path(path_type=Path), default=Path("report"), show_default=True)
+@click.option(
+    "--seeds",
+    type=click.IntRange(min=10),
+    default=100,
+    show_default=True,
+    help="Seeds per language-size point (5x for the two-word experiments).",
+)
+@click.option("--max-words", type=click.IntRange(2, 8), default=8, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+def report(out: Path, seeds: int, max_words: int, workers: int) -> None:
+    """Run the paper's experiments and write report.md with its plots."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from deploy.experiments.report import build_report, experiments
+
+    console = Console(stderr=True)
+    with Progress(console=console, transient=True) as progress:
+        bar = progress.add_task("experiments", total=len(experiments(seeds, max_words=max_words)))
+        path = build_report(
+            out,
+            seeds=seeds,
+            workers=workers,
+            max_words=max_words,
+            on_done=lambda _: progress.advance(bar),
+        )
+    click.echo(f"wrote {path}")
+
+
+@click.command()
+@click.option(
+    "--robots",
+    "robot_counts",
+    type=click.IntRange(min=2),
+    multiple=True,
+    default=(2, 3, 8, 32),
+    show_default=True,
+    help="Troupe sizes (repeatable).",
+)
+@click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
+@click.option("--dashboard-repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option(
+    "--repeats",
+    type=click.IntRange(min=1),
+    default=3,
+    show_default=True,
+    help="Runs of each chain per troupe size (best taken, alternated).",
+)
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None)
+def bench(
+    robot_counts: tuple[int, ...],
+    iterations: int,
+    dashboard_repeats: int,
+    repeats: int,
+    json_path: Path | None,
+    plot_path: Path | None,
+) -> None:
+    """Side by side in one run: bare zenoh chain against talkbots, engines, memory, start-up,
+    and the dashboard's cost."""
+    import tempfile
+
+    from deploy.experiments import bench as measure
+
+    with tempfile.TemporaryDirectory() as folder:
+        rows = measure.chains(
+            robot_counts=list(robot_counts),
+            iterations=iterations,
+            runs_dir=Path(folder),
+            repeats=repeats,
+        )
+    click.echo(
+        f"best of {repeats}: robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms "
+        "| start-up s | robot peak RSS MiB | CPU us/iteration world, robot"
+    )
+    for row in rows:
+        ours, bare = row["talkbots"], row["bare"]
+        robot_cpu = ours["robot_cpu_us_per_iteration_mean"] or 0.0
+        size = f"{row['robots']}" + (" router" if row["topology"] == "router" else "")
+        click.echo(
+            f"{size:>9} | {bare['iterations_per_second']:9,.0f} | "
+            f"{ours['iterations_per_second']:13,.0f} | {row['ratio']:5.2f} | "
+            f"{ours['latency_p50_ms']:6.2f} / {ours['latency_p99_ms']:6.2f} | "
+            f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f} | "
+            f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f}"
+        )
+    engines = measure.engines(seeds=10_000, iterations=200)
+    click.echo(
+        f"engines: batched {engines['batched_game_iterations_per_second']:,.0f} "
+        f"game-iterations/s, scalar {engines['scalar_game_iterations_per_second']:,.0f} "
+        f"(x{engines['ratio']:.0f})"
+    )
+    cost = measure.dashboard_cost(robots=3, iterations=iterations, repeats=dashboard_repeats)
+    click.echo(
+        f"dashboard (3 robots, best of {dashboard_repeats}): "
+        f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without, "
+        f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}"
+    )
+    figures = {"chains": rows, "engines": engines, "dashboard": cost}
+    if json_path is not None:
+        measure.write(json_path, figures)
+    if plot_path is not None:
+        measure.plot(rows, plot_path)
+
+
+@click.command("bench-hosts")
+@click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--loss", type=click.IntRange(0, 99), default=0, help="% loss on the robots' link.")
+def bench_hosts(iterations: int, repeats: int, loss: int) -> None:
+    """Iteration rate of 3 robots on one machine against three network namespaces (a router
+    host, a world host, a robots host), plainly and securely. Needs root."""
+    import subprocess
+    import tempfile
+
+    from deploy.experiments.bench import distributed_rate
+    from deploy.rigs.netns import NamespacesUnavailable, hub_and_leaves, launch_over_namespaces
+    from deploy.rigs.secure import init_credentials
+
+    game = GameSettings(robots=3, words=2, seed=11, iterations=iterations)
+    rates: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        root = Path(scratch)
+        credentials = root / "credentials"
+        init_credentials(credentials, robots=3, router_hosts=("10.77.1.1", "10.77.2.1"))
+        for repeat in range(repeats):
+            setups: list[tuple[str, Topology, Path | None]] = [
+                ("one machine, peers", "peer", None),
+                ("one machine, router", "router", None),
+                ("one machine, secure", "router", credentials),
+            ]
+            for name, topology, secure in setups:
+                troupe_runs = root / f"{repeat}-{topology}-{secure is not None}"
+                rates.setdefault(name, []).append(
+                    distributed_rate(
+                        game,
+                        dashboard="none",
+                        runs_dir=troupe_runs,
+                        topology=topology,
+                        secure=secure,
+                    )
+                )
+            for name, secure in (
+                ("three namespaces", None),
+                ("three namespaces, secure", credentials),
+            ):
+                folder = root / f"{repeat}-{name}"
+                folder.mkdir()
+                try:
+                    with hub_and_leaves("stage", "troupe") as network:
+                        if loss:
+                            network.drop("troupe", loss)
+                        summary = launch_over_namespaces(folder, network, game, secure=secure)
+                except (NamespacesUnavailable, RuntimeError, subprocess.SubprocessError) as error:
+                    raise FlagError(f"bench-hosts: {error}") from error
+                label = name + (f", {loss}% loss" if loss else "")
+                rates.setdefault(label, []).append(float(summary["iterations_per_second"]))
+    click.echo(f"3 robots, {iterations} iterations, {repeats} runs each: iterations/s")
+    for name, values in rates.items():
+        click.echo(f"  {name:36} " + ", ".join(f"{v:,.0f}" for v in values))
+
+
+@click.command("soak")
+@click.option("--seconds", type=click.FloatRange(min=1), default=60.0, show_default=True)
+@click.option(
+    "--kill-every",
+    type=click.FloatRange(min=0.5),
+    default=10.0,
+    show_default=True,
+    help="Kill one robot (in turn) with SIGKILL this often; the supervisor restarts it.",
+)
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option("--kill-world", is_flag=True, help="Kill the world too, in turn with the robots.")
+@click.option(
+    "--partition-every",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    help="Cut the world off from the robots this often (root: an nftables rule on its port).",
+)
+@click.option(
+    "--partition-secs",
+    type=click.FloatRange(min=1, max=25),
+    default=12.0,
+    show_default=True,
+    help="How long each partition lasts (longer than the 10 s lease: both sides see it).",
+)
+@game_options(default_iterations=10_000_000)
+def soak_command(
+    settings: GameSettings,
+    seconds: float,
+    kill_every: float,
+    runs_dir: Path,
+    kill_world: bool,
+    partition_every: float,
+    partition_secs: float,
+) -> None:
+    """A long run with faults on a schedule (robot kills; radio bursts from --radio-burst),
+    then the offline audit of its logs (as `talkbots check`). Exit 1 on a finding."""
+    from deploy.experiments.soak import soak
+    from deploy.rigs.partition import PartitionUnavailable
+
+    try:
+        result = soak(
+            settings,
+            seconds=seconds,
+            kill_every=kill_every,
+            runs_dir=runs_dir,
+            kill_world=kill_world,
+            partition_every=partition_every,
+            partition_secs=partition_secs,
+        )
+    except PartitionUnavailable as error:
+        raise FlagError(f"--partition-every: {error}") from error
+    for (at, name, pid, _), restarted, back in zip(
+        result.kills, result.restarts, result.recoveries, strict=False
+    ):
+        recovered = "never acted again" if back is None else f"acting again after {back:.2f} s"
+        click.echo(
+            f"{at:7.1f} s  killed {name} (pid {pid}); restarted in {restarted:.2f} s, {recovered}"
+        )
+    for at, lasted, back in result.partitions:
+        resumed = "never resumed" if back is None else f"the troupe played again {back:.2f} s after"
+        click.echo(f"{at:7.1f} s  partitioned the world for {lasted:.1f} s; healed, {resumed}")
+    report_audit(result.run_dir, result.audit)

@@ -1,0 +1,32 @@
+"""`talkbots`: the command line, one group of every command."""
+
+from __future__ import annotations
+
+from agents.process import robot
+from deploy.cli import experiments, offline, processes
+from deploy.cli.run import run
+from schemas.command_line import command_group
+from world.process import world
+
+main = command_group("A troupe of robots that invents its own language (Yanco & Stein).")
+
+for command in (
+    run,
+    experiments.sweep,
+    experiments.report,
+    experiments.bench,
+    experiments.bench_hosts,
+    experiments.soak_command,
+    offline.lexicon,
+    offline.check,
+    offline.schemas,
+    offline.scenarios,
+    offline.learners,
+    processes.launch,
+    processes.router,
+    processes.dashboard,
+    processes.secure,
+    robot,
+    world,
+):
+    main.add_command(command)

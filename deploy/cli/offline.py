@@ -1,0 +1,117 @@
+"""The commands that read what runs left behind, or list what talkbots knows: `lexicon`,
+`check`, `schemas`, `scenarios`, `learners`."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from deploy.cli.output import wide_console
+from schemas.command_line import FlagError
+from schemas.settings import GameSettings
+
+
+@click.command()
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
+def lexicon(run_dir: Path) -> None:
+    """Print a run's learned language (runs/<id>) as tables, with its language metrics."""
+    from deploy.analysis.language_metrics import all_metrics
+    from deploy.watch.trace import lexicon_sentences, lexicon_tables
+
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
+        records = [json.loads(line) for line in lines]
+    except (OSError, json.JSONDecodeError) as error:
+        raise FlagError(f"{run_dir}: not a finished run ({error})") from error
+    if summary.get("lexicon") is None:
+        raise FlagError(f"{run_dir}: the run has no learned lexicon (it did not finish)")
+    console = wide_console()
+    for title, table in lexicon_tables(summary["lexicon"]):
+        console.print(title)
+        console.print(table)
+    for robot_id, rows in summary["lexicon"]["followers"].items():
+        for sentence in lexicon_sentences(rows):
+            console.print(f"{robot_id}: {sentence}")
+    converged = summary.get("convergence_iteration")
+    window = [r for r in records if converged is None or r["iteration"] > converged] or records
+    settings = GameSettings.model_validate_json(json.dumps(summary["settings"]))
+    # Compositional meanings are (verb, manner) and messages (verb word, modifier word).
+    meanings = [settings.utterance_words(r["cue"]) for r in window]
+    messages = [settings.utterance_words(r["word"]) for r in window]
+    metrics = {"communicative_success": sum(r["reinforcement"] for r in window) / len(window)}
+    metrics.update(all_metrics(meanings, messages))
+    span = "after convergence" if converged is not None and window is not records else "all"
+    if "held_out_success" in summary["lexicon"]:
+        metrics["held_out_success"] = summary["lexicon"]["held_out_success"]
+    console.print(f"Language metrics over {len(window)} exchanges ({span}, leader's cue -> word):")
+    for name, value in metrics.items():
+        console.print(f"  {name:32} {value:.3f}")
+
+
+def report_audit(run_dir: Path, audit: Any) -> None:
+    """Print an audit a line per check; exit 1 if it found anything."""
+    for line in audit.passed:
+        click.echo(f"ok       {line}")
+    for line in audit.skipped:
+        click.echo(f"skipped  {line}")
+    for line in audit.failed:
+        click.echo(f"FAILED   {line}")
+    click.echo(f"{run_dir}: {'no findings' if audit.ok else f'{len(audit.failed)} findings'}")
+    if not audit.ok:
+        sys.exit(1)
+
+
+@click.command()
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
+def check(run_dir: Path) -> None:
+    """Audit a finished run (runs/<id>): every iteration once, reinforcement as the task says,
+    table counts equal to updates, radio packets and words accounted for. Exit 1 on a finding."""
+    from deploy.analysis.check import audit_run
+
+    try:
+        audit = audit_run(run_dir)
+    except (ValueError, KeyError) as error:
+        raise FlagError(f"{run_dir}: cannot audit it ({error})") from error
+    report_audit(run_dir, audit)
+
+
+@click.command()
+def scenarios() -> None:
+    """List the scenarios, a line each."""
+    from schemas.settings import SCENARIOS
+
+    for name, shape in SCENARIOS.items():
+        click.echo(f"{name:17} {shape.summary}")
+
+
+@click.command()
+def learners() -> None:
+    """List the learners, a line each."""
+    from agents.learners import RULES
+
+    for name, rule in RULES.items():
+        click.echo(f"{name:13} {rule.summary}")
+    click.echo(f"{'holistic':13} compositional scenario: ie, a table row per whole utterance")
+    click.echo(
+        f"{'compositional':13} compositional scenario: ie, a verb table and a modifier table"
+    )
+
+
+@click.command()
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Folder to write to (default: the package's schemas/json).",
+)
+def schemas(out: Path | None) -> None:
+    """Export the JSON Schema of every bus message."""
+    from schemas.export import SCHEMA_DIR, export
+
+    for path in export(out or SCHEMA_DIR):
+        click.echo(f"wrote {path}")

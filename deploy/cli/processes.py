@@ -1,0 +1,188 @@
+"""The commands that start a troupe's other processes (`dashboard`, `router`), one host's or
+every host's share of a plan (`launch`), and its credentials (`secure init`)."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+import click
+
+from bus.lifecycle import on_signals
+from schemas.command_line import FlagError, model_options
+from schemas.processes import DashboardOptions, RouterOptions, process_options
+
+
+@click.command()
+@model_options(DashboardOptions)
+@click.pass_context
+def dashboard(context: click.Context, /, **flags: Any) -> None:
+    """Watch a run on the bus and show it in rerun, live."""
+    from deploy.launch.children import free_port
+    from deploy.watch.dashboard import dashboard_main
+    from world.process import read_settings
+
+    options = process_options(DashboardOptions, flags, identity="dashboard")
+    settings = read_settings(options.settings_file)
+    stop = threading.Event()
+    on_signals(stop.set)
+    context.exit(
+        dashboard_main(
+            run=options.run,
+            settings=settings,
+            transport=options.transport,
+            mode=options.mode,
+            save_path=None if options.save_path is None else str(options.save_path),
+            url=options.url,
+            web_port=options.web_port or free_port(),
+            grpc_port=options.grpc_port or free_port(),
+            stop=stop,
+        )
+    )
+
+
+@click.command()
+@model_options(RouterOptions)
+@click.pass_context
+def router(context: click.Context, /, **flags: Any) -> None:
+    """A zenoh router (a Python session in router mode; no separate binary): robots and worlds
+    on other machines connect to it as clients or peers. Runs until Ctrl-C."""
+    from bus.session import ZenohBus
+
+    flags["transport__mode"] = "router"
+    options = process_options(RouterOptions, flags, identity="router")
+    stop = threading.Event()
+    on_signals(stop.set)
+    with ZenohBus(options.transport):
+        click.echo(f"router listening on {', '.join(options.transport.listen)}", err=True)
+        stop.wait()
+    context.exit(0)
+
+
+@click.command()
+@click.argument("plan_path", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--host", "host_name", default=None, help="This machine's name in the plan.")
+@click.option(
+    "--ssh",
+    "over_ssh",
+    is_flag=True,
+    help="Start every host's share: over ssh where the plan names an ssh target, else here.",
+)
+@click.option(
+    "--ssh-option",
+    "ssh_options",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Passed to ssh as -o KEY=VALUE (repeatable), e.g. IdentityFile=~/.ssh/troupe.",
+)
+@click.option(
+    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
+)
+@click.option(
+    "--presence-timeout",
+    type=click.FloatRange(min=1),
+    default=120.0,
+    show_default=True,
+    help="Seconds to wait for the whole troupe.",
+)
+@click.option(
+    "--secure",
+    type=click.Path(path_type=Path, exists=True, file_okay=False),
+    default=None,
+    metavar="DIR",
+    help="Mutual TLS with this host's certificates from DIR (talkbots secure init).",
+)
+@click.pass_context
+def launch(
+    context: click.Context,
+    /,
+    plan_path: Path,
+    host_name: str | None,
+    over_ssh: bool,
+    ssh_options: tuple[str, ...],
+    runs_dir: Path,
+    presence_timeout: float,
+    secure: Path | None,
+) -> None:
+    """Start this host's share of the troupe a plan describes (--host NAME) and wait until all
+    are present, or every host's share (--ssh)."""
+    from deploy.launch.plan import (
+        check_secure_plan,
+        serve_until_world_leaves,
+        start_host,
+        supervise_host,
+        wait_for_troupe,
+    )
+    from deploy.launch.supervisor import Supervisor
+    from schemas.plan import load_plan
+
+    if (host_name is None) == (not over_ssh):
+        raise FlagError("launch: give either --host NAME or --ssh")
+    try:
+        plan = load_plan(plan_path)
+        if secure is not None:
+            check_secure_plan(plan)
+            secure = secure.resolve()
+        if over_ssh:
+            from deploy.launch.ssh import launch_everywhere
+
+            context.exit(
+                launch_everywhere(
+                    plan, plan_path, runs_dir=runs_dir, secure=secure, ssh_options=ssh_options
+                )
+            )
+        assert host_name is not None
+        host = plan.host(host_name)
+    except ValueError as error:
+        raise FlagError(str(error)) from error
+    with Supervisor(runs_dir / plan.run, who=f"launch {host.name}") as supervisor:
+        started = start_host(
+            plan, host, supervisor, runs_dir=runs_dir, log_level="INFO", secure=secure
+        )
+        shares = ", ".join(c.name for c in started) or "nothing"
+        click.echo(f"{host.name}: started {shares} for run {plan.run}", err=True)
+        if host.router and not host.world and not host.robots:
+            serve_until_world_leaves(plan, host, supervisor, secure=secure)
+            click.echo(f"{host.name}: the run is over; stopping the router", err=True)
+            context.exit(supervise_host(supervisor))
+        missing = wait_for_troupe(
+            plan, host, supervisor, timeout_secs=presence_timeout, secure=secure
+        )
+        if missing is None:
+            click.echo(f"{host.name}: this host's share ended before the troupe was seen", err=True)
+        elif missing:
+            click.echo(f"{host.name}: troupe incomplete, missing {', '.join(missing)}", err=True)
+        else:
+            click.echo(f"{host.name}: the whole troupe is present", err=True)
+        code = supervise_host(supervisor)
+    context.exit(code)
+
+
+@click.group()
+def secure() -> None:
+    """Credentials for a secure troupe: mutual TLS and the router's access control."""
+
+
+@secure.command("init")
+@click.argument("directory", type=click.Path(path_type=Path, file_okay=False))
+@click.option("--robots", type=click.IntRange(2, 1024), default=3, show_default=True)
+@click.option(
+    "--router-host",
+    "router_hosts",
+    multiple=True,
+    metavar="HOST",
+    help="A name or address clients reach the router at (repeatable; localhost and "
+    "127.0.0.1 always).",
+)
+def secure_init(directory: Path, robots: int, router_hosts: tuple[str, ...]) -> None:
+    """Make a CA, a certificate per process (common name = its id) and an access control
+    config in which only the world publishes world keys and each robot only its own."""
+    from deploy.rigs.secure import init_credentials
+
+    try:
+        ids = init_credentials(directory, robots=robots, router_hosts=router_hosts)
+    except (ValueError, OSError) as error:
+        raise FlagError(str(error)) from error
+    click.echo(f"wrote a CA and certificates for {', '.join(ids)} to {directory}")
+    click.echo("keys are readable by their owner only; give each host only its own .key")

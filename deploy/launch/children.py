@@ -1,0 +1,125 @@
+"""The processes a launcher starts: their argv (from each process's options model), starting
+and restarting them with a log file each, and ending them by PID."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel
+
+from schemas.flags import to_argv
+from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
+
+#: How long children get to end by themselves, then after SIGTERM, before SIGKILL.
+GRACE_SECS = 10.0
+#: Each process's own entry: a robot or a world imports nothing of the command line.
+ENTRIES: dict[type[BaseModel], tuple[str, str]] = {
+    RobotOptions: ("agents", "robot"),
+    WorldOptions: ("world", "world"),
+    DashboardOptions: ("deploy.cli", "dashboard"),
+    RouterOptions: ("deploy.cli", "router"),
+}
+
+
+def child_command(options: BaseModel, *, log_level: str) -> list[str]:
+    """The argv that starts the process these options describe, with exactly these options."""
+    module, command = ENTRIES[type(options)]
+    return [sys.executable, "-m", module, "--log-level", log_level, command, *to_argv(options)]
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that the OS says is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def wait_for_listener(port: int, *, timeout_secs: float = 30.0) -> bool:
+    """Whether something accepts TCP connections on 127.0.0.1:port within the timeout.
+
+    Peers that connect before the world listens retry on a backoff of up to 4 s, and in our
+    measurements some never joined the troupe's gossip; starting them after is cheaper.
+    """
+    deadline = time.monotonic() + timeout_secs
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+            probe.settimeout(0.5)
+            if probe.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.05)  # a retry pause between connection attempts, not a wait for a result
+    return False
+
+
+@dataclass
+class Child:
+    name: str
+    role: str
+    robot_id: str | None
+    process: subprocess.Popen[bytes]
+    log_path: Path
+    command: list[str] = field(default_factory=list)
+    #: Earlier processes of this child, restarted by the supervisor: (pid, exit code).
+    restarts: list[tuple[int, int]] = field(default_factory=list)
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+
+def start_process(command: list[str], log_path: Path, *, append: bool) -> subprocess.Popen[bytes]:
+    with log_path.open("ab" if append else "wb") as output:
+        # Own session: a Ctrl-C at the terminal reaches the launcher only, which then stops
+        # its processes in order (the world first, so it can tell the robots).
+        return subprocess.Popen(
+            command,
+            stdout=output,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+
+
+def start_child(
+    folder: Path, name: str, role: str, robot_id: str | None, command: list[str]
+) -> Child:
+    log_path = folder / f"{name}.log"
+    return Child(
+        name, role, robot_id, start_process(command, log_path, append=False), log_path, command
+    )
+
+
+def restart(child: Child) -> None:
+    """Start a child's command again (its log goes on in the same file)."""
+    child.restarts.append((child.pid, child.process.returncode or 0))
+    child.process = start_process(child.command, child.log_path, append=True)
+
+
+def signal_children(children: list[Child], signum: int) -> None:
+    for child in children:
+        if child.running():
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signum)
+
+
+def end_children(children: list[Child], *, grace_secs: float = GRACE_SECS) -> None:
+    """Wait for the children to end by themselves, then SIGTERM, then SIGKILL, by PID."""
+    for signum in (None, signal.SIGTERM, signal.SIGKILL):
+        if signum is not None:
+            signal_children(children, signum)
+        deadline = time.monotonic() + grace_secs
+        while (alive := [c for c in children if c.running()]) and time.monotonic() < deadline:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                alive[0].process.wait(timeout=max(0.01, deadline - time.monotonic()))
+        if not any(c.running() for c in children):
+            return

@@ -1,0 +1,229 @@
+"""`talkbots run`: the world and one process per robot, as children on this machine."""
+
+from __future__ import annotations
+
+import logging
+import signal
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+from bus.keys import new_instance
+from deploy.launch.children import (
+    Child,
+    child_command,
+    end_children,
+    free_port,
+    restart,
+    signal_children,
+    start_child,
+    wait_for_listener,
+)
+from deploy.launch.supervisor import POLL_SECS, Supervisor
+from schemas.processes import (
+    DashboardOptions,
+    RobotOptions,
+    RouterOptions,
+    TroupeOptions,
+    WorldOptions,
+    role_of,
+)
+from schemas.settings import GameSettings, robot_ids
+from schemas.transport import TransportSettings
+
+log = logging.getLogger("talkbots.launch")
+
+#: Children the supervisor restarts when they die: robots (they take up their checkpoints)
+#: and the router (its clients reconnect by themselves).
+RESTARTABLE_ROLES = ("leader", "follower", "router")
+
+
+def new_run_id(seed: int) -> str:
+    return f"{datetime.now(UTC):%Y%m%d-%H%M%S}-s{seed}-{new_instance()[:4]}"
+
+
+@dataclass
+class TroupeRun:
+    run_id: str
+    run_dir: Path
+    supervisor: Supervisor
+
+    @property
+    def children(self) -> list[Child]:
+        return self.supervisor.children
+
+    @property
+    def interrupted(self) -> bool:
+        return self.supervisor.signum is not None
+
+    @property
+    def failure(self) -> str | None:
+        return self.supervisor.failure
+
+    def child(self, role: str) -> Child | None:
+        return next((c for c in self.children if c.role == role), None)
+
+    def spawn(self, name: str, role: str, robot_id: str | None, command: list[str]) -> Child:
+        child = start_child(self.run_dir, name, role, robot_id, command)
+        self.children.append(child)
+        return child
+
+
+def start_troupe(
+    settings: GameSettings, options: TroupeOptions, supervisor: Supervisor
+) -> TroupeRun:
+    """Start a troupe's processes under `supervisor`. With --secure every process talks mutual
+    TLS through a router child that enforces the folder's access control."""
+    run_id = options.run_id or new_run_id(settings.seed)
+    run_dir = options.runs_dir / run_id
+    run_dir.mkdir(parents=True, exist_ok=True)
+    supervisor.run_dir = run_dir
+    settings_path = run_dir / "settings.json"
+    settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
+    port = free_port()
+    secure = None if options.secure is None else options.secure.resolve()
+    endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
+    # Where another process (a late dashboard, a test's fuzzer) can join this troupe.
+    (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
+    troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
+    level = options.log_level
+    # peer: robots connect to the world and mesh by gossip. router: a router child in the
+    # middle, every other process a client of it (one link each, however many robots).
+    if options.through_router:
+        router = RouterOptions(transport=TransportSettings(listen=(endpoint,), credentials=secure))
+        troupe.spawn("router", "router", None, child_command(router, log_level=level))
+        if not wait_for_listener(port):
+            log.error("the router is not listening on %s after 30 s", endpoint)
+        client = TransportSettings(mode="client", connect=(endpoint,), credentials=secure)
+        world_transport = robot_transport = client
+    else:
+        world_transport = TransportSettings(listen=(endpoint,))
+        robot_transport = TransportSettings(connect=(endpoint,))
+    world = WorldOptions(
+        run=run_id,
+        settings_path=settings_path,
+        runs_dir=options.runs_dir,
+        transport=world_transport,
+        action_timeout_secs=options.action_timeout_secs,
+        start_timeout_secs=options.start_timeout_secs,
+        pace_hz=options.pace_hz,
+        observers=0 if options.dashboard_mode == "none" else 1,
+    )
+    troupe.spawn("world", "world", None, child_command(world, log_level=level))
+    if not options.through_router and not wait_for_listener(port):
+        log.error("the world is not listening on %s after 30 s", endpoint)
+    for robot_id in robot_ids(settings.robots):
+        robot = RobotOptions(
+            robot_id=robot_id,
+            role=role_of(robot_id),
+            run=run_id,
+            transport=robot_transport,
+            start_timeout_secs=options.start_timeout_secs,
+            checkpoint_dir=run_dir / "checkpoints",
+        )
+        troupe.spawn(robot_id, robot.role, robot_id, child_command(robot, log_level=level))
+    mode = options.dashboard_mode
+    if mode != "none":
+        dashboard = DashboardOptions(
+            run=run_id,
+            settings_path=settings_path,
+            transport=robot_transport,
+            save_path=run_dir / "run.rrd" if mode == "save" else None,
+            spawn=mode == "spawn",
+            web=mode == "web",
+            url=options.dashboard_url if mode == "url" else None,
+        )
+        troupe.spawn("dashboard", "dashboard", None, child_command(dashboard, log_level=level))
+    return troupe
+
+
+def dashboard_url(troupe: TroupeRun, *, timeout_secs: float = 30.0) -> str | None:
+    """The web viewer URL the dashboard child printed, once it has."""
+    import time
+
+    child = troupe.child("dashboard")
+    deadline = time.monotonic() + timeout_secs
+    while child is not None and time.monotonic() < deadline and child.running():
+        if troupe.interrupted:
+            return None
+        for line in child.log_path.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("dashboard: http"):
+                return line.removeprefix("dashboard: ")
+        troupe.supervisor.wait_on([child])
+    return None
+
+
+def supervise(
+    troupe: TroupeRun,
+    *,
+    on_progress: Callable[[int], None] | None = None,
+    keep_serving: bool = False,
+    restart_policy: str = "never",
+    max_restarts: int = 3,
+) -> None:
+    """Run until the world exits; an ending signal stops the whole troupe, world first. A robot
+    that dies early is restarted (restart_policy "on-failure", up to max_restarts times each;
+    it takes up its checkpoint) or stops the whole troupe ("never"). keep_serving: a web
+    dashboard stays up after the run until a signal ends it."""
+    from deploy.launch.progress import LineCounter
+
+    supervisor = troupe.supervisor
+    world = troupe.child("world")
+    assert world is not None
+    progress = LineCounter(troupe.run_dir / "log.jsonl")
+    while world.running() or _restart_world(troupe, world, restart_policy, max_restarts):
+        if supervisor.interrupted.is_set():
+            signal_children([world], signal.SIGTERM)
+            break
+        for child in troupe.children:
+            if child is not world:
+                _mind(troupe, child, world, restart_policy, max_restarts)
+        if on_progress is not None:
+            on_progress(progress.count())
+        supervisor.wait_on([world], POLL_SECS)
+    serving = troupe.child("dashboard") if keep_serving else None
+    if serving is not None and not supervisor.interrupted.is_set():
+        log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
+        while not supervisor.interrupted.is_set() and serving.running():
+            supervisor.wait_on([serving], POLL_SECS)
+        # A signal that only closes the viewer is not a failure of the run.
+        supervisor.signum = None
+        signal_children([serving], signal.SIGTERM)
+    end_children(troupe.children)
+
+
+def _mind(troupe: TroupeRun, child: Child, world: Child, policy: str, max_restarts: int) -> None:
+    """Restart a child that died, or stop the troupe for it."""
+    code = child.process.poll()
+    if code in (None, 0):
+        return  # a robot exits 0 only when the world told it to stop
+    restartable = child.role in RESTARTABLE_ROLES and policy != "never"
+    if restartable and len(child.restarts) < max_restarts:
+        log.warning(
+            "%s (pid %d) exited with %s; restarting it (%d of %d)",
+            child.name,
+            child.pid,
+            code,
+            len(child.restarts) + 1,
+            max_restarts,
+        )
+        restart(child)
+    elif troupe.failure is None:
+        troupe.supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")
+        signal_children([world], signal.SIGTERM)
+
+
+def _restart_world(troupe: TroupeRun, world: Child, policy: str, max_restarts: int) -> bool:
+    """A world killed by a signal it was not sent by us is restarted to take the run up from
+    its log (the robots wait for it); True if it was."""
+    code = world.process.returncode
+    if policy == "never" or troupe.interrupted or code is None or code >= 0:
+        return False
+    if len(world.restarts) >= max_restarts:
+        return False
+    log.warning("the world (pid %d) died of signal %d; restarting it to resume", world.pid, -code)
+    if "--resume" not in world.command:
+        world.command = [*world.command, "--resume"]
+    restart(world)
+    return True

@@ -1,0 +1,83 @@
+"""`talkbots launch PLAN --ssh`: every host's share of a plan, each started where it runs.
+
+A host with `ssh = "user@host"` is started over ssh (`ssh user@host COMMAND launch PLAN --host
+NAME`), any other host here, each as `talkbots launch PLAN --host NAME`; then this waits for all
+of them and says how each ended. The plan and any --secure folder must be at the same paths on
+every host.
+"""
+
+from __future__ import annotations
+
+import shlex
+import signal
+import sys
+from pathlib import Path
+
+from deploy.launch.children import end_children, signal_children, start_child
+from deploy.launch.supervisor import Supervisor
+from schemas.plan import HostPlan, LaunchPlan
+
+POLL_SECS = 0.2
+
+
+def share_arguments(
+    plan_path: Path, host: HostPlan, *, runs_dir: Path, secure: Path | None
+) -> list[str]:
+    arguments = ["launch", str(plan_path), "--host", host.name, "--runs-dir", str(runs_dir)]
+    return arguments + ([] if secure is None else ["--secure", str(secure)])
+
+
+def share_command(
+    plan_path: Path,
+    host: HostPlan,
+    *,
+    runs_dir: Path,
+    secure: Path | None,
+    ssh_options: tuple[str, ...],
+) -> list[str]:
+    """The argv that starts one host's share: over ssh, or here."""
+    arguments = share_arguments(plan_path, host, runs_dir=runs_dir, secure=secure)
+    if host.ssh is None:
+        return [sys.executable, "-m", "deploy.cli", *arguments]
+    remote = " ".join([host.command, *(shlex.quote(a) for a in arguments)])
+    options = [f for option in ssh_options for f in ("-o", option)]
+    # BatchMode: a host that would ask for a password fails at once instead of hanging.
+    return ["ssh", "-o", "BatchMode=yes", *options, host.ssh, remote]
+
+
+def launch_everywhere(
+    plan: LaunchPlan,
+    plan_path: Path,
+    *,
+    runs_dir: Path,
+    secure: Path | None,
+    ssh_options: tuple[str, ...] = (),
+) -> int:
+    """Start every host's share and wait for all; 0 if every share ended well. An ending
+    signal is passed on to every share as SIGINT (each then stops its own processes)."""
+    logs = runs_dir / plan.run
+    logs.mkdir(parents=True, exist_ok=True)
+    with Supervisor(logs, who="launch-ssh") as supervisor:
+        for host in plan.hosts:
+            argv = share_command(
+                plan_path.resolve(),
+                host,
+                runs_dir=runs_dir.resolve(),
+                secure=secure,
+                ssh_options=ssh_options,
+            )
+            share = start_child(logs, f"launch-{host.name}", "share", None, argv)
+            supervisor.children.append(share)
+            where = host.ssh or "this machine"
+            print(f"{host.name}: started on {where} (pid {share.pid})", file=sys.stderr)
+        shares = supervisor.children
+        while not supervisor.interrupted.is_set() and any(s.running() for s in shares):
+            supervisor.wait_on(shares, POLL_SECS)
+        if supervisor.interrupted.is_set():
+            signal_children(shares, signal.SIGINT)
+            end_children(shares)
+    for host, share in zip(plan.hosts, shares, strict=True):
+        code = share.process.returncode
+        outcome = "ended well" if code == 0 else f"failed (exit code {code})"
+        print(f"{host.name}: {outcome}; log {share.log_path}", file=sys.stderr)
+    return supervisor.exit_code()

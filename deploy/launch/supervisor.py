@@ -1,0 +1,104 @@
+"""One supervisor for every launcher (`run`, `launch`, `launch --ssh`, `soak`): from before
+the first child starts until the last has ended, SIGINT, SIGTERM and SIGHUP end the launch in
+order instead of leaving its processes behind; and the run folder says how it ended."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from bus.lifecycle import ENDING_SIGNALS, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
+from deploy.launch.children import Child, end_children
+
+log = logging.getLogger("talkbots.launch")
+POLL_SECS = 0.1
+
+
+class Supervisor:
+    """Catches the ending signals while inside (`with Supervisor(...)`), holds the children,
+    and on leaving ends every child still running, by PID, and writes `ended-<who>.json`."""
+
+    def __init__(self, run_dir: Path, *, who: str) -> None:
+        self.run_dir = run_dir
+        self.who = who
+        self.children: list[Child] = []
+        #: The ending signal caught, if one was.
+        self.signum: int | None = None
+        self.failure: str | None = None
+        self.interrupted = threading.Event()
+        self._previous: dict[int, Any] = {}
+        #: Epoch seconds when the supervisor began, before any child started.
+        self.started_at = time.time()
+
+    def _caught(self, signum: int, frame: FrameType | None) -> None:
+        if self.signum is None:
+            self.signum = signum
+            log.warning("%s: caught %s; ending the run", self.who, signal.Signals(signum).name)
+        self.interrupted.set()
+
+    def __enter__(self) -> Supervisor:
+        for signum in ENDING_SIGNALS:
+            self._previous[signum] = signal.signal(signum, self._caught)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            end_children(self.children)
+        finally:
+            for signum, handler in self._previous.items():
+                signal.signal(signum, handler)
+            self.record()
+
+    def alive(self) -> list[Child]:
+        return [c for c in self.children if c.running()]
+
+    def fail(self, reason: str) -> None:
+        if self.failure is None:
+            self.failure = reason
+            log.error("%s; stopping", reason)
+
+    def wait_on(self, children: list[Child], timeout_secs: float = POLL_SECS) -> None:
+        """Wait until the first running one of `children` ends, or the timeout."""
+        running = [c for c in children if c.running()]
+        if running:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                running[0].process.wait(timeout=timeout_secs)
+        else:
+            self.interrupted.wait(timeout_secs)
+
+    def exit_code(self) -> int:
+        if self.signum is not None:
+            return EXIT_INTERRUPTED
+        if self.failure is not None:
+            return EXIT_FAILED
+        codes = [c.process.returncode for c in self.children]
+        return EXIT_OK if all(code == 0 for code in codes) else EXIT_FAILED
+
+    def how(self) -> str:
+        if self.signum is not None:
+            return "signal"
+        return "failed" if self.exit_code() else "completed"
+
+    def record(self) -> None:
+        """The run folder's record of how this launcher's share of the run ended."""
+        ended = {
+            "launcher": self.who,
+            "how": self.how(),
+            "signal": None if self.signum is None else signal.Signals(self.signum).name,
+            "failure": self.failure,
+            "exit_code": self.exit_code(),
+            "started_at": self.started_at,
+            "ended_at": time.time(),
+            "processes": {c.name: c.process.returncode for c in self.children},
+        }
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        path = self.run_dir / f"ended-{self.who.replace(' ', '-')}.json"
+        path.write_text(json.dumps(ended, indent=1) + "\n", encoding="utf-8")

@@ -1,0 +1,1 @@
+"""Rigs for running a troupe across a network: namespaces, partitions, credentials."""

@@ -1,0 +1,1 @@
+"""Watching a run: the live rerun dashboard and the printed Table-1 trace."""

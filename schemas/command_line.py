@@ -1,0 +1,190 @@
+"""The command line's side of the flags: click options from a model's fields (a bool a switch,
+a Literal a choice, a constrained number a range, a Path a path, a tuple a repeatable flag; the
+model's default is the default, shown in --help and written nowhere else), and the model built
+back from what click parsed. Click passes None for every flag not given, so the model alone
+fills defaults.
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+import annotated_types
+import click
+from pydantic import BaseModel, ValidationError
+
+from schemas.flags import FlagField, describe, flag_fields
+
+F = TypeVar("F", bound=Callable[..., Any])
+Model = TypeVar("Model", bound=BaseModel)
+
+
+def _bounds(constraints: tuple[Any, ...]) -> dict[str, Any]:
+    bounds: dict[str, Any] = {}
+    for constraint in constraints:
+        for kind, key, is_open in (
+            (annotated_types.Ge, "min", False),
+            (annotated_types.Gt, "min", True),
+            (annotated_types.Le, "max", False),
+            (annotated_types.Lt, "max", True),
+        ):
+            if isinstance(constraint, kind):
+                bounds[key] = getattr(constraint, kind.__name__.lower())
+                if is_open:
+                    bounds[f"{key}_open"] = True
+    for constraint in constraints:  # pydantic's Field(ge=...) groups its bounds
+        for inner in getattr(constraint, "metadata", ()):
+            bounds.update(_bounds((inner,)))
+    return bounds
+
+
+def _click_type(spec: FlagField) -> Any:
+    flag, annotation = spec.flag, spec.annotation
+    if flag.parse is not None:
+        return str
+    if flag.path or annotation is Path:
+        return click.Path(path_type=Path, **flag.path)
+    if typing.get_origin(annotation) is Literal:
+        return click.Choice([str(v) for v in typing.get_args(annotation)])
+    bounds = _bounds(spec.constraints)
+    if annotation is int:
+        return click.IntRange(**bounds) if bounds else int
+    if annotation is float:
+        return click.FloatRange(**bounds) if bounds else float
+    return str
+
+
+def _shown(default: Any) -> str:
+    if isinstance(default, tuple):
+        return ", ".join(map(str, default))
+    return str(default)
+
+
+def option(spec: FlagField, *, ranges: bool, default: Any = None) -> Callable[[F], F]:
+    """The click option of one flag. ranges: click refuses numbers out of the model's bounds
+    (else the model does, in its own words). default: the command's own, in place of the
+    model's."""
+    flag = spec.flag
+    help_text = flag.help
+    if flag.switch_off is not None or spec.annotation is bool:
+        name = flag.switch_off or spec.name
+        return click.option(name, spec.parameter, is_flag=True, default=None, help=help_text)
+    shown = spec.default if default is None else default
+    if shown not in (None, (), "") and flag.load is None and flag.parse is None:
+        help_text = f"{help_text}  [default: {_shown(shown)}]".strip()
+    click_type = _click_type(spec)
+    if not ranges and isinstance(click_type, click.IntRange | click.FloatRange):
+        click_type = int if spec.annotation is int else float
+    return click.option(
+        spec.name,
+        spec.parameter,
+        type=click_type,
+        default=default,
+        required=spec.required,
+        multiple=typing.get_origin(spec.annotation) is tuple,
+        metavar=flag.metavar,
+        help=help_text,
+    )
+
+
+def model_options(
+    model: type[BaseModel], *, ranges: bool = True, defaults: Mapping[str, Any] | None = None
+) -> Callable[[F], F]:
+    """Decorate a click command with the flags of `model`; `defaults` by parameter name are
+    the command's own (a run's iterations, say)."""
+    chosen = defaults or {}
+
+    def decorate(command: F) -> F:
+        for spec in reversed(list(flag_fields(model))):
+            default = chosen.get(spec.parameter)
+            command = option(spec, ranges=ranges, default=default)(command)
+        return command
+
+    return decorate
+
+
+class FlagError(click.ClickException):
+    """A flag or a value the model refuses: one line on stderr naming the flag, exit code 2."""
+
+    exit_code = 2
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"talkbots: error: {self.message}", err=True)
+
+
+def _put(document: dict[str, Any], location: tuple[str, ...], value: Any) -> None:
+    for name in location[:-1]:
+        document = document.setdefault(name, {})
+    document[location[-1]] = value
+
+
+def _loaded(spec: FlagField, value: Any) -> Any:
+    try:
+        return spec.flag.load(value) if spec.flag.load is not None else value
+    except ValueError as error:
+        raise FlagError(str(error)) from error
+
+
+def from_flags(
+    model: type[Model], flags: dict[str, Any], *, fixed: Mapping[str, Any] | None = None
+) -> Model:
+    """Pop the model's flags out of a command's keyword arguments and build the model; `fixed`
+    holds fields a command sets itself. A refusal is a FlagError naming the flag."""
+    document: dict[str, Any] = {}
+    overrides: list[tuple[tuple[str, ...], Any]] = []
+    specs = list(flag_fields(model))
+    for spec in specs:
+        value = flags.pop(spec.parameter, None)
+        if value is None or value == ():
+            continue
+        if spec.flag.switch_off is not None:
+            value = not value
+        if spec.flag.parse is not None:
+            try:
+                parts = spec.flag.parse(value)
+            except ValueError as error:
+                raise FlagError(f"{spec.name}: {error}") from error
+            for name, part in parts.items():
+                overrides.append(((*spec.location[:-1], name), part))
+            continue
+        value = _loaded(spec, value)
+        if spec.flag.load is not None and isinstance(value, BaseModel):
+            _put(document, spec.location, value.model_dump())
+            continue
+        overrides.append((spec.location, value))
+    for location, value in overrides:  # flags win over a loaded file's values
+        _put(document, location, value)
+    for name, value in (fixed or {}).items():
+        document[name] = value
+    try:
+        return model.model_validate(document, strict=False)
+    except ValidationError as error:
+        raise FlagError(describe(error, specs)) from error
+
+
+LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
+
+
+def command_group(help_text: str) -> click.Group:
+    """The `talkbots` group, with --log-level: the whole CLI and each process's lean entry."""
+    import logging
+    import sys
+
+    @click.group(context_settings={"help_option_names": ["-h", "--help"]}, help=help_text)
+    @click.option(
+        "--log-level",
+        default="WARNING",
+        show_default=True,
+        type=click.Choice(LOG_LEVELS, case_sensitive=False),
+    )
+    def group(log_level: str) -> None:
+        logging.basicConfig(
+            level=log_level.upper(),
+            format="%(asctime)s %(levelname)s %(name)s %(message)s",
+            stream=sys.stderr,
+        )
+
+    return group

@@ -1,0 +1,276 @@
+"""The options of each process of a troupe, one model each: its flags, the argv a launcher
+starts it with and the values its main is built from all come from here."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Literal, Self, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from schemas.command_line import FlagError, from_flags
+from schemas.flags import Flag
+from schemas.settings import robot_index
+from schemas.transport import CredentialsError, TransportSettings, check_secure
+
+#: A run or robot id: one chunk of a key expression.
+Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]
+Role = Literal["leader", "follower"]
+#: While a robot is gone: start no iteration until it is back, or play on without it.
+Absent = Literal["pause", "go-on"]
+
+
+def role_of(robot_id: str) -> Role:
+    return "leader" if robot_index(robot_id) == 0 else "follower"
+
+
+RUN_FLAG = Flag("--run", help="The run's id.")
+RUNS_DIR_FLAG = Flag(path={"file_okay": False}, help="The folder of run folders.")
+
+
+class ProcessOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    transport: TransportSettings = TransportSettings()
+
+    def presenting(self, identity: str) -> Self:
+        """These options with the transport showing `identity`'s certificate under --secure;
+        a CredentialsError says, in one line, why that cannot be."""
+        transport = self.transport.model_copy(update={"identity": identity})
+        check_secure(transport)
+        return self.model_copy(update={"transport": transport})
+
+
+Options = TypeVar("Options", bound=ProcessOptions)
+
+
+def process_options(
+    model: type[Options], flags: dict[str, Any], *, identity: str | Callable[[Options], str]
+) -> Options:
+    """A command's flags as its process's options, presenting `identity` (a name, or the
+    options' own, a robot's id); a refusal is a one-line FlagError."""
+    options = from_flags(model, flags)
+    try:
+        return options.presenting(identity if isinstance(identity, str) else identity(options))
+    except CredentialsError as error:
+        raise FlagError(str(error)) from error
+
+
+class RobotOptions(ProcessOptions):
+    """`talkbots robot`: one robot process."""
+
+    robot_id: Annotated[Name, Flag("--id", help="leader, f1, f2, ...")]
+    role: Annotated[Role, Flag(help="The robot's role: the leader is robot 0.")]
+    run: Annotated[Name, RUN_FLAG]
+    start_timeout_secs: Annotated[
+        float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the start.")
+    ] = 60.0
+    snapshot_every: Annotated[
+        int,
+        Field(ge=0),
+        Flag(
+            help="Publish the learner table every N iterations, at most 5 times a second "
+            "(0: only at the end)."
+        ),
+    ] = 10
+    checkpoint_dir: Annotated[
+        Path | None,
+        Flag(
+            path={"file_okay": False},
+            help="Checkpoint the tables here, and take them up from here when restarted.",
+        ),
+    ] = None
+    checkpoint_every: Annotated[int, Field(ge=1), Flag(help="Checkpoint every N iterations.")] = 10
+    #: A fast troupe would otherwise spend more on its checkpoints than on learning (a tenth
+    #: of a robot's CPU at 400 iterations/s).
+    checkpoint_min_secs: Annotated[
+        float, Field(ge=0.0), Flag(help="... and no more often than this.")
+    ] = 0.5
+
+    @model_validator(mode="after")
+    def _role_fits_id(self) -> Self:
+        if (robot_index(self.robot_id) == 0) != (self.role == "leader"):
+            raise ValueError(f"role: robot {self.robot_id} cannot be a {self.role}")
+        return self
+
+    @property
+    def index(self) -> int:
+        return robot_index(self.robot_id)
+
+
+class WorldOptions(ProcessOptions):
+    """`talkbots world`: the world process."""
+
+    run: Annotated[Name, RUN_FLAG]
+    settings_path: Annotated[
+        Path,
+        Flag(
+            "--settings",
+            path={"exists": True, "dir_okay": False},
+            help="GameSettings as JSON (talkbots run writes it).",
+        ),
+    ]
+    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    action_timeout_secs: Annotated[
+        float,
+        Field(ge=0.01),
+        Flag("--action-timeout", help="Seconds the world waits for each robot's action."),
+    ] = 10.0
+    start_timeout_secs: Annotated[
+        float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the troupe.")
+    ] = 60.0
+    pace_hz: Annotated[
+        float | None,
+        Field(gt=0),
+        Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
+    ] = None
+    observers: Annotated[
+        int, Field(ge=0), Flag(help="Dashboards to wait for before the first iteration.")
+    ] = 0
+    absent: Annotated[
+        Absent,
+        Flag(
+            help="While a robot is gone: start no iteration until it is back, or play on "
+            "without it."
+        ),
+    ] = "pause"
+    absent_timeout_secs: Annotated[
+        float,
+        Field(ge=0),
+        Flag("--absent-timeout", help="Seconds to pause for a gone robot before going on."),
+    ] = 60.0
+    resume: Annotated[
+        bool, Flag(help="Take the run up after the last iteration in its log (a restarted world).")
+    ] = False
+
+    @property
+    def run_dir(self) -> Path:
+        return self.runs_dir / self.run
+
+
+DashboardMode = Literal["save", "spawn", "web", "url"]
+
+
+class DashboardOptions(ProcessOptions):
+    """`talkbots dashboard`: watch a run on the bus and show it in rerun."""
+
+    run: Annotated[Name, RUN_FLAG]
+    settings_path: Annotated[
+        Path | None,
+        Flag(
+            "--settings",
+            path={"dir_okay": False},
+            help="The run's settings.json (default: RUNS_DIR/RUN/settings.json).",
+        ),
+    ] = None
+    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    save_path: Annotated[
+        Path | None, Flag("--save", help="Write the recording to this .rrd file.")
+    ] = None
+    spawn: Annotated[bool, Flag(help="Open the native rerun viewer.")] = False
+    web: Annotated[bool, Flag(help="Serve the web viewer on 127.0.0.1 and print its URL.")] = False
+    url: Annotated[str | None, Flag(help="Send to a running viewer (rerun+http://...).")] = None
+    web_port: Annotated[int | None, Field(ge=1, le=65535), Flag()] = None
+    grpc_port: Annotated[int | None, Field(ge=1, le=65535), Flag()] = None
+
+    @model_validator(mode="after")
+    def _one_sink(self) -> Self:
+        if len(self.sinks) != 1:
+            raise ValueError("give exactly one of --save PATH, --spawn, --web, --url URL")
+        return self
+
+    @property
+    def sinks(self) -> list[DashboardMode]:
+        chosen: list[tuple[DashboardMode, object]] = [
+            ("save", self.save_path),
+            ("spawn", self.spawn),
+            ("web", self.web),
+            ("url", self.url),
+        ]
+        return [mode for mode, given in chosen if given]
+
+    @property
+    def mode(self) -> DashboardMode:
+        return self.sinks[0]
+
+    @property
+    def settings_file(self) -> Path:
+        return self.settings_path or self.runs_dir / self.run / "settings.json"
+
+
+class RouterOptions(ProcessOptions):
+    """`talkbots router`: a zenoh router (a Python session in router mode)."""
+
+    @model_validator(mode="after")
+    def _listens(self) -> Self:
+        if not self.transport.listen:
+            raise ValueError("give --listen ENDPOINT, e.g. --listen tcp/0.0.0.0:7447")
+        return self
+
+
+DashboardChoice = Literal["save", "spawn", "web", "none"]
+Topology = Literal["peer", "router"]
+
+
+def _world_default(name: str) -> object:
+    return WorldOptions.model_fields[name].default
+
+
+class TroupeOptions(BaseModel):
+    """`talkbots run` (distributed): how the launcher starts and keeps a troupe on this machine."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    run_id: Annotated[Name | None, Flag(help="Name of the run (default: time, seed, random).")] = (
+        None
+    )
+    pace_hz: Annotated[
+        float | None,
+        Field(gt=0),
+        Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
+    ] = None
+    action_timeout_secs: Annotated[
+        float,
+        Field(ge=0.01),
+        Flag("--action-timeout", help="Seconds the world waits for each robot's action."),
+    ] = _world_default("action_timeout_secs")  # type: ignore[assignment]
+    start_timeout_secs: float = _world_default("start_timeout_secs")  # type: ignore[assignment]
+    dashboard: Annotated[
+        DashboardChoice,
+        Flag(help="save: runs/<id>/run.rrd; spawn: the native viewer; web: a web viewer URL."),
+    ] = "none"
+    dashboard_url: Annotated[str | None, Flag(help="Send the dashboard to a running viewer.")] = (
+        None
+    )
+    topology: Annotated[
+        Topology,
+        Flag(help="peer: robots mesh with the world; router: all clients of a router child."),
+    ] = "peer"
+    secure: Annotated[
+        Path | None,
+        Flag(
+            metavar="DIR",
+            path={"exists": True, "file_okay": False},
+            help="Mutual TLS and access control from DIR (talkbots secure init); implies a router.",
+        ),
+    ] = None
+    restart_policy: Annotated[
+        Literal["on-failure", "never"],
+        Flag(
+            "--restart",
+            help="A robot that dies mid-run: restart it (it takes up its checkpoint), or end "
+            "the run.",
+        ),
+    ] = "on-failure"
+    log_level: str = "INFO"
+
+    @property
+    def dashboard_mode(self) -> str:
+        """How the dashboard child shows the run: a given viewer URL wins."""
+        return "url" if self.dashboard_url else self.dashboard
+
+    @property
+    def through_router(self) -> bool:
+        return self.topology == "router" or self.secure is not None
