@@ -48,16 +48,19 @@ def check_secure_plan(plan: LaunchPlan) -> None:
 
 
 def host_transport(
-    plan: LaunchPlan, host: HostPlan, secure: Path | None = None
+    plan: LaunchPlan, host: HostPlan, secure: Path | None = None, *, world: bool = False
 ) -> TransportSettings:
-    """How the processes of one host (other than its router) reach the troupe."""
+    """How a process of one host (other than its router) reaches the troupe: a peer world
+    listens where the plan says; the robots beside it connect to it there."""
     if host.router:
         local_router = tuple(local(e) for e in host.listen)
         return TransportSettings(mode="client", connect=local_router, credentials=secure)
     if any(h.router for h in plan.hosts):
         return TransportSettings(mode="client", connect=host.connect, credentials=secure)
-    if host.world:
+    if host.world and world:
         return TransportSettings(listen=host.listen)
+    if host.world:
+        return TransportSettings(connect=tuple(local(e) for e in host.listen))
     return TransportSettings(connect=host.connect)
 
 
@@ -65,10 +68,7 @@ def watch_transport(
     plan: LaunchPlan, host: HostPlan, secure: Path | None = None
 ) -> TransportSettings:
     """How this host's launcher watches the troupe's presence."""
-    transport = host_transport(plan, host, secure)
-    if transport.listen:  # peer world on this host: watch it from beside
-        return TransportSettings(connect=tuple(local(e) for e in host.listen))
-    return transport.model_copy(update={"identity": "launcher"})
+    return host_transport(plan, host, secure).model_copy(update={"identity": "launcher"})
 
 
 def start_host(
@@ -102,7 +102,7 @@ def start_host(
             run=plan.run,
             settings_path=settings_path,
             runs_dir=runs_dir,
-            transport=transport,
+            transport=host_transport(plan, host, secure, world=True),
             pace_hz=plan.pace,
         )
         spawn("world", "world", None, world)
