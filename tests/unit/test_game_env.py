@@ -30,3 +30,18 @@ def test_reward_is_task_based_and_comes_after_the_followers_act():
     assert rewards == {"leader": 0.0, "f1": 0.0}
     _, rewards, *_ = game.step({"leader": 0, "f1": cue})
     assert rewards == {"leader": 1.0, "f1": 1.0}
+
+
+def test_a_reset_without_a_seed_plays_the_seed_the_game_was_made_with():
+    def cues(game, **reset):
+        observations, _ = game.reset(**reset)
+        seen = [int(observations["leader"])]
+        for _ in range(10):
+            game.step({"leader": 0, "f1": 0})
+            observations, *_ = game.step({"leader": 0, "f1": 0})
+            seen.append(int(observations["leader"]))
+        return seen
+
+    made_with_5 = parallel_env(robots=2, words=8, iterations=50, seed=5)
+    assert cues(made_with_5) == cues(parallel_env(robots=2, words=8, iterations=50), seed=5)
+    assert cues(made_with_5) != cues(parallel_env(robots=2, words=8, iterations=50), seed=0)

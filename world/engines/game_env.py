@@ -58,7 +58,9 @@ class SignallingGame(ParallelEnv):  # type: ignore[misc]
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.int64], dict[str, dict[str, Any]]]:
-        settings = self.settings.model_copy(update={"seed": seed or 0})
+        # Without a seed, the game plays the seed it was made with.
+        chosen = self.settings.seed if seed is None else seed
+        settings = self.settings.model_copy(update={"seed": chosen})
         self.game = settings
         self.agents = list(self.possible_agents)
         self.world = WorldModel(settings, self.possible_agents, physics=needs_physics(settings))
