@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.command_line import FlagError, from_flags
 from schemas.flags import Flag
+from schemas.runfiles import RunFolder
 from schemas.settings import robot_index
 from schemas.transport import CredentialsError, TransportSettings, check_secure
 
@@ -196,7 +197,7 @@ class DashboardOptions(ProcessOptions):
 
     @property
     def settings_file(self) -> Path:
-        return self.settings_path or self.runs_dir / self.run / "settings.json"
+        return self.settings_path or RunFolder(self.runs_dir / self.run).settings
 
 
 class RouterOptions(ProcessOptions):

@@ -8,12 +8,11 @@ actions received, so a distributed run and an in-process run see the same world.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
-from typing import Any
 
 from agents.randomness import WORLD, DecisionSource, Purpose
+from schemas.runfiles import LogEntry
 from schemas.settings import MANNERS, GameSettings, Task
 from world.judge import observed_action
 from world.physics import INTERVAL_SECS, Arena, Pose, column_poses, zone_named
@@ -159,22 +158,22 @@ class WorldModel:
         speeds = {r: MANNERS[a % modifiers][1] for r, a in chosen.items() if a is not None}
         arena.apply(motions, speeds=speeds)
 
-    def restore(self, entries: list[dict[str, Any]]) -> None:
+    def restore(self, entries: list[LogEntry]) -> None:
         """Take up a run from its log: the bodies where the last iteration left them, and the
         zone the troupe is in (bright-dark-warm moves on from bright after each success...)."""
         if self.arena is not None and entries:
-            for robot_id, (x_m, y_m, heading_rad) in entries[-1].get("poses", {}).items():
+            for robot_id, (x_m, y_m, heading_rad) in entries[-1].poses.items():
                 if robot_id in self.robot_ids:
                     self.arena.place(robot_id, Pose(x_m, y_m, heading_rad))
         for entry in entries:
             # A task changed by control mid-run is in the log from the iteration it first
             # judged: a resumed world judges by it too.
-            if "task_override" in entry:
-                # From JSON, as written: strict models take arrays for tuples only there.
-                self.task_override = Task.model_validate_json(json.dumps(entry["task_override"]))
+            changed = entry.changed_task()
+            if changed is not None:
+                self.task_override = changed
         if self.settings.scenario == "bright-dark-warm":
             for entry in entries:
-                reached = entry["reinforcement"] == 1
+                reached = entry.reinforcement == 1
                 self.zone = "dark" if reached and self.zone == "bright" else "bright"
 
     def pose(self, robot_id: str) -> Pose | None:

@@ -9,7 +9,6 @@ turn, or on its own when no turn follows at once (the end, a pause).
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -33,8 +32,8 @@ from schemas.messages import (
     WorldState,
 )
 from schemas.processes import Absent, WorldOptions
+from schemas.runfiles import IterationRecord, LogEntry
 from schemas.settings import GameSettings, Task, robot_ids
-from world.engines.scalar import IterationRecord
 from world.lexicon import lexicon_from_tables, snapshot_tables
 from world.model import WorldModel
 
@@ -93,7 +92,7 @@ class WorldNode:
         observers: int = 0,
         absent: Absent = "pause",
         absent_timeout_secs: float = 60.0,
-        resumed: list[dict[str, Any]] | None = None,
+        resumed: list[LogEntry] | None = None,
     ) -> None:
         self.bus = bus
         #: The log of the world process this one replaces: it plays on after its last entry.
@@ -160,7 +159,7 @@ class WorldNode:
         settings: GameSettings,
         *,
         log_file: IO[str] | None = None,
-        resumed: list[dict[str, Any]] | None = None,
+        resumed: list[LogEntry] | None = None,
     ) -> WorldNode:
         return cls(
             bus=bus,
@@ -311,6 +310,12 @@ class WorldNode:
             entry["final"] = stats is not None and stats.final
             links.append(entry)
         return links
+
+    def request_stop(self) -> None:
+        """End the run after the iteration in play (a signal to the world process)."""
+        self._stop_requested.set()
+        with self._changed:
+            self._changed.notify_all()
 
     def on_control(self, control: RunControl) -> None:
         if control.run != self.run:
@@ -468,7 +473,7 @@ class WorldNode:
     def play(self) -> WorldOutcome:
         started = time.perf_counter()
         cpu_started = time.process_time()
-        records = [IterationRecord.from_json(entry) for entry in self.resumed]
+        records = [entry.record for entry in self.resumed]
         if self.resumed:
             self.model.restore(self.resumed)
             self._logged_override = self.model.task_override
@@ -607,15 +612,17 @@ class WorldNode:
             if time.monotonic() - self._views_sent_at >= STATE_BATCH_SECS:
                 self.flush_views()
         if self.log_file is not None:
-            line = record.as_json()
-            line["missing"] = list(missing)
-            line["at"] = round(time.time(), 4)  # epoch seconds the iteration ended
-            line["poses"] = {r: self._pose_json(r) for r in expected}
             override = self.model.task_override
-            if override is not None and override is not self._logged_override:
-                line["task_override"] = override.model_dump(mode="json")
-                self._logged_override = override
-            self.log_file.write(json.dumps(line) + "\n")
+            changed = override if override is not self._logged_override else None
+            self._logged_override = override
+            entry = LogEntry.of(
+                record,
+                missing=missing,
+                at=round(time.time(), 4),
+                poses={r: self._pose_json(r) for r in expected},
+                task_override=changed,
+            )
+            self.log_file.write(entry.line() + "\n")
             self.log_file.flush()
         # Logged first: a world killed in between leaves an iteration the robots never learned
         # from (a restarted world plays on after it), never one they learned from unlogged.
@@ -651,10 +658,10 @@ class WorldNode:
                 WorldState(run=self.run, scenario=self.settings.scenario, iterations=tuple(views))
             )
 
-    def _pose_json(self, robot_id: str) -> list[float]:
+    def _pose_json(self, robot_id: str) -> tuple[float, float, float]:
         pose = self.model.pose(robot_id)
         assert pose is not None
-        return [round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4)]
+        return (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
 
     def finish(self, *, wait_secs: float | None = None) -> None:
         """Tell everyone to stop and collect the robots' final tables and statuses."""

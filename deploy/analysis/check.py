@@ -10,13 +10,10 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-from pydantic import ValidationError
-
+from schemas.runfiles import LogEntry, RunFolder, RunSummary
 from schemas.settings import GameSettings, Task
 from world.task import task_reinforcement
 
@@ -35,19 +32,18 @@ class Audit:
         return not self.failed
 
 
-def load_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def load_run(run_dir: Path) -> tuple[RunSummary, list[LogEntry]]:
     """summary.json and log.jsonl; ValueError naming the file if either is unreadable."""
+    folder = RunFolder(run_dir)
     try:
-        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
-        lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
-        return summary, [json.loads(line) for line in lines if line.strip()]
-    except (OSError, json.JSONDecodeError) as error:
+        return folder.read_summary(), folder.read_log()
+    except ValueError as error:
         raise ValueError(f"{run_dir}: not a finished run ({error})") from error
 
 
 def audit_run(run_dir: Path) -> Audit:
     summary, records = load_run(run_dir)
-    settings = GameSettings.model_validate_json(json.dumps(summary["settings"]))
+    settings = summary.settings
     audit = Audit()
     _iterations(audit, summary, records)
     _reinforcements(audit, settings, records)
@@ -56,8 +52,8 @@ def audit_run(run_dir: Path) -> Audit:
     return audit
 
 
-def _iterations(audit: Audit, summary: dict[str, Any], records: list[dict[str, Any]]) -> None:
-    numbers = [r["iteration"] for r in records]
+def _iterations(audit: Audit, summary: RunSummary, records: list[LogEntry]) -> None:
+    numbers = [r.iteration for r in records]
     expected = list(range(1, len(numbers) + 1))
     twice = sorted({n for n in numbers if numbers.count(n) > 1})
     audit.expect(
@@ -65,7 +61,7 @@ def _iterations(audit: Audit, summary: dict[str, Any], records: list[dict[str, A
         f"iterations 1..{len(numbers)} each recorded once",
         f"recorded twice: {twice}" if twice else f"out of order or missing: {numbers[:20]}",
     )
-    run = summary.get("iterations_run")
+    run = summary.iterations_run
     audit.expect(
         run is None or run == len(numbers),
         "the log holds every iteration the world says it ran",
@@ -73,7 +69,7 @@ def _iterations(audit: Audit, summary: dict[str, Any], records: list[dict[str, A
     )
     absent: dict[str, int] = {}
     for record in records:
-        for robot_id in record.get("missing", []):
+        for robot_id in record.missing:
             absent[robot_id] = absent.get(robot_id, 0) + 1
     if absent:
         audit.passed.append(
@@ -81,7 +77,7 @@ def _iterations(audit: Audit, summary: dict[str, Any], records: list[dict[str, A
         )
 
 
-def _reinforcements(audit: Audit, settings: GameSettings, records: list[dict[str, Any]]) -> None:
+def _reinforcements(audit: Audit, settings: GameSettings, records: list[LogEntry]) -> None:
     judged_by_choice = all(
         t.judge == "choice" for t in (settings.first_task, settings.new_task) if t is not None
     )
@@ -93,17 +89,16 @@ def _reinforcements(audit: Audit, settings: GameSettings, records: list[dict[str
     wrong = []
     changed: Task | None = None  # by a change-task control, logged where it first judged
     for record in records:
-        actions = [record["leader_action"], *record["follower_actions"]]
+        actions = [record.leader_action, *record.follower_actions]
         done = [None if a < 0 else a for a in actions]
-        if "task_override" in record:
-            try:
-                changed = Task.model_validate_json(json.dumps(record["task_override"]))
-            except ValidationError:
-                wrong.append(record["iteration"])  # a changed task the audit cannot read
-                continue
-        task = changed or settings.task_at(record["iteration"])
-        if task_reinforcement(task, record["cue"], done) != record["reinforcement"]:
-            wrong.append(record["iteration"])
+        try:
+            changed = record.changed_task() or changed
+        except ValueError:
+            wrong.append(record.iteration)  # a changed task the audit cannot read
+            continue
+        task = changed or settings.task_at(record.iteration)
+        if task_reinforcement(task, record.cue, done) != record.reinforcement:
+            wrong.append(record.iteration)
     audit.expect(
         not wrong,
         f"all {len(records)} reinforcements agree with the task and the recorded actions",
@@ -111,13 +106,12 @@ def _reinforcements(audit: Audit, settings: GameSettings, records: list[dict[str
     )
 
 
-def _tables(audit: Audit, settings: GameSettings, summary: dict[str, Any]) -> None:
+def _tables(audit: Audit, settings: GameSettings, summary: RunSummary) -> None:
     if settings.learner.name == "ie-forget":
         audit.skipped.append("table counts: ie-forget fades its counters")
         return
-    tables = summary.get("tables") or {}
-    counters = summary.get("robot_counters") or {}
-    for robot_id, table in sorted(tables.items()):
+    counters = summary.robot_counters
+    for robot_id, table in sorted(summary.tables.items()):
         tries = sum(sum(row) for row in table["tries"])
         updates = counters.get(robot_id, {}).get("updates")
         # A compositional robot updates two tables per reinforcement.
@@ -129,9 +123,9 @@ def _tables(audit: Audit, settings: GameSettings, summary: dict[str, Any]) -> No
         )
 
 
-def _radio(audit: Audit, settings: GameSettings, summary: dict[str, Any]) -> None:
-    links = (summary.get("radio") or {}).get("links", [])
-    counters = summary.get("robot_counters") or {}
+def _radio(audit: Audit, settings: GameSettings, summary: RunSummary) -> None:
+    links = summary.radio_links
+    counters = summary.robot_counters
     words = len(settings.radio_vocabularies)
     for link in links:
         name = f"radio {link['sender']}->{link['receiver']}"

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -12,42 +11,41 @@ import click
 
 from deploy.cli.output import wide_console
 from schemas.command_line import FlagError
-from schemas.settings import GameSettings
 
 
 @click.command()
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False, exists=True))
 def lexicon(run_dir: Path) -> None:
     """Print a run's learned language (runs/<id>) as tables, with its language metrics."""
+    from deploy.analysis.check import load_run
     from deploy.analysis.language_metrics import all_metrics
     from deploy.watch.trace import lexicon_sentences, lexicon_tables
 
     try:
-        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
-        lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
-        records = [json.loads(line) for line in lines]
-    except (OSError, json.JSONDecodeError) as error:
-        raise FlagError(f"{run_dir}: not a finished run ({error})") from error
-    if summary.get("lexicon") is None:
+        summary, records = load_run(run_dir)
+    except ValueError as error:
+        raise FlagError(str(error)) from error
+    learned = summary.lexicon
+    if learned is None:
         raise FlagError(f"{run_dir}: the run has no learned lexicon (it did not finish)")
     console = wide_console()
-    for title, table in lexicon_tables(summary["lexicon"]):
+    for title, table in lexicon_tables(learned):
         console.print(title)
         console.print(table)
-    for robot_id, rows in summary["lexicon"]["followers"].items():
+    for robot_id, rows in learned["followers"].items():
         for sentence in lexicon_sentences(rows):
             console.print(f"{robot_id}: {sentence}")
-    converged = summary.get("convergence_iteration")
-    window = [r for r in records if converged is None or r["iteration"] > converged] or records
-    settings = GameSettings.model_validate_json(json.dumps(summary["settings"]))
+    converged = summary.convergence_iteration
+    window = [r for r in records if converged is None or r.iteration > converged] or records
+    settings = summary.settings
     # Compositional meanings are (verb, manner) and messages (verb word, modifier word).
-    meanings = [settings.utterance_words(r["cue"]) for r in window]
-    messages = [settings.utterance_words(r["word"]) for r in window]
-    metrics = {"communicative_success": sum(r["reinforcement"] for r in window) / len(window)}
+    meanings = [settings.utterance_words(r.cue) for r in window]
+    messages = [settings.utterance_words(r.word) for r in window]
+    metrics = {"communicative_success": sum(r.reinforcement for r in window) / len(window)}
     metrics.update(all_metrics(meanings, messages))
     span = "after convergence" if converged is not None and window is not records else "all"
-    if "held_out_success" in summary["lexicon"]:
-        metrics["held_out_success"] = summary["lexicon"]["held_out_success"]
+    if "held_out_success" in learned:
+        metrics["held_out_success"] = learned["held_out_success"]
     console.print(f"Language metrics over {len(window)} exchanges ({span}, leader's cue -> word):")
     for name, value in metrics.items():
         console.print(f"  {name:32} {value:.3f}")

@@ -11,6 +11,7 @@ from deploy.cli.game_flags import game_options
 from deploy.cli.output import wide_console, write_json
 from schemas.command_line import from_flags, model_options
 from schemas.processes import TroupeOptions
+from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
 
 
@@ -101,25 +102,27 @@ def run_distributed(
             )
     summary = launch.finish_summary(troupe)
     records = launch.read_records(troupe.run_dir)
-    if records and summary.get("lexicon") is not None:
+    if records and summary.lexicon is not None:
         print_run(
             wide_console(),
             settings,
             records,
-            convergence=summary.get("convergence_iteration"),
-            relearning=summary.get("relearning_iterations"),
-            lexicon=summary["lexicon"],
+            convergence=summary.convergence_iteration,
+            relearning=summary.relearning_iterations,
+            lexicon=summary.lexicon,
         )
-    rate = summary.get("iterations_per_second")
+    rate = summary.iterations_per_second
     console.print(
         f"{len(records)} iterations"
         + (f" at {rate:,.0f} iterations/s" if rate else "")
-        + f"; summary in {troupe.run_dir / 'summary.json'}"
+        + f"; summary in {RunFolder(troupe.run_dir).summary}"
     )
     if troupe.failure:
         console.print(f"stopped: {troupe.failure}")
     if options.dashboard_mode == "save":
-        console.print(f"dashboard: `rerun {troupe.run_dir / 'run.rrd'}` opens the recording")
+        console.print(
+            f"dashboard: `rerun {RunFolder(troupe.run_dir).recording}` opens the recording"
+        )
     if json_path is not None:
         launch.write_run_json(json_path, summary, records)
     return launch.exit_code(troupe)

@@ -31,9 +31,9 @@ def distributed_rate(
         secure=secure,
     )
     troupe, summary = launch.play_to_end(settings, options, who="bench")
-    if launch.exit_code(troupe) != 0 or not summary.get("iterations_per_second"):
-        raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
-    return float(summary["iterations_per_second"])
+    if launch.exit_code(troupe) != 0 or not summary.iterations_per_second:
+        raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.failure}")
+    return float(summary.iterations_per_second)
 
 
 def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
@@ -88,20 +88,24 @@ def talkbots_chain(
     settings = GameSettings(robots=robots, words=2, iterations=iterations, seed=1)
     options = TroupeOptions(runs_dir=runs_dir, log_level="WARNING", topology=topology)
     troupe, summary = launch.play_to_end(settings, options, who="bench")
-    if launch.exit_code(troupe) != 0:
-        raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.get('failure')}")
-    counters = summary["robot_counters"].values()
+    latency, played, world_cpu = (
+        summary.iteration_latency_ms,
+        summary.iterations_run,
+        summary.world_cpu_seconds,
+    )
+    if launch.exit_code(troupe) != 0 or not played or latency is None or world_cpu is None:
+        raise RuntimeError(f"benchmark run {troupe.run_id} failed: {summary.failure}")
+    counters = summary.robot_counters.values()
     rss = [c.get("peak_rss_kib", 0) for c in counters]
     robot_cpu = [c["cpu_ms_in_run"] / 1000 for c in counters if "cpu_ms_in_run" in c]
-    played = summary["iterations_run"]
     return {
-        "iterations_per_second": summary["iterations_per_second"],
-        "latency_p50_ms": summary["iteration_latency_ms"]["p50"],
-        "latency_p99_ms": summary["iteration_latency_ms"]["p99"],
-        "startup_seconds": summary["startup_seconds"],
+        "iterations_per_second": summary.iterations_per_second,
+        "latency_p50_ms": latency["p50"],
+        "latency_p99_ms": latency["p99"],
+        "startup_seconds": summary.startup_seconds,
         "robot_peak_rss_mib_max": max(rss) / 1024 if rss else None,
         # CPU per iteration, all threads: where a 2-core machine's time goes.
-        "world_cpu_us_per_iteration": 1e6 * summary["world_cpu_seconds"] / played,
+        "world_cpu_us_per_iteration": 1e6 * world_cpu / played,
         "robot_cpu_us_per_iteration_mean": 1e6 * sum(robot_cpu) / len(robot_cpu) / played
         if robot_cpu
         else None,

@@ -8,7 +8,6 @@ writes its summary), and deploy.analysis.check audits the run.
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import signal
@@ -16,12 +15,12 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from deploy import launch
 from deploy.analysis.check import Audit, audit_run
 from deploy.rigs.partition import PortPartition, check_partitions
 from schemas.processes import TroupeOptions
+from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
 
 log = logging.getLogger("talkbots.soak")
@@ -72,10 +71,9 @@ def soak(
     launch.finish_summary(troupe)
     result.audit = audit_run(troupe.run_dir)
     result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
-    lines = (troupe.run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
-    records = [json.loads(line) for line in lines]
+    records = RunFolder(troupe.run_dir).read_log()
     for at, lasted, healed_at in result.heals:
-        back = next((r["at"] for r in records if r["at"] > healed_at and not r["missing"]), None)
+        back = next((r.at for r in records if r.at and r.at > healed_at and not r.missing), None)
         result.partitions.append((at, lasted, None if back is None else back - healed_at))
     return result
 
@@ -92,7 +90,7 @@ def _soak_troupe(
     """Kill and partition on schedule while the supervisor keeps the troupe going."""
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
-    port = int((troupe.run_dir / "endpoint").read_text().strip().rsplit(":", 1)[1])
+    port = RunFolder(troupe.run_dir).endpoint_port()
     partition = PortPartition(port) if partition_every else None
     heals = result.heals
 
@@ -111,7 +109,7 @@ def _soak_troupe(
             log.warning("soak: healed the partition")
 
     def faults() -> None:
-        log_path = troupe.run_dir / "log.jsonl"
+        log_path = RunFolder(troupe.run_dir).log
         while not done.is_set() and not (log_path.exists() and log_path.stat().st_size):
             done.wait(0.1)
         started = time.monotonic()
@@ -165,15 +163,14 @@ def recoveries(
 ) -> list[float | None]:
     """Per kill: seconds from the kill to the end of the first iteration, ending after the
     robot's new process started, in which the robot acted (None: it never did)."""
-    lines = (run_dir / "log.jsonl").read_text(encoding="utf-8").splitlines()
-    records: list[dict[str, Any]] = [json.loads(line) for line in lines]
+    records = RunFolder(run_dir).read_log()
     found: list[float | None] = []
     for (_, robot_id, _, killed_at), restarted in zip(kills, restarts, strict=False):
         back = next(
             (
-                r["at"]
+                r.at
                 for r in records
-                if r["at"] > killed_at + restarted and robot_id not in r.get("missing", [])
+                if r.at and r.at > killed_at + restarted and robot_id not in r.missing
             ),
             None,
         )

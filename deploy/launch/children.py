@@ -17,6 +17,7 @@ from pydantic import BaseModel
 
 from schemas.flags import to_argv
 from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
+from schemas.runfiles import RunFolder
 
 #: How long children get to end by themselves, then after SIGTERM, before SIGKILL.
 GRACE_SECS = 10.0
@@ -93,7 +94,7 @@ def start_process(command: list[str], log_path: Path, *, append: bool) -> subpro
 def start_child(
     folder: Path, name: str, role: str, robot_id: str | None, command: list[str]
 ) -> Child:
-    log_path = folder / f"{name}.log"
+    log_path = RunFolder(folder).process_log(name)
     return Child(
         name, role, robot_id, start_process(command, log_path, append=False), log_path, command
     )

@@ -29,6 +29,7 @@ from schemas.processes import (
     WorldOptions,
     role_of,
 )
+from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings, robot_ids
 from schemas.transport import TransportSettings
 
@@ -76,16 +77,14 @@ def start_troupe(
     """Start a troupe's processes under `supervisor`. With --secure every process talks mutual
     TLS through a router child that enforces the folder's access control."""
     run_id = options.run_id or new_run_id(settings.seed)
-    run_dir = options.runs_dir / run_id
-    run_dir.mkdir(parents=True, exist_ok=True)
-    supervisor.run_dir = run_dir
-    settings_path = run_dir / "settings.json"
-    settings_path.write_text(settings.model_dump_json(indent=1) + "\n", encoding="utf-8")
+    folder = RunFolder(options.runs_dir / run_id)
+    run_dir = supervisor.run_dir = folder.path
+    settings_path = folder.write_settings(settings)
     port = free_port()
     secure = None if options.secure is None else options.secure.resolve()
     endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
     # Where another process (a late dashboard, a test's fuzzer) can join this troupe.
-    (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
+    folder.write_endpoint(endpoint)
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
     level = options.log_level
     # peer: robots connect to the world and mesh by gossip. router: a router child in the
@@ -120,7 +119,7 @@ def start_troupe(
             run=run_id,
             transport=robot_transport,
             start_timeout_secs=options.start_timeout_secs,
-            checkpoint_dir=run_dir / "checkpoints",
+            checkpoint_dir=folder.checkpoints,
         )
         troupe.spawn(robot_id, robot.role, robot_id, child_command(robot, log_level=level))
     mode = options.dashboard_mode
@@ -129,7 +128,7 @@ def start_troupe(
             run=run_id,
             settings_path=settings_path,
             transport=robot_transport,
-            save_path=run_dir / "run.rrd" if mode == "save" else None,
+            save_path=folder.recording if mode == "save" else None,
             spawn=mode == "spawn",
             web=mode == "web",
             url=options.dashboard_url if mode == "url" else None,
@@ -171,7 +170,7 @@ def supervise(
     supervisor = troupe.supervisor
     world = troupe.child("world")
     assert world is not None
-    progress = LineCounter(troupe.run_dir / "log.jsonl")
+    progress = LineCounter(RunFolder(troupe.run_dir).log)
     while world.running() or _restart_world(troupe, world, restart_policy, max_restarts):
         if supervisor.interrupted.is_set():
             signal_children([world], signal.SIGTERM)

@@ -22,6 +22,7 @@ from deploy.launch.children import (
 from deploy.launch.supervisor import Supervisor
 from schemas.plan import HostPlan, LaunchPlan
 from schemas.processes import RobotOptions, RouterOptions, WorldOptions, role_of
+from schemas.runfiles import RunFolder
 from schemas.settings import robot_ids
 from schemas.transport import TransportSettings
 
@@ -82,9 +83,7 @@ def start_host(
 ) -> list[Child]:
     """Start this host's share of the plan under `supervisor`."""
     run_dir = runs_dir / plan.run
-    run_dir.mkdir(parents=True, exist_ok=True)
-    settings_path = run_dir / "settings.json"
-    settings_path.write_text(plan.game.model_dump_json(indent=1) + "\n", encoding="utf-8")
+    settings_path = RunFolder(run_dir).write_settings(plan.game)
 
     def spawn(name: str, role: str, robot_id: str | None, options: BaseModel) -> None:
         command = child_command(options, log_level=log_level)

@@ -5,7 +5,6 @@ order instead of leaving its processes behind; and the run folder says how it en
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import signal
 import subprocess
@@ -13,10 +12,11 @@ import threading
 import time
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, Literal
 
 from bus.lifecycle import ENDING_SIGNALS, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from deploy.launch.children import Child, end_children
+from schemas.runfiles import LauncherEnd, RunFolder
 
 log = logging.getLogger("talkbots.launch")
 POLL_SECS = 0.1
@@ -82,23 +82,21 @@ class Supervisor:
         codes = [c.process.returncode for c in self.children]
         return EXIT_OK if all(code == 0 for code in codes) else EXIT_FAILED
 
-    def how(self) -> str:
+    def how(self) -> Literal["completed", "failed", "signal"]:
         if self.signum is not None:
             return "signal"
         return "failed" if self.exit_code() else "completed"
 
     def record(self) -> None:
         """The run folder's record of how this launcher's share of the run ended."""
-        ended = {
-            "launcher": self.who,
-            "how": self.how(),
-            "signal": None if self.signum is None else signal.Signals(self.signum).name,
-            "failure": self.failure,
-            "exit_code": self.exit_code(),
-            "started_at": self.started_at,
-            "ended_at": time.time(),
-            "processes": {c.name: c.process.returncode for c in self.children},
-        }
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        path = self.run_dir / f"ended-{self.who.replace(' ', '-')}.json"
-        path.write_text(json.dumps(ended, indent=1) + "\n", encoding="utf-8")
+        end = LauncherEnd(
+            launcher=self.who,
+            how=self.how(),
+            signal=None if self.signum is None else signal.Signals(self.signum).name,
+            failure=self.failure,
+            exit_code=self.exit_code(),
+            started_at=self.started_at,
+            ended_at=time.time(),
+            processes={c.name: c.process.returncode for c in self.children},
+        )
+        RunFolder(self.run_dir).write_end(end)

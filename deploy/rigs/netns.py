@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings, robot_ids
 
 _created = itertools.count()
@@ -201,10 +202,8 @@ class Shares:
                     raise RuntimeError(f"host {host} failed: {tail}")
         finally:
             self.end()
-        summary: dict[str, Any] = json.loads(
-            (self.folder / "stage" / PLAN_RUN / "summary.json").read_text(encoding="utf-8")
-        )
-        return summary
+        summary = RunFolder(self.folder / "stage" / PLAN_RUN).read_summary()
+        return summary.model_dump(mode="json")
 
     def end(self) -> None:
         # Ctrl-C first: a launch ends its own children (they run in sessions of their own, so

@@ -292,6 +292,7 @@ def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_
 
 def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_world(tmp_path):
     from deploy.analysis.check import Audit, _reinforcements
+    from schemas.runfiles import RunFolder
     from schemas.settings import Task
     from world.model import WorldModel
 
@@ -310,9 +311,10 @@ def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_wo
             world.play_iteration(iteration)
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     assert ["task_override" in line for line in lines] == [False] * 4 + [True] + [False] * 3
+    entries = RunFolder(tmp_path).read_log()
     audit = Audit()
-    _reinforcements(audit, settings, lines)
+    _reinforcements(audit, settings, entries)
     assert audit.ok, audit.failed
     resumed = WorldModel(settings, ["leader", "f1"], physics=False)
-    resumed.restore(lines)
+    resumed.restore(entries)
     assert resumed.task_override == swapped

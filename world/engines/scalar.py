@@ -9,47 +9,12 @@ from agents.brains import Follower, Leader, make_follower, make_leader
 from agents.radio import RadioLink, hear, say
 from agents.randomness import DecisionSource
 from agents.sensing import light_context
+from schemas.runfiles import IterationRecord
 from schemas.settings import GameSettings, robot_ids
 from world.convergence import convergence_iteration
 from world.lexicon import Table, lexicon_from_tables
 from world.model import WorldModel, needs_physics
 from world.physics import Pose
-
-
-@dataclass(frozen=True)
-class IterationRecord:
-    """One iteration. heard: per follower, the word it decoded (None: nothing heard whole)."""
-
-    iteration: int
-    cue: int
-    leader_action: int
-    word: int
-    follower_actions: tuple[int, ...]
-    reinforcement: int
-    heard: tuple[int | None, ...] = ()
-
-    @classmethod
-    def from_json(cls, entry: dict[str, Any]) -> IterationRecord:
-        return cls(
-            iteration=entry["iteration"],
-            cue=entry["cue"],
-            leader_action=entry["leader_action"],
-            word=entry["word"],
-            follower_actions=tuple(entry["follower_actions"]),
-            reinforcement=entry["reinforcement"],
-            heard=tuple(entry["heard"]),
-        )
-
-    def as_json(self) -> dict[str, Any]:
-        return {
-            "iteration": self.iteration,
-            "cue": self.cue,
-            "leader_action": self.leader_action,
-            "word": self.word,
-            "follower_actions": list(self.follower_actions),
-            "heard": list(self.heard),
-            "reinforcement": self.reinforcement,
-        }
 
 
 @dataclass
