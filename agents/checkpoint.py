@@ -11,12 +11,15 @@ from __future__ import annotations
 import logging
 import os
 import threading
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from agents.brains import Follower, Leader
 from agents.learners import TableState
+from agents.radio import RadioLink
 
 log = logging.getLogger("talkbots.checkpoint")
 
@@ -37,6 +40,27 @@ class Checkpoint:
     @property
     def state(self) -> TableState:
         return self.states[0]
+
+
+def restore_into(
+    saved: Checkpoint, brain: Leader | Follower, link: RadioLink | None, counters: Counter[str]
+) -> bool:
+    """Put a checkpoint's tables into a robot's brain, its link's state into its radio link
+    and its counters into `counters`; False (nothing changed) if it does not fit the brain."""
+    tables = brain.tables
+    if len(saved.states) != len(tables) or any(
+        s.successes.shape != t.successes.shape for s, t in zip(saved.states, tables, strict=False)
+    ):
+        return False
+    for table, state in zip(tables, saved.states, strict=True):
+        table.state = state
+    restored = dict(saved.counters)
+    if link is not None:
+        link.in_burst = bool(restored.pop("link_in_burst", 0))
+        for name in vars(link.stats):
+            setattr(link.stats, name, restored.pop(f"link_{name}", 0))
+    counters.update(restored)
+    return True
 
 
 def checkpoint_path(folder: Path, robot_id: str) -> Path:

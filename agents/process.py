@@ -12,6 +12,7 @@ import click
 
 from agents.checkpoint import remove_orphans
 from agents.node import RobotNode
+from agents.roles import FollowerNode, robot_node
 from bus.lifecycle import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, exit_now_if_stuck, on_signals
 from bus.session import ZenohBus
 from schemas.command_line import model_options
@@ -39,7 +40,7 @@ def robot_main(options: RobotOptions) -> int:
         remove_orphans(options.checkpoint_dir)
     on_signals(stop.set)
     with ZenohBus(options.transport) as bus:
-        node = RobotNode.from_options(bus, options)
+        node = robot_node(bus, options)
         node.connect()
         node.log.info("present (pid %d), waiting for the world", os.getpid())
         deadline = time.monotonic() + options.start_timeout_secs
@@ -53,7 +54,7 @@ def robot_main(options: RobotOptions) -> int:
                 node.log.error("no start from the world within %.0f s", options.start_timeout_secs)
                 code = EXIT_FAILED
                 break
-            if node.role == "follower":
+            if isinstance(node, FollowerNode):
                 node.expire_silent_transmissions(timeout_secs=RADIO_TIMEOUT_SECS)
             if node.stop_overdue(grace_secs=STOP_GRACE_SECS):
                 node.force_stop()

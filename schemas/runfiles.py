@@ -98,7 +98,13 @@ class LogEntry(FileModel):
     ) -> LogEntry:
         # Built by the world every iteration from fields it just checked: no validation.
         return cls.model_construct(
-            **record.as_json(),
+            iteration=record.iteration,
+            cue=record.cue,
+            leader_action=record.leader_action,
+            word=record.word,
+            follower_actions=record.follower_actions,
+            heard=record.heard,
+            reinforcement=record.reinforcement,
             missing=missing,
             at=at,
             poses=poses,

@@ -1,13 +1,17 @@
 """Robot and world nodes on the in-memory bus: the whole protocol, no network."""
 
 import json
+from pathlib import Path
 
 import pytest
 
-from agents.node import RobotNode
+from agents.clock import ManualClock
+from agents.keeping import RobotCheckpoints
+from agents.roles import robot_node
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
 from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Status, Turn
+from schemas.processes import RobotOptions, WorldOptions
 from schemas.settings import GameSettings
 from world.engines.scalar import play, robot_ids
 from world.node import WorldNode
@@ -15,26 +19,39 @@ from world.node import WorldNode
 RUN = "test-run"
 
 
+def robot(network: FakeNetwork, robot_id: str, instance: str, *, clock=None, **options):
+    """A robot node on the fake network, on a clock of its own unless given one."""
+    role = "leader" if robot_id == "leader" else "follower"
+    robot_options = RobotOptions(robot_id=robot_id, role=role, run=RUN, **options)
+    return robot_node(
+        FakeBus(network), robot_options, instance=instance, clock=clock or ManualClock()
+    )
+
+
 def build(settings: GameSettings, network: FakeNetwork, **world_options):
+    """A world and its robots on one fake network, on one manual clock: timeouts pass at once."""
+    clock = ManualClock()
     robots = []
     for robot_id in robot_ids(settings.robots):
-        node = RobotNode(
-            bus=FakeBus(network),
-            run=RUN,
-            robot_id=robot_id,
-            role="leader" if robot_id == "leader" else "follower",
-            instance=f"{robot_id}-1",
-        )
+        node = robot(network, robot_id, f"{robot_id}-1", clock=clock)
         node.connect()
         robots.append(node)
+    log_file = world_options.pop("log_file", None)
+    options = WorldOptions(
+        run=RUN,
+        settings_path=Path("settings.json"),
+        action_timeout_secs=world_options.pop("action_timeout_secs", 1.0),
+        **world_options,
+    )
     world = WorldNode(
         bus=FakeBus(network),
         settings=settings,
         run=RUN,
         instance="w1",
-        action_timeout_secs=world_options.pop("action_timeout_secs", 1.0),
+        options=options,
+        log_file=log_file,
         final_wait_secs=0.1,
-        **world_options,
+        clock=clock,
     )
     world.connect()
     return world, robots
@@ -103,9 +120,7 @@ def test_bad_input_is_counted_and_dropped_and_the_run_goes_on():
     network = FakeNetwork()
     world, nodes = build(settings, network)
     # A second robot claiming to be f1, appearing before the start.
-    impostor = RobotNode(
-        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-2"
-    )
+    impostor = robot(network, "f1", "f1-2")
     impostor.connect()
     assert world.wait_for_troupe(timeout_secs=1.0)
     assert world.counters["duplicate_robot_id"] >= 1
@@ -157,9 +172,7 @@ def test_a_follower_ignores_radio_from_an_impostor_leader():
 
 def lone_follower(network: FakeNetwork, *, leader_present: bool = False):
     """A started follower f1 of a 2-robot game, and the actions it publishes."""
-    follower = RobotNode(
-        bus=FakeBus(network), run=RUN, robot_id="f1", role="follower", instance="f1-1"
-    )
+    follower = robot(network, "f1", "f1-1")
     follower.connect()
     if leader_present:
         FakeBus(network).declare_presence(keys.alive(RUN, "leader") + "/l1")
@@ -206,7 +219,8 @@ def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
     FakeBus(network).sender(keys.turn(RUN, "f1"))(Turn(run=RUN, iteration=1, robot="f1"))
     follower.expire_silent_transmissions(timeout_secs=60.0)
     assert actions == []
-    follower.expire_silent_transmissions(timeout_secs=0.0)
+    follower.clock.advance(61.0)
+    follower.expire_silent_transmissions(timeout_secs=60.0)
     assert [(a.iteration, a.heard) for a in actions] == [(1, None)]
     assert follower.counters["transmissions_missing"] == 1
     assert follower.link.stats.words_lost == 1
@@ -221,6 +235,7 @@ def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_
     world_token = keys.alive(RUN, "world") + "/w1"
     leader.on_presence(world_token, False)
     assert not leader.stopped.is_set()
+    leader.clock.advance(1.0)
     assert leader.world_gone(grace_secs=0.0)
     assert not leader.world_gone(grace_secs=60.0)
     leader.on_presence(world_token, True)
@@ -241,23 +256,17 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
     network = FakeNetwork()
     world, (leader, _follower) = build(settings, network)
     for node in (leader, _follower):
-        node.checkpoint = tmp_path / f"{node.robot_id}.npz"
-        node.checkpoint_every = 5
+        node.checkpoints = RobotCheckpoints(
+            tmp_path, node.robot_id, every=5, min_secs=0.0, clock=node.clock
+        )
+        node.reporter.checkpoints = node.checkpoints
     assert world.wait_for_troupe(timeout_secs=1.0)
     for iteration in range(1, 13):
         world.play_iteration(iteration)
     world.send_held()
     assert leader.flush_checkpoints(10.0)
     assert (tmp_path / "leader.npz").exists()
-    reborn = RobotNode(
-        bus=FakeBus(network),
-        run=RUN,
-        robot_id="leader",
-        role="leader",
-        instance="leader-2",
-        checkpoint_dir=tmp_path,
-        checkpoint_every=5,
-    )
+    reborn = robot(network, "leader", "leader-2", checkpoint_dir=tmp_path, checkpoint_every=5)
     reborn.connect()
     # Before the world's start, a reinforcement says nothing to a robot that has not started.
     FakeBus(network).sender(keys.reinforcement(RUN))(

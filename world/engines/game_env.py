@@ -19,8 +19,9 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec, wrappers
 
-from agents.radio import RadioLink, hear, say
+from agents.radio import RadioLink, say
 from agents.randomness import DecisionSource
+from agents.step import listen
 from schemas.settings import GameSettings, robot_ids
 from world.model import WorldModel, needs_physics
 
@@ -89,8 +90,11 @@ class SignallingGame(ParallelEnv):  # type: ignore[misc]
             packets = say(settings, self.said[1])
             observations = {"leader": self._waiting("leader")}
             for agent, link in zip(self.possible_agents[1:], self.links, strict=True):
-                words = hear(link, settings, packets, iteration=self.iteration)
-                heard = settings.utterance(words)
+                # The followers' observation is the word alone: the env offers no context.
+                hearing = listen(
+                    link, settings, packets, iteration=self.iteration, light_level=None
+                )
+                heard = hearing.utterance
                 observations[agent] = np.int64(settings.n_words if heard is None else heard)
             self.phase = ACT
             done = False

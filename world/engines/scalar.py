@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from agents.brains import Follower, Leader, make_follower, make_leader
-from agents.radio import RadioLink, hear, say
+from agents.radio import RadioLink
 from agents.randomness import DecisionSource
-from agents.sensing import light_context
+from agents.step import listen, respond, speak
 from schemas.runfiles import IterationRecord
 from schemas.settings import GameSettings, robot_ids
 from world.convergence import convergence_iteration
@@ -93,25 +93,25 @@ def relearning_iterations(settings: GameSettings, records: list[IterationRecord]
 def play_iteration(troupe: Troupe, world: WorldModel, iteration: int) -> IterationRecord:
     settings = troupe.settings
     cue, readings = world.begin(iteration)
-    said = troupe.leader.decide(iteration, cue)
-    packets = say(settings, said.word)
-    heard_words = [hear(link, settings, packets, iteration=iteration) for link in troupe.links]
+    speech = speak(troupe.leader, settings, iteration=iteration, cue=cue)
     ids = robot_ids(settings.robots)
-    rows = [
-        follower.row(
-            words, light_context(readings[robot_id].light_level, contexts=settings.contexts)
+    hearings = [
+        listen(
+            link, settings, speech.packets, iteration=iteration, light_level=readings[r].light_level
         )
-        for follower, words, robot_id in zip(troupe.followers, heard_words, ids[1:], strict=True)
+        for link, r in zip(troupe.links, ids[1:], strict=True)
     ]
-    follower_actions = tuple(
-        f.decide(iteration, row) for f, row in zip(troupe.followers, rows, strict=True)
-    )
+    responses = [
+        respond(f, h, iteration=iteration) for f, h in zip(troupe.followers, hearings, strict=True)
+    ]
+    said = speech.decision
+    follower_actions = tuple(r.action for r in responses)
     chosen: dict[str, int | None] = dict(zip(ids, (said.action, *follower_actions), strict=True))
     reinforcement = world.conclude(iteration, cue, chosen)
     troupe.leader.learn(cue, said, reinforcement)
-    for follower, row, action in zip(troupe.followers, rows, follower_actions, strict=True):
-        follower.learn(row, action, reinforcement)
-    heard = tuple(settings.utterance(words) for words in heard_words)
+    for follower, response in zip(troupe.followers, responses, strict=True):
+        follower.learn(response.row, response.action, reinforcement)
+    heard = tuple(h.utterance for h in hearings)
     return IterationRecord(
         iteration, cue, said.action, said.word, follower_actions, reinforcement, heard
     )

@@ -1,0 +1,172 @@
+"""What a robot reports of itself: its tables (to the world and dashboards), its radio link's
+counters, its status, its checkpoints, and at the end what the run cost it."""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+from collections import Counter
+from typing import Literal
+
+from agents.brains import LEADER_BRAINS, Follower, Leader
+from agents.keeping import RobotCheckpoints
+from agents.logs import IterationLog
+from agents.radio import RadioLink
+from agents.throttle import Throttle
+from bus import keys
+from bus.port import BusPort, Sender
+from schemas.messages import Message, RadioStats, Status, TableSnapshot
+from schemas.processes import Role
+
+LEADER_ID = "leader"
+#: A stopping robot waits this long for its last checkpoint to reach the disk.
+CHECKPOINT_FLUSH_SECS = 2.0
+
+
+def table_snapshot(
+    brain: Leader | Follower, *, run: str, robot_id: str, role: Role, iteration: int, final: bool
+) -> TableSnapshot:
+    """The robot's tables after it learned from `iteration` (several tables: their rows in
+    order, `parts` their row counts)."""
+    tables = brain.tables
+    word_map = brain.word_map if isinstance(brain, LEADER_BRAINS) else None
+    return TableSnapshot(
+        run=run,
+        iteration=iteration,
+        robot=robot_id,
+        role=role,
+        successes=tuple(tuple(row) for t in tables for row in t.successes.tolist()),
+        tries=tuple(tuple(row) for t in tables for row in t.tries.tolist()),
+        word_map=word_map,
+        parts=tuple(t.state.rows for t in tables) if len(tables) > 1 else (),
+        final=final,
+    )
+
+
+def link_stats(
+    link: RadioLink, *, run: str, robot_id: str, iteration: int, final: bool
+) -> RadioStats:
+    fields = {
+        "run": run,
+        "iteration": iteration,
+        "robot": robot_id,
+        "sender": LEADER_ID,
+        "final": final,
+        **link.stats.as_dict(),
+    }
+    return RadioStats.model_validate(fields)
+
+
+def status(
+    counters: Counter[str],
+    *,
+    run: str,
+    robot_id: str,
+    instance: str,
+    role: Role,
+    state: Literal["ready", "stopping"],
+) -> Status:
+    return Status(
+        run=run,
+        robot=robot_id,
+        instance=instance,
+        role=role,
+        pid=os.getpid(),
+        state=state,
+        counters=dict(counters),
+    )
+
+
+class RunCost:
+    """The process's CPU from when it said ready to now, and its peak memory."""
+
+    def __init__(self) -> None:
+        self._cpu_at_ready: float | None = None
+
+    def ready(self) -> None:
+        self._cpu_at_ready = time.process_time()
+
+    def count(self, counters: Counter[str]) -> None:
+        counters["peak_rss_kib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        if self._cpu_at_ready is not None:
+            counters["cpu_ms_in_run"] = round(1000 * (time.process_time() - self._cpu_at_ready))
+
+
+class Reporter:
+    """A robot's outputs about itself: the ready status, the periodic table snapshots and
+    checkpoints, and at the end its final table, radio counters and status, kept to say
+    again until the world acknowledges them."""
+
+    def __init__(
+        self,
+        bus: BusPort,
+        *,
+        run: str,
+        robot_id: str,
+        role: Role,
+        instance: str,
+        counters: Counter[str],
+        snapshots: Throttle,
+        checkpoints: RobotCheckpoints,
+        log: IterationLog,
+    ) -> None:
+        self.bus = bus
+        self.run, self.robot_id, self.role, self.instance = run, robot_id, role, instance
+        self.counters = counters
+        self.snapshots = snapshots
+        self.checkpoints = checkpoints
+        self.log = log
+        self.cost = RunCost()
+        self.finals: list[tuple[Sender, Message]] = []
+        self._send_table = bus.sender(keys.table(run, robot_id), lossy=True)
+        self._send_final_table = bus.sender(keys.table(run, robot_id))
+        self._send_radio_stats = bus.sender(keys.radio_stats(run, robot_id), lossy=True)
+        self._send_final_radio_stats = bus.sender(keys.radio_stats(run, robot_id))
+        self._send_status = bus.sender(keys.status(run, robot_id))
+
+    def _status(self, state: Literal["ready", "stopping"]) -> Status:
+        where = {"run": self.run, "robot_id": self.robot_id, "instance": self.instance}
+        return status(self.counters, **where, role=self.role, state=state)
+
+    def _table(self, brain: Leader | Follower, iteration: int, *, final: bool) -> TableSnapshot:
+        role = self.role
+        return table_snapshot(
+            brain, run=self.run, robot_id=self.robot_id, role=role, iteration=iteration, final=final
+        )
+
+    def _link(self, link: RadioLink, iteration: int, *, final: bool) -> RadioStats:
+        robot_id = self.robot_id
+        return link_stats(link, run=self.run, robot_id=robot_id, iteration=iteration, final=final)
+
+    def ready(self) -> None:
+        self.cost.ready()
+        self._send_status(self._status("ready"))
+
+    def learned(self, iteration: int, brain: Leader | Follower, link: RadioLink | None) -> None:
+        """Checkpoint and publish the tables when they are due."""
+        self.checkpoints.save_if_due(iteration, brain, link, self.counters)
+        if self.snapshots.due(iteration):
+            self._send_table(self._table(brain, iteration, final=False))
+            if link is not None:
+                self._send_radio_stats(self._link(link, iteration, final=False))
+
+    def stop(self, brain: Leader | Follower | None, link: RadioLink | None, iteration: int) -> None:
+        """Flush the checkpoints and say the final messages (after `iteration`)."""
+        if brain is not None:
+            self.finals.append((self._send_final_table, self._table(brain, iteration, final=True)))
+        if link is not None:
+            stats = self._link(link, iteration, final=True)
+            self.finals.append((self._send_final_radio_stats, stats))
+        if not self.checkpoints.flush(CHECKPOINT_FLUSH_SECS):
+            self.log.warning("the last checkpoint was not on disk in %.0f s", CHECKPOINT_FLUSH_SECS)
+        if self.checkpoints.failed:
+            self.counters["checkpoint_failures"] = self.checkpoints.failed
+        self.counters["rejected_payloads"] = sum(self.bus.counters.rejected.values())
+        self.cost.count(self.counters)
+        self.finals.append((self._send_status, self._status("stopping")))
+        self.resend_finals()
+
+    def resend_finals(self) -> None:
+        for send, message in self.finals:
+            send(message)

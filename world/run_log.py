@@ -1,0 +1,42 @@
+"""The world's writing of the run's log: one LogEntry line per iteration, flushed at once (a
+world killed mid-run leaves every iteration it concluded), a changed task on the first
+iteration it judged."""
+
+from __future__ import annotations
+
+import time
+from typing import IO
+
+from schemas.runfiles import IterationRecord, LogEntry
+from schemas.settings import Task
+from world.model import WorldModel
+
+
+class RunLog:
+    def __init__(self, file: IO[str]) -> None:
+        self.file = file
+        #: The changed task last written (written again only when it changes).
+        self.logged_override: Task | None = None
+
+    def write(
+        self,
+        record: IterationRecord,
+        *,
+        missing: tuple[str, ...],
+        model: WorldModel,
+        robot_ids: list[str],
+    ) -> None:
+        override = model.task_override
+        changed = override if override is not self.logged_override else None
+        self.logged_override = override
+        poses = {}
+        for robot_id in robot_ids:
+            pose = model.pose(robot_id)
+            assert pose is not None
+            poses[robot_id] = (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
+        # at: epoch seconds the iteration ended.
+        entry = LogEntry.of(
+            record, missing=missing, at=round(time.time(), 4), poses=poses, task_override=changed
+        )
+        self.file.write(entry.line() + "\n")
+        self.file.flush()
