@@ -2,68 +2,23 @@
 
 from __future__ import annotations
 
-import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from schemas.flags import Flag
+from schemas.names import (
+    MANNERS,
+    MAX_VERBS,
+    action_name,
+    robot_ids,
+    robot_index,
+    word_name,
+)
 from schemas.radio import RadioSettings, load_radio_config
-
-ScenarioName = Literal["paper", "bright-dark-warm", "context-words", "compositional"]
-
-
-@dataclass(frozen=True)
-class ScenarioShape:
-    """What a scenario fixes about the game: its cues, default words and actions, the contexts
-    followers can tell apart, and the actions that solve each cue (for everyone)."""
-
-    summary: str
-    cues: int | None
-    words: int | None
-    actions: int | None
-    contexts: int
-    solution: tuple[int, ...] | None
-
-
-SCENARIOS: dict[str, ScenarioShape] = {
-    "paper": ScenarioShape(
-        "the instructor's cues of the paper's section 3: cue k asks every robot for action k",
-        None,
-        None,
-        None,
-        1,
-        None,
-    ),
-    "bright-dark-warm": ScenarioShape(
-        "the world gives the cue (the zone the troupe stands in) and rewards reaching the next "
-        "zone: from bright to dark, from dark to warm",
-        2,
-        2,
-        6,
-        1,
-        (1, 4),
-    ),
-    "context-words": ScenarioShape(
-        "4 behaviours, 2 words: followers must read the word by the light they stand in",
-        4,
-        2,
-        4,
-        2,
-        None,
-    ),
-    "compositional": ScenarioShape(
-        "cues are verb x modifier (a motion and its speed); the leader says a two-word utterance "
-        "and everyone must make that motion at that speed",
-        None,
-        None,
-        None,
-        1,
-        None,
-    ),
-}
+from schemas.scenarios import SCENARIOS, ScenarioName, ScenarioShape
+from schemas.task import ACTION_NAMES, StrictModel, Task, load_task
 
 LearnerName = Literal[
     "ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep", "holistic", "compositional"
@@ -72,8 +27,6 @@ LearnerName = Literal[
 STRUCTURED_LEARNERS = ("holistic", "compositional")
 LeaderMode = Literal["pair", "bound"]
 
-#: The paper's two actions first; larger action sets continue with the world's other motions.
-ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop")
 
 DEFAULT_VERBS = 3
 DEFAULT_MODIFIERS = 2
@@ -83,47 +36,6 @@ MAX_RADIO_WORDS = 12_870
 
 #: Two float64 counters per table cell; refuse games whose tables could not fit in memory.
 TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
-
-
-#: The compositional scenario's modifiers: a manner, as a factor of the wheels' usual speed.
-MANNERS: tuple[tuple[str, float], ...] = (
-    ("slowly", 0.5),
-    ("quickly", 1.5),
-    ("briskly", 1.0),
-    ("very-slowly", 0.25),
-    ("very-quickly", 2.0),
-    ("gently", 0.75),
-)
-MAX_VERBS = len(ACTION_NAMES)
-
-
-def robot_ids(robots: int) -> list[str]:
-    """Robot ids by index: the leader first, then followers f1, f2, ..."""
-    return ["leader", *(f"f{i}" for i in range(1, robots))]
-
-
-def robot_index(robot_id: str) -> int:
-    """leader -> 0, f1 -> 1, f2 -> 2, ..."""
-    if robot_id == "leader":
-        return 0
-    if robot_id.startswith("f") and robot_id[1:].isdigit() and int(robot_id[1:]) >= 1:
-        return int(robot_id[1:])
-    raise ValueError(f"robot id {robot_id!r} is neither 'leader' nor f1, f2, ...")
-
-
-def action_name(action: int) -> str:
-    return ACTION_NAMES[action] if action < len(ACTION_NAMES) else f"action-{action}"
-
-
-def word_name(word: int, words: int) -> str:
-    """The paper's two words are high and low; bigger vocabularies are numbered."""
-    if words == 2:
-        return ("low", "high")[word]
-    return f"w{word}"
-
-
-class StrictModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class LearnerSettings(StrictModel):
@@ -141,22 +53,6 @@ class LearnerSettings(StrictModel):
     exploration: Annotated[
         float, Field(gt=0, allow_inf_nan=False), Flag(help="ucb1's exploration constant.")
     ] = 2.0
-
-
-class Task(StrictModel):
-    """For each cue, the appropriate action of each robot (leader first): shape cues x robots.
-
-    judge: "choice" rewards the actions the robots chose; "motion" the actions their bodies were
-    seen to make in the world (a robot against a wall that chose straight did not go straight).
-    """
-
-    appropriate: tuple[tuple[int, ...], ...]
-    judge: Literal["choice", "motion"] = "choice"
-
-    @classmethod
-    def uniform(cls, *, cues: int, robots: int) -> Task:
-        """The default task: on cue k every robot does action k."""
-        return cls(appropriate=tuple(tuple(k for _ in range(robots)) for k in range(cues)))
 
 
 def _task_file(path: Path) -> Task:
@@ -486,41 +382,18 @@ class GameSettings(StrictModel):
         return self.first_task
 
 
-def load_task(path: Path, *, action_names: tuple[str, ...] = ACTION_NAMES) -> Task:
-    """Read a task from TOML: `appropriate = [["spin", "straight"], ...]`, a row per cue.
-
-    Entries are action names or indices. Raises ValueError naming the file and the problem.
-    """
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ValueError(f"task file {path}: cannot read it ({error.strerror})") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"task file {path}: not valid TOML ({error})") from error
-    unknown = set(document) - {"appropriate", "judge"}
-    if unknown:
-        raise ValueError(
-            f"task file {path}: unknown key {sorted(unknown)[0]!r} (known: appropriate, judge)"
-        )
-    rows = document.get("appropriate")
-    if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows):
-        raise ValueError(f"task file {path}: 'appropriate' must be a list of rows, one per cue")
-    resolved: list[tuple[int, ...]] = []
-    for cue, row in enumerate(rows):
-        actions: list[int] = []
-        for entry in row:
-            if isinstance(entry, bool) or not isinstance(entry, int | str):
-                raise ValueError(f"task file {path}: cue {cue}: {entry!r} is not an action")
-            if isinstance(entry, str):
-                if entry not in action_names:
-                    raise ValueError(
-                        f"task file {path}: cue {cue}: unknown action {entry!r} "
-                        f"(known: {', '.join(action_names)})"
-                    )
-                entry = action_names.index(entry)
-            actions.append(entry)
-        resolved.append(tuple(actions))
-    judge = document.get("judge", "choice")
-    if judge not in ("choice", "motion"):
-        raise ValueError(f"task file {path}: judge must be 'choice' or 'motion', not {judge!r}")
-    return Task(appropriate=tuple(resolved), judge=judge)
+__all__ = [
+    "ACTION_NAMES",
+    "MANNERS",
+    "SCENARIOS",
+    "GameSettings",
+    "LearnerSettings",
+    "ScenarioName",
+    "ScenarioShape",
+    "Task",
+    "action_name",
+    "load_task",
+    "robot_ids",
+    "robot_index",
+    "word_name",
+]

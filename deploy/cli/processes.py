@@ -20,7 +20,7 @@ from schemas.processes import DashboardOptions, RouterOptions, process_options
 def dashboard(context: click.Context, /, **flags: Any) -> None:
     """Watch a run on the bus and show it in rerun, live."""
     from deploy.launch.children import free_port
-    from deploy.watch.dashboard import dashboard_main
+    from deploy.watch.viewer import dashboard_main
     from world.process import read_settings
 
     options = process_options(DashboardOptions, flags, identity="dashboard")

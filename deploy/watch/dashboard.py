@@ -13,17 +13,15 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
-from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from bus import keys
 from bus.port import BusPort
+from deploy.watch.tables import log_table
 from schemas.messages import IterationView, RadioStats, RunControl, TableSnapshot, WorldState
-from schemas.settings import MANNERS, GameSettings, action_name, robot_ids
+from schemas.settings import GameSettings, robot_ids
 from world.convergence import convergence_iteration
 from world.physics import (
     ARENA_HEIGHT_M,
@@ -40,7 +38,6 @@ FINAL_TABLES_WAIT_SECS = 5.0
 TRAIL_POINTS = 200
 SUCCESS_WINDOW = 50
 #: Tables larger than this are drawn as a tensor instead of a grid of labelled cells.
-MAX_LABELLED_CELLS = 1600
 ZONE_COLOURS = {
     "bright": (250, 230, 120, 90),
     "dark": (60, 60, 90, 110),
@@ -65,30 +62,6 @@ class PendingIteration:
     success_rate: float
     text: str
     level: str
-
-
-def blueprint(ids: list[str]) -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(name="Arena", origin="/arena"),
-            rrb.Vertical(
-                rrb.Tabs(
-                    *(rrb.Spatial2DView(name=f"table {r}", origin=f"/tables/{r}") for r in ids)
-                ),
-                rrb.TimeSeriesView(name="Reinforcement", origin="/metrics"),
-                rrb.TimeSeriesView(name="Radio", origin="/radio/links"),
-                rrb.TextLogView(name="Radio log", origin="/radio/log"),
-            ),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
-    )
-
-
-def cell_colour(value: float) -> tuple[int, int, int]:
-    """Success rate 0..1 from dark blue to yellow."""
-    value = min(max(value, 0.0), 1.0)
-    return (int(30 + 220 * value), int(40 + 190 * value), int(120 - 90 * value))
 
 
 class Dashboard:
@@ -293,114 +266,9 @@ class Dashboard:
         with self._lock:
             self._flush()
             self.rec.set_time(TIMELINE, sequence=max(snapshot.iteration, 1))
-            self._log_table(snapshot)
+            log_table(self.rec, self.settings, snapshot)
             if snapshot.final:
                 self.final_tables.add(snapshot.robot)
-
-    def _log_table(self, snapshot: TableSnapshot) -> None:
-        path = f"tables/{snapshot.robot}"
-        if not snapshot.parts:
-            rows, columns = self.table_labels(snapshot)
-            self._log_grid(path, snapshot.successes, snapshot.tries, rows, columns)
-            return
-        # A compositional robot's tables: the verb table, then the modifier table.
-        start = 0
-        for part, size in enumerate(snapshot.parts):
-            rows, columns = self.part_labels(snapshot, part, size)
-            grid = slice(start, start + size)
-            name = ("verbs", "modifiers")[part] if len(snapshot.parts) == 2 else f"part{part}"
-            self._log_grid(
-                f"{path}/{name}", snapshot.successes[grid], snapshot.tries[grid], rows, columns
-            )
-            start += size
-
-    def _log_grid(
-        self,
-        path: str,
-        successes: tuple[tuple[float, ...], ...],
-        tries: tuple[tuple[float, ...], ...],
-        rows: list[str],
-        columns: list[str],
-    ) -> None:
-        rates = [
-            [s / n if n > 0 else 0.0 for s, n in zip(srow, nrow, strict=True)]
-            for srow, nrow in zip(successes, tries, strict=True)
-        ]
-        self.rec.log(f"{path}/successes", rr.Tensor(list(successes), dim_names=["row", "choice"]))
-        self.rec.log(f"{path}/tries", rr.Tensor(list(tries), dim_names=["row", "choice"]))
-        if len(rows) * len(columns) > MAX_LABELLED_CELLS:
-            return
-        # One pixel per cell (rows down, choices across), labelled beside and inside.
-        pixels = np.array(
-            [
-                [
-                    cell_colour(rate) if n else (50, 50, 50)
-                    for rate, n in zip(rrow, nrow, strict=True)
-                ]
-                for rrow, nrow in zip(rates, tries, strict=True)
-            ],
-            dtype=np.uint8,
-        )
-        self.rec.log(f"{path}/heatmap", rr.Image(pixels))
-        centres = [[j + 0.5, i + 0.5] for i in range(len(rows)) for j in range(len(columns))]
-        values = [
-            f"{rates[i][j]:.2f} ({tries[i][j]:g})"
-            for i in range(len(rows))
-            for j in range(len(columns))
-        ]
-        self.rec.log(f"{path}/values", rr.Points2D(centres, labels=values, radii=0.01))
-        self.rec.log(
-            f"{path}/axes",
-            rr.Points2D(
-                [[-0.6, i + 0.5] for i in range(len(rows))]
-                + [[j + 0.5, -0.3] for j in range(len(columns))],
-                labels=rows + columns,
-                radii=0.01,
-                colors=[(255, 255, 255)],
-            ),
-        )
-
-    def part_labels(
-        self, snapshot: TableSnapshot, part: int, size: int
-    ) -> tuple[list[str], list[str]]:
-        """Labels of one of a compositional robot's tables (0: verbs, 1: modifiers)."""
-        names = (
-            [action_name(m) for m in range(size)] if part == 0 else [n for n, _ in MANNERS[:size]]
-        )
-        prefix = "vm"[part]
-        if snapshot.role == "follower":
-            words = size - 1
-            return [f"{prefix}{w}" for w in range(words)] + ["(silence)"], names[:words]
-        if snapshot.word_map is None:
-            columns = [f"{names[c % size]}/{prefix}{c // size}" for c in range(size * size)]
-        else:
-            offset = 0 if part == 0 else len(snapshot.word_map) - size
-            columns = [f"{names[a]}/{prefix}{snapshot.word_map[offset + a]}" for a in range(size)]
-        return names, columns
-
-    def table_labels(self, snapshot: TableSnapshot) -> tuple[list[str], list[str]]:
-        settings = self.settings
-        label_action, label_word = settings.action_label, settings.word_label
-        if snapshot.role == "leader":
-            rows = [f"cue {c}" for c in range(len(snapshot.tries))]
-            if snapshot.word_map is None:
-                columns = [
-                    f"{label_action(c % settings.n_actions)}/{label_word(c // settings.n_actions)}"
-                    for c in range(settings.leader_choices)
-                ]
-            else:
-                columns = [
-                    f"{label_action(a)}/{label_word(snapshot.word_map[a])}"
-                    for a in range(settings.n_actions)
-                ]
-            return rows, columns
-        rows = []
-        words = settings.n_words
-        for row in range(len(snapshot.tries)):
-            context, heard = divmod(row, words + 1)
-            name = label_word(heard) if heard < words else "(silence)"
-            rows.append(name if settings.contexts == 1 else f"{name} c{context}")
-        return rows, [label_action(a) for a in range(settings.n_actions)]
 
     def on_radio_stats(self, stats: RadioStats) -> None:
         if stats.run != self.run:
@@ -438,56 +306,3 @@ class Dashboard:
                 and time.monotonic() - self.stop_seen_at > LAST_STATES_WAIT_SECS
             )
             self._finish_if_complete(give_up=overdue)
-
-
-def dashboard_main(
-    *,
-    run: str,
-    settings: GameSettings,
-    transport: Any,
-    mode: str,
-    save_path: str | None,
-    url: str | None,
-    web_port: int | None,
-    grpc_port: int | None,
-    stop: threading.Event,
-) -> int:
-    """Open the recording's sink, watch the run until it stops (or `stop` is set)."""
-    import uuid
-
-    from bus.session import ZenohBus
-
-    ids = robot_ids(settings.robots)
-    recording = rr.RecordingStream("talkbots", recording_id=run)
-    layout = blueprint(ids)
-    if mode == "save":
-        assert save_path is not None
-        recording.save(save_path, default_blueprint=layout)
-    elif mode == "spawn":
-        recording.spawn(default_blueprint=layout)
-    elif mode == "url":
-        recording.connect_grpc(url, default_blueprint=layout)
-    else:
-        proxy = recording.serve_grpc(grpc_port=grpc_port, default_blueprint=layout)
-        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=proxy)
-        print(f"dashboard: http://127.0.0.1:{web_port}/?url={quote(proxy, safe='')}", flush=True)
-    dashboard = Dashboard(run=run, settings=settings, recording=recording)
-    instance = uuid.uuid4().hex[:12]
-    with ZenohBus(transport) as bus:
-        dashboard.connect(bus)
-        bus.declare_presence(keys.alive(run, f"dashboard-{instance}") + f"/{instance}")
-        while not stop.is_set() and not dashboard.finished.is_set():
-            dashboard.finished.wait(0.2)
-            dashboard.poll()
-        if dashboard.finished.is_set():
-            deadline = FINAL_TABLES_WAIT_SECS
-            waited = threading.Event()
-            while len(dashboard.final_tables) < len(ids) and deadline > 0 and not stop.is_set():
-                waited.wait(0.1)
-                deadline -= 0.1
-        while mode == "web" and not stop.is_set():
-            stop.wait(0.5)  # keep serving the finished run until told to stop
-    dashboard.flush()
-    recording.flush()
-    recording.disconnect()
-    return 0
