@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import typing
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
@@ -43,6 +44,9 @@ def _bounds(constraints: tuple[Any, ...]) -> dict[str, Any]:
 
 def _click_type(spec: FlagField) -> Any:
     flag, annotation = spec.flag, spec.annotation
+    if typing.get_origin(annotation) is tuple:  # a repeatable flag: its items' type
+        item, constraints = _unwrap_item(typing.get_args(annotation)[0])
+        return _click_type(replace(spec, annotation=item, constraints=constraints))
     if flag.parse is not None:
         return str
     if flag.path or annotation is Path:
@@ -55,6 +59,13 @@ def _click_type(spec: FlagField) -> Any:
     if annotation is float:
         return click.FloatRange(**bounds) if bounds else float
     return str
+
+
+def _unwrap_item(annotation: Any) -> tuple[Any, tuple[Any, ...]]:
+    if typing.get_origin(annotation) is typing.Annotated:
+        item, *metadata = typing.get_args(annotation)
+        return item, tuple(metadata)
+    return annotation, ()
 
 
 def _shown(default: Any) -> str:

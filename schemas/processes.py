@@ -10,7 +10,7 @@ from typing import Annotated, Any, Literal, Self, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.command_line import FlagError, from_flags
-from schemas.flags import Flag
+from schemas.flags import Flag, to_argv
 from schemas.runfiles import RunFolder
 from schemas.settings import robot_index
 from schemas.transport import CredentialsError, TransportSettings, check_secure
@@ -275,3 +275,54 @@ class TroupeOptions(BaseModel):
     @property
     def through_router(self) -> bool:
         return self.topology == "router" or self.secure is not None
+
+
+class LaunchOptions(BaseModel):
+    """`talkbots launch PLAN`: one host's share of a plan (--host), or every host's (--ssh)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    host_name: Annotated[Name | None, Flag("--host", help="This machine's name in the plan.")] = (
+        None
+    )
+    over_ssh: Annotated[
+        bool,
+        Flag(
+            "--ssh",
+            help="Start every host's share: over ssh where the plan names an ssh target, else "
+            "here.",
+        ),
+    ] = False
+    ssh_options: Annotated[
+        tuple[str, ...],
+        Flag(
+            "--ssh-option",
+            metavar="KEY=VALUE",
+            help="Passed to ssh as -o KEY=VALUE (repeatable), e.g. IdentityFile=~/.ssh/troupe.",
+        ),
+    ] = ()
+    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    presence_timeout_secs: Annotated[
+        float,
+        Field(ge=1),
+        Flag("--presence-timeout", help="Seconds to wait for the whole troupe."),
+    ] = 120.0
+    secure: Annotated[
+        Path | None,
+        Flag(
+            metavar="DIR",
+            path={"exists": True, "file_okay": False},
+            help="Mutual TLS with this host's certificates from DIR (talkbots secure init).",
+        ),
+    ] = None
+
+    @model_validator(mode="after")
+    def _one_share(self) -> Self:
+        if (self.host_name is None) == (not self.over_ssh):
+            raise ValueError("launch: give either --host NAME or --ssh")
+        return self
+
+
+def launch_argv(plan_path: Path, options: LaunchOptions) -> list[str]:
+    """The talkbots arguments that start this launch elsewhere (a share, in a namespace)."""
+    return ["launch", str(plan_path), *to_argv(options)]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
@@ -98,13 +98,7 @@ class LogEntry(FileModel):
     ) -> LogEntry:
         # Built by the world every iteration from fields it just checked: no validation.
         return cls.model_construct(
-            iteration=record.iteration,
-            cue=record.cue,
-            leader_action=record.leader_action,
-            word=record.word,
-            follower_actions=record.follower_actions,
-            heard=record.heard,
-            reinforcement=record.reinforcement,
+            **{f.name: getattr(record, f.name) for f in fields(record)},
             missing=missing,
             at=at,
             poses=poses,

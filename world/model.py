@@ -9,9 +9,9 @@ actions received, so a distributed run and an in-process run see the same world.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from agents.randomness import WORLD, DecisionSource, Purpose
+from schemas.messages import SensorReading
 from schemas.runfiles import LogEntry
 from schemas.settings import MANNERS, GameSettings, Task
 from world.judge import observed_action
@@ -27,17 +27,8 @@ GOAL = {"bright": "dark", "dark": "warm"}
 ZONE_CUES = {"bright": (0, 1), "dark": (2, 3)}
 
 
-@dataclass(frozen=True)
-class SensorValues:
-    bump_front: bool = False
-    bump_rear: bool = False
-    bump_left: bool = False
-    bump_right: bool = False
-    encoder_left_m: float = 0.0
-    encoder_right_m: float = 0.0
-    light_level: float = 0.0
-    heat_level: float = 0.0
-    infrared_robots: int = 0
+#: What a robot reads where the bodies are not moved.
+EMPTY_READING = SensorReading()
 
 
 def needs_physics(settings: GameSettings) -> bool:
@@ -64,7 +55,7 @@ class WorldModel:
         self.task_override: Task | None = None
         self.training_cues = settings.training_cues
 
-    def begin(self, iteration: int) -> tuple[int, dict[str, SensorValues]]:
+    def begin(self, iteration: int) -> tuple[int, dict[str, SensorReading]]:
         """Set the scene of an iteration: the cue and every robot's readings."""
         settings = self.settings
         if settings.scenario in ("paper", "compositional"):
@@ -94,10 +85,10 @@ class WorldModel:
         for robot_id, pose in zip(self.robot_ids, poses, strict=True):
             self.arena.place(robot_id, pose)
 
-    def read(self, robot_id: str, iteration: int, index: int, *, infrared: int) -> SensorValues:
+    def read(self, robot_id: str, iteration: int, index: int, *, infrared: int) -> SensorReading:
         arena = self.arena
         if arena is None:
-            return SensorValues()
+            return EMPTY_READING
         motion = arena.motion[robot_id]
         zone = arena.zone_of(robot_id)
         light = zone.light_level if zone else 0.0
@@ -105,16 +96,9 @@ class WorldModel:
         if self.settings.sensor_noise > 0:
             light += self.settings.sensor_noise * self._gaussian(index, iteration, 0)
             heat += self.settings.sensor_noise * self._gaussian(index, iteration, 2)
-        return SensorValues(
-            bump_front=motion.bump_front,
-            bump_rear=motion.bump_rear,
-            bump_left=motion.bump_left,
-            bump_right=motion.bump_right,
-            encoder_left_m=motion.encoder_left_m,
-            encoder_right_m=motion.encoder_right_m,
-            light_level=light,
-            heat_level=heat,
-            infrared_robots=infrared,
+        # Built by the world from its own physics every iteration: no validation.
+        return SensorReading.model_construct(
+            **vars(motion), light_level=light, heat_level=heat, infrared_robots=infrared
         )
 
     def _gaussian(self, index: int, iteration: int, slot: int) -> float:

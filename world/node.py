@@ -27,7 +27,6 @@ from schemas.messages import (
     RadioStats,
     Reinforcement,
     RunControl,
-    SensorReading,
     Status,
     TableSnapshot,
     Turn,
@@ -298,7 +297,7 @@ class WorldNode:
                 run=self.run,
                 iteration=iteration,
                 robot=robot_id,
-                sensors=SensorReading(**vars(readings[robot_id])),
+                sensors=readings[robot_id],
                 cue=cue if index == 0 else None,
                 reinforcement_before=before,
             )

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
 from deploy.cli.game_flags import game_options
 from deploy.cli.offline import report_audit
 from deploy.cli.output import wide_console, write_json
-from schemas.command_line import FlagError
+from deploy.experiments.bench import BenchOptions
+from deploy.experiments.soak import SoakOptions
+from schemas.command_line import FlagError, from_flags, model_options
 from schemas.processes import Topology
 from schemas.settings import GameSettings
 
@@ -92,43 +95,19 @@ def report(out: Path, seeds: int, max_words: int, workers: int) -> None:
 
 
 @click.command()
-@click.option(
-    "--robots",
-    "robot_counts",
-    type=click.IntRange(min=2),
-    multiple=True,
-    default=(2, 3, 8, 32),
-    show_default=True,
-    help="Troupe sizes (repeatable).",
-)
-@click.option("--iterations", type=click.IntRange(min=10), default=500, show_default=True)
-@click.option("--dashboard-repeats", type=click.IntRange(min=1), default=3, show_default=True)
-@click.option(
-    "--repeats",
-    type=click.IntRange(min=1),
-    default=3,
-    show_default=True,
-    help="Runs of each chain per troupe size (best taken, alternated).",
-)
-@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None)
-@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None)
-def bench(
-    robot_counts: tuple[int, ...],
-    iterations: int,
-    dashboard_repeats: int,
-    repeats: int,
-    json_path: Path | None,
-    plot_path: Path | None,
-) -> None:
+@model_options(BenchOptions)
+def bench(**flags: Any) -> None:
     """Side by side in one run: bare zenoh chain against talkbots, engines, memory, start-up,
     and the dashboard's cost."""
     import tempfile
 
     from deploy.experiments import bench as measure
 
+    options = from_flags(BenchOptions, flags)
+    iterations, repeats = options.iterations, options.repeats
     with tempfile.TemporaryDirectory() as folder:
         rows = measure.chains(
-            robot_counts=list(robot_counts),
+            robot_counts=list(options.robot_counts),
             iterations=iterations,
             runs_dir=Path(folder),
             repeats=repeats,
@@ -154,6 +133,7 @@ def bench(
         f"game-iterations/s, scalar {engines['scalar_game_iterations_per_second']:,.0f} "
         f"(x{engines['ratio']:.0f})"
     )
+    dashboard_repeats = options.dashboard_repeats
     cost = measure.dashboard_cost(robots=3, iterations=iterations, repeats=dashboard_repeats)
     click.echo(
         f"dashboard (3 robots, best of {dashboard_repeats}): "
@@ -161,10 +141,10 @@ def bench(
         f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}"
     )
     figures = {"chains": rows, "engines": engines, "dashboard": cost}
-    if json_path is not None:
-        measure.write(json_path, figures)
-    if plot_path is not None:
-        measure.plot(rows, plot_path)
+    if options.json_path is not None:
+        measure.write(options.json_path, figures)
+    if options.plot_path is not None:
+        measure.plot(rows, options.plot_path)
 
 
 @click.command("bench-hosts")
@@ -225,56 +205,16 @@ def bench_hosts(iterations: int, repeats: int, loss: int) -> None:
 
 
 @click.command("soak")
-@click.option("--seconds", type=click.FloatRange(min=1), default=60.0, show_default=True)
-@click.option(
-    "--kill-every",
-    type=click.FloatRange(min=0.5),
-    default=10.0,
-    show_default=True,
-    help="Kill one robot (in turn) with SIGKILL this often; the supervisor restarts it.",
-)
-@click.option(
-    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
-)
-@click.option("--kill-world", is_flag=True, help="Kill the world too, in turn with the robots.")
-@click.option(
-    "--partition-every",
-    type=click.FloatRange(min=0),
-    default=0.0,
-    help="Cut the world off from the robots this often (root: an nftables rule on its port).",
-)
-@click.option(
-    "--partition-secs",
-    type=click.FloatRange(min=1, max=25),
-    default=12.0,
-    show_default=True,
-    help="How long each partition lasts (longer than the 10 s lease: both sides see it).",
-)
+@model_options(SoakOptions)
 @game_options(default_iterations=10_000_000)
-def soak_command(
-    settings: GameSettings,
-    seconds: float,
-    kill_every: float,
-    runs_dir: Path,
-    kill_world: bool,
-    partition_every: float,
-    partition_secs: float,
-) -> None:
+def soak_command(settings: GameSettings, **flags: Any) -> None:
     """A long run with faults on a schedule (robot kills; radio bursts from --radio-burst),
     then the offline audit of its logs (as `talkbots check`). Exit 1 on a finding."""
     from deploy.experiments.soak import soak
     from deploy.rigs.partition import PartitionUnavailable
 
     try:
-        result = soak(
-            settings,
-            seconds=seconds,
-            kill_every=kill_every,
-            runs_dir=runs_dir,
-            kill_world=kill_world,
-            partition_every=partition_every,
-            partition_secs=partition_secs,
-        )
+        result = soak(settings, from_flags(SoakOptions, flags))
     except PartitionUnavailable as error:
         raise FlagError(f"--partition-every: {error}") from error
     for (at, name, pid, _), restarted, back in zip(

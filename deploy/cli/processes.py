@@ -10,8 +10,8 @@ from typing import Any
 import click
 
 from bus.lifecycle import on_signals
-from schemas.command_line import FlagError, model_options
-from schemas.processes import DashboardOptions, RouterOptions, process_options
+from schemas.command_line import FlagError, from_flags, model_options
+from schemas.processes import DashboardOptions, LaunchOptions, RouterOptions, process_options
 
 
 @click.command()
@@ -62,49 +62,9 @@ def router(context: click.Context, /, **flags: Any) -> None:
 
 @click.command()
 @click.argument("plan_path", type=click.Path(path_type=Path, dir_okay=False))
-@click.option("--host", "host_name", default=None, help="This machine's name in the plan.")
-@click.option(
-    "--ssh",
-    "over_ssh",
-    is_flag=True,
-    help="Start every host's share: over ssh where the plan names an ssh target, else here.",
-)
-@click.option(
-    "--ssh-option",
-    "ssh_options",
-    multiple=True,
-    metavar="KEY=VALUE",
-    help="Passed to ssh as -o KEY=VALUE (repeatable), e.g. IdentityFile=~/.ssh/troupe.",
-)
-@click.option(
-    "--runs-dir", type=click.Path(path_type=Path), default=Path("runs"), show_default=True
-)
-@click.option(
-    "--presence-timeout",
-    type=click.FloatRange(min=1),
-    default=120.0,
-    show_default=True,
-    help="Seconds to wait for the whole troupe.",
-)
-@click.option(
-    "--secure",
-    type=click.Path(path_type=Path, exists=True, file_okay=False),
-    default=None,
-    metavar="DIR",
-    help="Mutual TLS with this host's certificates from DIR (talkbots secure init).",
-)
+@model_options(LaunchOptions)
 @click.pass_context
-def launch(
-    context: click.Context,
-    /,
-    plan_path: Path,
-    host_name: str | None,
-    over_ssh: bool,
-    ssh_options: tuple[str, ...],
-    runs_dir: Path,
-    presence_timeout: float,
-    secure: Path | None,
-) -> None:
+def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
     """Start this host's share of the troupe a plan describes (--host NAME) and wait until all
     are present, or every host's share (--ssh)."""
     from deploy.launch.plan import (
@@ -117,20 +77,18 @@ def launch(
     from deploy.launch.supervisor import Supervisor
     from schemas.plan import load_plan
 
-    if (host_name is None) == (not over_ssh):
-        raise FlagError("launch: give either --host NAME or --ssh")
+    options = from_flags(LaunchOptions, flags)
+    host_name, runs_dir, secure = options.host_name, options.runs_dir, options.secure
     try:
         plan = load_plan(plan_path)
         if secure is not None:
             check_secure_plan(plan)
             secure = secure.resolve()
-        if over_ssh:
+        if options.over_ssh:
             from deploy.launch.ssh import launch_everywhere
 
             context.exit(
-                launch_everywhere(
-                    plan, plan_path, runs_dir=runs_dir, secure=secure, ssh_options=ssh_options
-                )
+                launch_everywhere(plan, plan_path, options.model_copy(update={"secure": secure}))
             )
         assert host_name is not None
         host = plan.host(host_name)
@@ -147,7 +105,7 @@ def launch(
             click.echo(f"{host.name}: the run is over; stopping the router", err=True)
             context.exit(supervise_host(supervisor))
         missing = wait_for_troupe(
-            plan, host, supervisor, timeout_secs=presence_timeout, secure=secure
+            plan, host, supervisor, timeout_secs=options.presence_timeout_secs, secure=secure
         )
         if missing is None:
             click.echo(f"{host.name}: this host's share ended before the troupe was seen", err=True)

@@ -7,11 +7,38 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from deploy import launch
+from schemas.flags import Flag
 from schemas.processes import DashboardChoice, Topology, TroupeOptions
 from schemas.settings import GameSettings
+
+
+class BenchOptions(BaseModel):
+    """`talkbots bench`: what it measures, how often, and where it writes the figures."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    robot_counts: Annotated[
+        tuple[Annotated[int, Field(ge=2)], ...],
+        Flag("--robots", help="Troupe sizes (repeatable)."),
+    ] = (2, 3, 8, 32)
+    iterations: Annotated[int, Field(ge=10), Flag(help="Iterations per run.")] = 500
+    dashboard_repeats: Annotated[
+        int, Field(ge=1), Flag(help="Runs with and without the dashboard (best taken).")
+    ] = 3
+    repeats: Annotated[
+        int,
+        Field(ge=1),
+        Flag(help="Runs of each chain per troupe size (best taken, alternated)."),
+    ] = 3
+    json_path: Annotated[Path | None, Flag("--json", help="Write every figure here.")] = None
+    plot_path: Annotated[
+        Path | None, Flag("--plot", help="Plot iterations/s against troupe size here.")
+    ] = None
 
 
 def distributed_rate(

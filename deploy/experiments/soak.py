@@ -15,11 +15,15 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from deploy import launch
 from deploy.analysis.check import Audit, audit_run
 from deploy.rigs.partition import PortPartition, check_partitions
-from schemas.processes import TroupeOptions
+from schemas.flags import Flag
+from schemas.processes import RUNS_DIR_FLAG, TroupeOptions
 from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
 
@@ -43,31 +47,39 @@ class SoakResult:
     heals: list[tuple[float, float, float]] = field(default_factory=list)
 
 
-def soak(
-    settings: GameSettings,
-    *,
-    seconds: float,
-    kill_every: float,
-    runs_dir: Path,
-    run_id: str | None = None,
-    kill_world: bool = False,
-    partition_every: float = 0.0,
-    partition_secs: float = 12.0,
-) -> SoakResult:
-    if partition_every:
+class SoakOptions(BaseModel):
+    """`talkbots soak`: how long, and the faults on its schedule."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    seconds: Annotated[float, Field(ge=1), Flag(help="How long the troupe plays.")] = 60.0
+    kill_every: Annotated[
+        float,
+        Field(ge=0.5),
+        Flag(help="Kill one robot (in turn) with SIGKILL this often; the supervisor restarts."),
+    ] = 10.0
+    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    run_id: str | None = None
+    kill_world: Annotated[bool, Flag(help="Kill the world too, in turn with the robots.")] = False
+    partition_every: Annotated[
+        float,
+        Field(ge=0),
+        Flag(help="Cut the world off from the robots this often (root: an nftables rule)."),
+    ] = 0.0
+    partition_secs: Annotated[
+        float,
+        Field(ge=1, le=25),
+        Flag(help="How long each partition lasts (over the 10 s lease: both sides see it)."),
+    ] = 12.0
+
+
+def soak(settings: GameSettings, options: SoakOptions) -> SoakResult:
+    if options.partition_every:
         check_partitions()  # before any process is started
-    with launch.Supervisor(runs_dir, who="soak") as supervisor:
-        troupe = launch.start_troupe(
-            settings, TroupeOptions(runs_dir=runs_dir, run_id=run_id), supervisor
-        )
-        result = _soak_troupe(
-            troupe,
-            seconds=seconds,
-            kill_every=kill_every,
-            kill_world=kill_world,
-            partition_every=partition_every,
-            partition_secs=partition_secs,
-        )
+    with launch.Supervisor(options.runs_dir, who="soak") as supervisor:
+        troupe_options = TroupeOptions(runs_dir=options.runs_dir, run_id=options.run_id)
+        troupe = launch.start_troupe(settings, troupe_options, supervisor)
+        result = _soak_troupe(troupe, options)
     launch.finish_summary(troupe)
     result.audit = audit_run(troupe.run_dir)
     result.recoveries = recoveries(troupe.run_dir, result.kills, result.restarts)
@@ -78,16 +90,10 @@ def soak(
     return result
 
 
-def _soak_troupe(
-    troupe: launch.TroupeRun,
-    *,
-    seconds: float,
-    kill_every: float,
-    kill_world: bool,
-    partition_every: float,
-    partition_secs: float,
-) -> SoakResult:
+def _soak_troupe(troupe: launch.TroupeRun, options: SoakOptions) -> SoakResult:
     """Kill and partition on schedule while the supervisor keeps the troupe going."""
+    seconds, kill_every, kill_world = options.seconds, options.kill_every, options.kill_world
+    partition_every, partition_secs = options.partition_every, options.partition_secs
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
     port = RunFolder(troupe.run_dir).endpoint_port()

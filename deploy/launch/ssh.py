@@ -16,56 +16,33 @@ from pathlib import Path
 from deploy.launch.children import end_children, signal_children, start_child
 from deploy.launch.supervisor import Supervisor
 from schemas.plan import HostPlan, LaunchPlan
+from schemas.processes import LaunchOptions, launch_argv
 
 POLL_SECS = 0.2
 
 
-def share_arguments(
-    plan_path: Path, host: HostPlan, *, runs_dir: Path, secure: Path | None
-) -> list[str]:
-    arguments = ["launch", str(plan_path), "--host", host.name, "--runs-dir", str(runs_dir)]
-    return arguments + ([] if secure is None else ["--secure", str(secure)])
-
-
-def share_command(
-    plan_path: Path,
-    host: HostPlan,
-    *,
-    runs_dir: Path,
-    secure: Path | None,
-    ssh_options: tuple[str, ...],
-) -> list[str]:
+def share_command(plan_path: Path, host: HostPlan, options: LaunchOptions) -> list[str]:
     """The argv that starts one host's share: over ssh, or here."""
-    arguments = share_arguments(plan_path, host, runs_dir=runs_dir, secure=secure)
+    share = LaunchOptions(
+        host_name=host.name, runs_dir=options.runs_dir.resolve(), secure=options.secure
+    )
+    arguments = launch_argv(plan_path.resolve(), share)
     if host.ssh is None:
         return [sys.executable, "-m", "deploy.cli", *arguments]
     remote = " ".join([host.command, *(shlex.quote(a) for a in arguments)])
-    options = [f for option in ssh_options for f in ("-o", option)]
+    ssh_options = [f for option in options.ssh_options for f in ("-o", option)]
     # BatchMode: a host that would ask for a password fails at once instead of hanging.
-    return ["ssh", "-o", "BatchMode=yes", *options, host.ssh, remote]
+    return ["ssh", "-o", "BatchMode=yes", *ssh_options, host.ssh, remote]
 
 
-def launch_everywhere(
-    plan: LaunchPlan,
-    plan_path: Path,
-    *,
-    runs_dir: Path,
-    secure: Path | None,
-    ssh_options: tuple[str, ...] = (),
-) -> int:
+def launch_everywhere(plan: LaunchPlan, plan_path: Path, options: LaunchOptions) -> int:
     """Start every host's share and wait for all; 0 if every share ended well. An ending
     signal is passed on to every share as SIGINT (each then stops its own processes)."""
-    logs = runs_dir / plan.run
+    logs = options.runs_dir / plan.run
     logs.mkdir(parents=True, exist_ok=True)
     with Supervisor(logs, who="launch-ssh") as supervisor:
         for host in plan.hosts:
-            argv = share_command(
-                plan_path.resolve(),
-                host,
-                runs_dir=runs_dir.resolve(),
-                secure=secure,
-                ssh_options=ssh_options,
-            )
+            argv = share_command(plan_path, host, options)
             share = start_child(logs, f"launch-{host.name}", "share", None, argv)
             supervisor.children.append(share)
             where = host.ssh or "this machine"

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from schemas.processes import LaunchOptions, launch_argv
 from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings, robot_ids
 
@@ -230,13 +231,12 @@ def start_shares(
     """Start each host's share in its namespace with `talkbots launch`."""
     plan = folder / "plan.toml"
     write_plan(plan, network, game, scheme="tls" if secure else "tcp", pace=pace)
-    extra = [] if secure is None else ["--secure", str(secure)]
     shares = Shares(
         folder, {}, {host: folder / f"{host}.log" for host in ("hub", "stage", "troupe")}
     )
     for host, log_path in shares.logs.items():
-        argv = [sys.executable, "-m", "deploy.cli", "launch", str(plan), "--host", host]
-        argv += ["--runs-dir", str(folder / host), *extra]
+        share = LaunchOptions(host_name=host, runs_dir=folder / host, secure=secure)
+        argv = [sys.executable, "-m", "deploy.cli", *launch_argv(plan, share)]
         with log_path.open("wb") as log:
             shares.processes[host] = subprocess.Popen(
                 network.command(host, argv), stdout=log, stderr=subprocess.STDOUT

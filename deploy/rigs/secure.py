@@ -86,17 +86,8 @@ def _certificate(
         builder = builder.add_extension(
             x509.BasicConstraints(ca=True, path_length=0), critical=True
         ).add_extension(
-            x509.KeyUsage(
-                digital_signature=False,
-                content_commitment=False,
-                key_encipherment=False,
-                data_encipherment=False,
-                key_agreement=False,
-                key_cert_sign=True,
-                crl_sign=True,
-                encipher_only=False,
-                decipher_only=False,
-            ),
+            # A CA signs certificates and revocation lists, nothing else.
+            x509.KeyUsage(**dict.fromkeys(KEY_USAGES, False), key_cert_sign=True, crl_sign=True),
             critical=True,
         )
         return builder.sign(key, hashes.SHA256())
@@ -119,6 +110,18 @@ def _certificate(
         .add_extension(x509.SubjectAlternativeName(names), critical=False)
     )
     return builder.sign(signer, hashes.SHA256())
+
+
+#: x509.KeyUsage's flags but the two a CA sets.
+KEY_USAGES = (
+    "digital_signature",
+    "content_commitment",
+    "key_encipherment",
+    "data_encipherment",
+    "key_agreement",
+    "encipher_only",
+    "decipher_only",
+)
 
 
 def _write_certificate(path: Path, certificate: x509.Certificate) -> None:
@@ -175,32 +178,14 @@ def access_control(robots: list[str]) -> dict[str, Any]:
         {"id": name, "cert_common_names": [name]}
         for name in (WORLD_ID, DASHBOARD_ID, LAUNCHER_ID, *robots)
     ]
+    watching = ["interest", "see-presence", "hear-presence", "read-all", "receive-all"]
     policies = [
         {
             "id": "world",
             "subjects": [WORLD_ID],
-            "rules": [
-                "interest",
-                "see-presence",
-                "hear-presence",
-                "read-all",
-                "receive-all",
-                "world-publish",
-                "world-present",
-            ],
+            "rules": [*watching, "world-publish", "world-present"],
         },
-        {
-            "id": "dashboard",
-            "subjects": [DASHBOARD_ID],
-            "rules": [
-                "interest",
-                "see-presence",
-                "hear-presence",
-                "read-all",
-                "receive-all",
-                "dashboard-present",
-            ],
-        },
+        {"id": "dashboard", "subjects": [DASHBOARD_ID], "rules": [*watching, "dashboard-present"]},
         {
             "id": "launcher",
             "subjects": [LAUNCHER_ID],
