@@ -52,6 +52,13 @@ def bound_word_map(
     return tuple(int(w) for w in np.argsort(draws, kind="stable")[:actions])
 
 
+def robot_table(settings: GameSettings, index: int, *, rows: int) -> TableLearner:
+    """Robot `index`'s one table: a row per input, a column per choice (the leader's pairs or
+    actions, a follower's actions)."""
+    choices = settings.leader_choices if index == LEADER_INDEX else settings.n_actions
+    return TableLearner(rule_for_robot(settings, index), rows=rows, choices=choices)
+
+
 @dataclass(frozen=True)
 class LeaderDecision:
     action: int
@@ -66,11 +73,7 @@ class LeaderBrain:
     def __init__(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.settings = settings
         self.decisions = decisions
-        self.learner = TableLearner(
-            rule_for_robot(settings, LEADER_INDEX),
-            rows=settings.n_cues,
-            choices=settings.leader_choices,
-        )
+        self.learner = robot_table(settings, LEADER_INDEX, rows=settings.n_cues)
         self.word_map = (
             bound_word_map(decisions, actions=settings.n_actions, words=settings.n_words)
             if settings.leader == "bound"
@@ -103,11 +106,7 @@ class FollowerBrain:
             raise ValueError(f"follower index must be in 1..{settings.robots - 1}, got {index}")
         self.index = index
         self.decisions = decisions
-        self.learner = TableLearner(
-            rule_for_robot(settings, index),
-            rows=settings.follower_rows,
-            choices=settings.n_actions,
-        )
+        self.learner = robot_table(settings, index, rows=settings.follower_rows)
         self.settings = settings
 
     def row(self, heard: tuple[int | None, ...], context: int = 0) -> int:

@@ -42,6 +42,13 @@ class Flag:
     show: Callable[[Any], str | None] | None = None
 
 
+def secure_flag(help_text: str) -> Flag:
+    """--secure DIR: a `talkbots secure init` folder."""
+    return Flag(
+        "--secure", metavar="DIR", path={"exists": True, "file_okay": False}, help=help_text
+    )
+
+
 @dataclass(frozen=True)
 class FlagField:
     """One flag of a (possibly nested) model: where its value goes and how it is declared."""

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from schemas.settings import GameSettings, robot_ids
+from schemas.toml_files import read_toml
 
 Name = str
 
@@ -85,12 +84,7 @@ class LaunchPlan(BaseModel):
 
 def load_plan(path: Path) -> LaunchPlan:
     """Read a plan from TOML; a bad plan raises ValueError with one line naming the problem."""
-    try:
-        document: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ValueError(f"plan {path}: cannot read it ({error.strerror})") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"plan {path}: not valid TOML ({error})") from error
+    document = read_toml(path, "plan")
     try:
         game = document.pop("game", {})
         return LaunchPlan.model_validate(

@@ -10,7 +10,7 @@ from typing import Annotated, Any, Literal, Self, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.command_line import FlagError, from_flags
-from schemas.flags import Flag, to_argv
+from schemas.flags import Flag, secure_flag, to_argv
 from schemas.runfiles import RunFolder
 from schemas.settings import robot_index
 from schemas.transport import CredentialsError, TransportSettings, check_secure
@@ -26,6 +26,16 @@ def role_of(robot_id: str) -> Role:
     return "leader" if robot_index(robot_id) == 0 else "follower"
 
 
+ActionTimeout = Annotated[
+    float,
+    Field(ge=0.01),
+    Flag("--action-timeout", help="Seconds the world waits for each robot's action."),
+]
+Pace = Annotated[
+    float | None,
+    Field(gt=0),
+    Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
+]
 RUN_FLAG = Flag("--run", help="The run's id.")
 RUNS_DIR_FLAG = Flag(path={"file_okay": False}, help="The folder of run folders.")
 
@@ -113,19 +123,11 @@ class WorldOptions(ProcessOptions):
         ),
     ]
     runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
-    action_timeout_secs: Annotated[
-        float,
-        Field(ge=0.01),
-        Flag("--action-timeout", help="Seconds the world waits for each robot's action."),
-    ] = 10.0
+    action_timeout_secs: ActionTimeout = 10.0
     start_timeout_secs: Annotated[
         float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the troupe.")
     ] = 60.0
-    pace_hz: Annotated[
-        float | None,
-        Field(gt=0),
-        Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
-    ] = None
+    pace_hz: Pace = None
     observers: Annotated[
         int, Field(ge=0), Flag(help="Dashboards to wait for before the first iteration.")
     ] = 0
@@ -214,7 +216,7 @@ DashboardChoice = Literal["save", "spawn", "web", "none"]
 Topology = Literal["peer", "router"]
 
 
-def _world_default(name: str) -> object:
+def _world_default(name: str) -> Any:
     return WorldOptions.model_fields[name].default
 
 
@@ -227,17 +229,9 @@ class TroupeOptions(BaseModel):
     run_id: Annotated[Name | None, Flag(help="Name of the run (default: time, seed, random).")] = (
         None
     )
-    pace_hz: Annotated[
-        float | None,
-        Field(gt=0),
-        Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
-    ] = None
-    action_timeout_secs: Annotated[
-        float,
-        Field(ge=0.01),
-        Flag("--action-timeout", help="Seconds the world waits for each robot's action."),
-    ] = _world_default("action_timeout_secs")  # type: ignore[assignment]
-    start_timeout_secs: float = _world_default("start_timeout_secs")  # type: ignore[assignment]
+    pace_hz: Pace = None
+    action_timeout_secs: ActionTimeout = _world_default("action_timeout_secs")
+    start_timeout_secs: float = _world_default("start_timeout_secs")
     dashboard: Annotated[
         DashboardChoice,
         Flag(help="save: runs/<id>/run.rrd; spawn: the native viewer; web: a web viewer URL."),
@@ -251,10 +245,8 @@ class TroupeOptions(BaseModel):
     ] = "peer"
     secure: Annotated[
         Path | None,
-        Flag(
-            metavar="DIR",
-            path={"exists": True, "file_okay": False},
-            help="Mutual TLS and access control from DIR (talkbots secure init); implies a router.",
+        secure_flag(
+            "Mutual TLS and access control from DIR (talkbots secure init); implies a router."
         ),
     ] = None
     restart_policy: Annotated[
@@ -309,11 +301,7 @@ class LaunchOptions(BaseModel):
     ] = 120.0
     secure: Annotated[
         Path | None,
-        Flag(
-            metavar="DIR",
-            path={"exists": True, "file_okay": False},
-            help="Mutual TLS with this host's certificates from DIR (talkbots secure init).",
-        ),
+        secure_flag("Mutual TLS with this host's certificates from DIR (talkbots secure init)."),
     ] = None
 
     @model_validator(mode="after")

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from schemas.flags import Flag
+from schemas.toml_files import read_toml
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 LinkName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+->[A-Za-z0-9_.-]+$")]
@@ -96,12 +96,7 @@ class RadioSettings(BaseModel):
 
 def load_radio_config(path: Path) -> RadioSettings:
     """TOML: top-level fault fields for every link, and [links."leader->f1"] tables."""
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ValueError(f"radio config {path}: cannot read it ({error.strerror})") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"radio config {path}: not valid TOML ({error})") from error
+    document = read_toml(path, "radio config")
     links = document.pop("links", {})
     try:
         return RadioSettings(

@@ -188,33 +188,26 @@ class LauncherEnd(FileModel):
     processes: dict[str, int | None]
 
 
+class _File:
+    """A file of every run folder, by its name: `folder.log` is the folder's log.jsonl."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, folder: RunFolder, owner: type) -> Path:
+        return folder.path / self.name
+
+
 @dataclass(frozen=True)
 class RunFolder:
     path: Path
 
-    @property
-    def settings(self) -> Path:
-        return self.path / "settings.json"
-
-    @property
-    def log(self) -> Path:
-        return self.path / "log.jsonl"
-
-    @property
-    def summary(self) -> Path:
-        return self.path / "summary.json"
-
-    @property
-    def endpoint(self) -> Path:
-        return self.path / "endpoint"
-
-    @property
-    def checkpoints(self) -> Path:
-        return self.path / "checkpoints"
-
-    @property
-    def recording(self) -> Path:
-        return self.path / "run.rrd"
+    settings = _File("settings.json")
+    log = _File("log.jsonl")
+    summary = _File("summary.json")
+    endpoint = _File("endpoint")
+    checkpoints = _File("checkpoints")
+    recording = _File("run.rrd")
 
     def process_log(self, name: str) -> Path:
         return self.path / f"{name}.log"

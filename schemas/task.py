@@ -3,11 +3,12 @@ judged; read from TOML by action names or indices."""
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict
+
+from schemas.toml_files import read_toml
 
 #: The paper's two actions first; larger action sets continue with the world's other motions.
 ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop")
@@ -38,12 +39,7 @@ def load_task(path: Path, *, action_names: tuple[str, ...] = ACTION_NAMES) -> Ta
 
     Entries are action names or indices. Raises ValueError naming the file and the problem.
     """
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ValueError(f"task file {path}: cannot read it ({error.strerror})") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"task file {path}: not valid TOML ({error})") from error
+    document = read_toml(path, "task file")
     unknown = set(document) - {"appropriate", "judge"}
     if unknown:
         raise ValueError(

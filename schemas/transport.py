@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.flags import Flag
+from schemas.flags import Flag, secure_flag
 
 Endpoint = str
 Mode = Literal["peer", "client", "router"]
@@ -40,12 +40,9 @@ class TransportSettings(BaseModel):
     #: router, the folder's access control).
     credentials: Annotated[
         Path | None,
-        Flag(
-            "--secure",
-            metavar="DIR",
-            path={"exists": True, "file_okay": False},
-            help="Mutual TLS with this process's certificate from DIR (talkbots secure init); "
-            "a router also enforces DIR's access control.",
+        secure_flag(
+            "Mutual TLS with this process's certificate from DIR (talkbots secure init); a "
+            "router also enforces DIR's access control."
         ),
     ] = None
     #: Transport lease: how long a silent peer is still believed present.

@@ -122,3 +122,27 @@ def run_troupe(tmp_path: Path, *flags: str, timeout_secs: float = 150) -> Troupe
         run_dir=run_dir,
         stdout=completed.stdout,
     )
+
+
+def flags(**values: object) -> list[str]:
+    """Command-line flags from keywords: robots=3 is --robots 3, kill_world=True --kill-world."""
+    argv: list[str] = []
+    for name, value in values.items():
+        flag = "--" + name.replace("_", "-")
+        argv += [flag] if value is True else [flag, str(value)]
+    return argv
+
+
+def invoke(*argv: str) -> Any:
+    """Run the talkbots command line in this process, as click's test runner does."""
+    from click.testing import CliRunner
+
+    from deploy.cli import main
+
+    return CliRunner().invoke(main, list(argv), catch_exceptions=False)
+
+
+def finished_run(tmp_path: Path, run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A finished run's --json document (tmp_path/run.json) and its summary.json."""
+    document = json.loads((tmp_path / "run.json").read_text())
+    return document, json.loads((run_dir / "summary.json").read_text())

@@ -15,8 +15,9 @@ import logging
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import IO
+from typing import IO, TypeVar
 
 from agents.clock import WALL_CLOCK, Clock
 from agents.logs import IterationLog
@@ -40,6 +41,9 @@ from world.finals import Finals
 from world.membership import WORLD_ID, Troupe
 from world.model import WorldModel
 from world.run_log import RunLog
+
+#: What a robot reports of itself: its table or its radio counters.
+M = TypeVar("M", TableSnapshot, RadioStats)
 
 
 @dataclass
@@ -177,17 +181,17 @@ class WorldNode:
             self._changed.notify_all()
 
     def on_table(self, snapshot: TableSnapshot) -> None:
-        if self._foreign(snapshot.run, "table", snapshot.robot):
-            return
-        with self._changed:
-            self.finals.take_table(snapshot)
-            self._changed.notify_all()
+        self._take_final(snapshot, "table", self.finals.take_table)
 
     def on_radio_stats(self, stats: RadioStats) -> None:
-        if self._foreign(stats.run, "radio stats", stats.robot):
+        self._take_final(stats, "radio stats", self.finals.take_radio_stats)
+
+    def _take_final(self, report: M, what: str, take: Callable[[M], None]) -> None:
+        """A robot's table or radio counters, kept for the summary (a final one wins)."""
+        if self._foreign(report.run, what, report.robot):
             return
         with self._changed:
-            self.finals.take_radio_stats(stats)
+            take(report)
             self._changed.notify_all()
 
     def on_control(self, control: RunControl) -> None:

@@ -19,7 +19,7 @@ def lexicon(run_dir: Path) -> None:
     """Print a run's learned language (runs/<id>) as tables, with its language metrics."""
     from deploy.analysis.check import load_run
     from deploy.analysis.language_metrics import all_metrics
-    from deploy.watch.trace import lexicon_sentences, lexicon_tables
+    from deploy.watch.trace import print_lexicon
 
     try:
         summary, records = load_run(run_dir)
@@ -29,12 +29,7 @@ def lexicon(run_dir: Path) -> None:
     if learned is None:
         raise FlagError(f"{run_dir}: the run has no learned lexicon (it did not finish)")
     console = wide_console()
-    for title, table in lexicon_tables(learned):
-        console.print(title)
-        console.print(table)
-    for robot_id, rows in learned["followers"].items():
-        for sentence in lexicon_sentences(rows):
-            console.print(f"{robot_id}: {sentence}")
+    print_lexicon(console, learned)
     converged = summary.convergence_iteration
     window = [r for r in records if converged is None or r.iteration > converged] or records
     settings = summary.settings

@@ -118,6 +118,11 @@ def print_run(
                 f"Task changed after iteration {settings.task_change_at}; relearned in "
                 f"{relearning} iterations."
             )
+    print_lexicon(console, lexicon)
+
+
+def print_lexicon(console: Console, lexicon: dict[str, Any]) -> None:
+    """The learned language as tables, then each follower's words as sentences."""
     for title, table in lexicon_tables(lexicon):
         console.print(title)
         console.print(table)

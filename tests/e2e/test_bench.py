@@ -1,9 +1,8 @@
 import json
 
 import pytest
-from click.testing import CliRunner
 
-from deploy.cli import main
+from tests.helpers import flags, invoke
 
 
 @pytest.mark.slow
@@ -12,24 +11,10 @@ from deploy.cli import main
 def test_bench_prints_and_writes_every_figure(tmp_path):
     # Figures are printed, never asserted against targets: the machine is shared and noisy.
     path = tmp_path / "bench.json"
-    result = CliRunner().invoke(
-        main,
-        [
-            "bench",
-            "--robots",
-            "2",
-            "--iterations",
-            "20",
-            "--dashboard-repeats",
-            "1",
-            "--repeats",
-            "2",
-            "--json",
-            str(path),
-            "--plot",
-            str(tmp_path / "plot.png"),
-        ],
-        catch_exceptions=False,
+    plot = tmp_path / "plot.png"
+    result = invoke(
+        "bench",
+        *flags(robots=2, iterations=20, dashboard_repeats=1, repeats=2, json=path, plot=plot),
     )
     assert result.exit_code == 0
     assert "robots | bare it/s | talkbots it/s" in result.output

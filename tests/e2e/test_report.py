@@ -1,18 +1,13 @@
 import pytest
-from click.testing import CliRunner
 
-from deploy.cli import main
+from tests.helpers import flags, invoke
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
     out = tmp_path / "report"
-    result = CliRunner().invoke(
-        main,
-        ["report", "--out", str(out), "--seeds", "10", "--max-words", "3", "--workers", "1"],
-        catch_exceptions=False,
-    )
+    result = invoke("report", *flags(out=out, seeds=10, max_words=3, workers=1))
     assert result.exit_code == 0
     text = (out / "report.md").read_text()
     for heading in (

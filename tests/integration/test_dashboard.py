@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from tests.helpers import run_troupe
+from tests.helpers import flags, run_troupe
 
 pytestmark = pytest.mark.integration
 
@@ -20,19 +20,7 @@ def read_recording(path):
 
 @pytest.mark.timeout(180)
 def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(tmp_path):
-    run = run_troupe(
-        tmp_path,
-        "--robots",
-        "3",
-        "--words",
-        "2",
-        "--seed",
-        "7",
-        "--iterations",
-        "60",
-        "--dashboard",
-        "save",
-    )
+    run = run_troupe(tmp_path, *flags(robots=3, words=2, seed=7, iterations=60, dashboard="save"))
     run_dir, summary = run.run_dir, run.summary
     assert {p["role"] for p in summary["processes"]} >= {"dashboard"}
     assert all(p["exit_code"] == 0 for p in summary["processes"])

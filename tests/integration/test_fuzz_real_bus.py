@@ -1,6 +1,5 @@
 """Garbage on every key of a live troupe over zenoh: counted as rejected, run unchanged."""
 
-import json
 import threading
 
 import pytest
@@ -9,7 +8,7 @@ from bus import keys
 from bus.session import ZenohBus
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
-from tests.helpers import line_count, start_paced_troupe, wait_until
+from tests.helpers import finished_run, line_count, start_paced_troupe, wait_until
 from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
@@ -69,10 +68,9 @@ def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
         assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
     finally:
         launcher.kill()
-    document = json.loads((tmp_path / "run.json").read_text())
+    document, summary = finished_run(tmp_path, run_dir)
     expected = play(GameSettings(robots=3, words=2, seed=9, iterations=80))
     assert document["records"] == [r.as_json() for r in expected.records]
-    summary = json.loads((run_dir / "summary.json").read_text())
     assert sum(summary["messages"]["world"]["rejected"].values()) > 0
     robots_rejected = sum(c.get("rejected_payloads", 0) for c in summary["robot_counters"].values())
     assert robots_rejected > 0

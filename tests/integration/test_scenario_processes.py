@@ -12,6 +12,18 @@ from world.engines.scalar import play
 pytestmark = pytest.mark.integration
 
 
+def logged_and_simulated_poses(run_dir, expected):
+    """The poses the world logged, and those the in-process run simulated, rounded alike."""
+    logged = [
+        json.loads(line)["poses"] for line in (run_dir / "log.jsonl").read_text().splitlines()
+    ]
+    simulated = [
+        {r: [round(p.x_m, 4), round(p.y_m, 4), round(p.heading_rad, 4)] for r, p in poses.items()}
+        for poses in expected.poses
+    ]
+    return logged, simulated
+
+
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("scenario", ["paper", "bright-dark-warm", "context-words"])
 def test_scenario_in_processes_equals_in_process(tmp_path, scenario):
@@ -22,13 +34,7 @@ def test_scenario_in_processes_equals_in_process(tmp_path, scenario):
     settings = GameSettings.model_validate_json(json.dumps(document["settings"]))
     expected = play(settings, physics=True)
     assert document["records"] == [r.as_json() for r in expected.records]
-    logged = [
-        json.loads(line)["poses"] for line in (run_dir / "log.jsonl").read_text().splitlines()
-    ]
-    simulated = [
-        {r: [round(p.x_m, 4), round(p.y_m, 4), round(p.heading_rad, 4)] for r, p in poses.items()}
-        for poses in expected.poses
-    ]
+    logged, simulated = logged_and_simulated_poses(run_dir, expected)
     assert logged == simulated
 
 
@@ -49,13 +55,7 @@ def test_compositional_scenario_in_processes_equals_in_process(tmp_path, learner
     held_out = settings.held_out_cues[0]
     assert all(r.cue != held_out for r in expected.records)
     assert run.summary["lexicon"]["held_out_success"] == (1.0 if learner == "compositional" else 0)
-    logged = [
-        json.loads(line)["poses"] for line in (run_dir / "log.jsonl").read_text().splitlines()
-    ]
-    simulated = [
-        {r: [round(p.x_m, 4), round(p.y_m, 4), round(p.heading_rad, 4)] for r, p in poses.items()}
-        for poses in expected.poses
-    ]
+    logged, simulated = logged_and_simulated_poses(run_dir, expected)
     assert logged == simulated
     printed = subprocess.run(
         talkbots("lexicon", str(run_dir)), capture_output=True, text=True, timeout=60, check=True

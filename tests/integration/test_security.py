@@ -14,7 +14,7 @@ from bus.session import BusUnavailable, ZenohBus
 from schemas.messages import Action, RadioFrame, Reinforcement
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
-from tests.helpers import line_count, start_paced_troupe, talkbots, wait_until
+from tests.helpers import finished_run, line_count, start_paced_troupe, talkbots, wait_until
 from world.engines.scalar import play
 
 pytestmark = pytest.mark.integration
@@ -153,10 +153,9 @@ def test_only_credentials_connect_and_a_robot_publishes_only_its_own_keys(
         assert launcher.wait(timeout=150) == 0, (tmp_path / "launcher.err").read_text()
     finally:
         launcher.kill()
-    document = json.loads((tmp_path / "run.json").read_text())
+    document, summary = finished_run(tmp_path, run_dir)
     expected = play(GameSettings(robots=3, words=2, seed=5, iterations=150))
     assert document["records"] == [r.as_json() for r in expected.records]
-    summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["world_counters"].get("duplicate_robot_id", 0) == forged_by_f2
     for robot_id, counters in summary["robot_counters"].items():
         assert counters.get("radio_from_impostor", 0) == 0, robot_id

@@ -10,6 +10,7 @@ import pytest
 from schemas.settings import GameSettings
 from tests.helpers import (
     children_of,
+    flags,
     kill_quietly,
     line_count,
     pids_alive,
@@ -50,18 +51,7 @@ def test_distributed_run_equals_the_in_process_run(tmp_path, robots):
 @pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_sixteen_robot_processes(tmp_path):
-    run = run_troupe(
-        tmp_path,
-        "--robots",
-        "16",
-        "--words",
-        "2",
-        "--seed",
-        "2",
-        "--iterations",
-        "40",
-        timeout_secs=280,
-    )
+    run = run_troupe(tmp_path, *flags(robots=16, words=2, seed=2, iterations=40), timeout_secs=280)
     expected = play(GameSettings(robots=16, words=2, seed=2, iterations=40))
     assert run.document["records"] == [r.as_json() for r in expected.records]
 
@@ -121,19 +111,7 @@ def test_without_restarts_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
 
 @pytest.mark.timeout(180)
 def test_a_troupe_of_clients_through_a_router_equals_the_in_process_run(tmp_path):
-    run = run_troupe(
-        tmp_path,
-        "--robots",
-        "3",
-        "--words",
-        "2",
-        "--seed",
-        "5",
-        "--iterations",
-        "60",
-        "--topology",
-        "router",
-    )
+    run = run_troupe(tmp_path, *flags(robots=3, words=2, seed=5, iterations=60, topology="router"))
     expected = play(GameSettings(robots=3, words=2, seed=5, iterations=60))
     assert run.document["records"] == [r.as_json() for r in expected.records]
     assert [p["role"] for p in run.summary["processes"]][:2] == ["router", "world"]

@@ -12,21 +12,9 @@ from bus import keys
 from bus.fake import FakeNetwork, key_matches
 from schemas.messages import Action, RadioFrame, Reinforcement, RunControl, Turn
 from schemas.settings import GameSettings
-from tests.unit.test_nodes_on_fake_bus import RUN, build
+from tests.unit.test_nodes_on_fake_bus import LISTENED, RUN, build
 from world.engines.scalar import play
 
-LISTENED = [
-    keys.turn(RUN, "leader"),
-    keys.turn(RUN, "f1"),
-    keys.reinforcement(RUN),
-    keys.control(RUN),
-    keys.action(RUN, "leader"),
-    keys.action(RUN, "f1"),
-    keys.radio_tx(RUN, "leader"),
-    keys.status(RUN, "f1"),
-    keys.table(RUN, "f1"),
-    keys.radio_stats(RUN, "f1"),
-]
 VALID = [
     Turn(run=RUN, iteration=1, robot="leader", cue=0, reinforcement_before=1),
     Reinforcement(run=RUN, iteration=1, reinforcement=1),

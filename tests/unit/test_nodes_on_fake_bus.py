@@ -17,6 +17,19 @@ from world.engines.scalar import play, robot_ids
 from world.node import WorldNode
 
 RUN = "test-run"
+#: Every key the world and the robots of a 2-robot game listen on.
+LISTENED = [
+    keys.turn(RUN, "leader"),
+    keys.turn(RUN, "f1"),
+    keys.reinforcement(RUN),
+    keys.control(RUN),
+    keys.action(RUN, "leader"),
+    keys.action(RUN, "f1"),
+    keys.radio_tx(RUN, "leader"),
+    keys.status(RUN, "f1"),
+    keys.table(RUN, "f1"),
+    keys.radio_stats(RUN, "f1"),
+]
 
 
 def robot(network: FakeNetwork, robot_id: str, instance: str, *, clock=None, **options):
@@ -126,16 +139,7 @@ def test_bad_input_is_counted_and_dropped_and_the_run_goes_on():
     assert world.counters["duplicate_robot_id"] >= 1
     stranger = FakeBus(network)
     # Malformed payloads on every key the robots and world listen to.
-    for key in (
-        keys.turn(RUN, "leader"),
-        keys.reinforcement(RUN),
-        keys.control(RUN),
-        keys.action(RUN, "leader"),
-        keys.radio_tx(RUN, "leader"),
-        keys.status(RUN, "f1"),
-        keys.table(RUN, "f1"),
-        keys.turn(RUN, "f1"),
-    ):
+    for key in LISTENED:
         network.raw_put(key, b"{not json")
         network.raw_put(key, b'{"kind": "turn", "extra": 1}')
     # A message for another run, an unknown robot and an action for a past iteration.

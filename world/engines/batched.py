@@ -17,7 +17,7 @@ from agents.learners import TableState
 from agents.radio import DRAWS_PER_PACKET, PACKET_BITS, PACKET_VALUES, encode_word, link_robot
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
 from schemas.radio import RadioFaults
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings, Task, robot_ids
 from world.convergence import batched_convergence_iteration
 from world.model import needs_physics
 
@@ -27,6 +27,18 @@ COMBINATIONS = np.array(
 )
 
 IntArray = npt.NDArray[np.int64]
+
+
+def task_arrays(settings: GameSettings) -> dict[Task, npt.NDArray[np.int64]]:
+    """Each task of the game (the first, and the one after a change) as an array, cues x
+    robots."""
+    tasks = {settings.first_task, settings.task_at(settings.iterations)}
+    return {task: np.array(task.appropriate, dtype=np.int64) for task in tasks}
+
+
+def outcome_logs(iterations: int, batch: int) -> tuple[IntArray, npt.NDArray[np.bool_]]:
+    """The cue and the reinforcement of every iteration of every seed, to fill in."""
+    return np.zeros((iterations, batch), dtype=np.int64), np.zeros((iterations, batch), dtype=bool)
 
 
 @dataclass
@@ -129,13 +141,9 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         draws = decisions.uniforms(LEADER_INDEX, 0, Purpose.WORD_MAP, words_n)
         word_map = np.argsort(draws, axis=1, kind="stable")[:, :actions_n]
 
-    tasks = {
-        task: np.array(task.appropriate, dtype=np.int64)
-        for task in {settings.first_task, settings.task_at(settings.iterations)}
-    }
+    tasks = task_arrays(settings)
     iterations = settings.iterations
-    cues_log = np.zeros((iterations, batch), dtype=np.int64)
-    reinforcement_log = np.zeros((iterations, batch), dtype=bool)
+    cues_log, reinforcement_log = outcome_logs(iterations, batch)
     leader_log = np.zeros((iterations if record else 0, batch), dtype=np.int64)
     word_log = np.zeros_like(leader_log)
     follower_log = np.zeros((iterations if record else 0, batch, followers_n), dtype=np.int64)

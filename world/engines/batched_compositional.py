@@ -19,6 +19,7 @@ from agents.learners import Rule, TableState
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
 from schemas.settings import GameSettings, robot_ids
 from world.convergence import batched_convergence_iteration
+from world.engines.batched import outcome_logs, task_arrays
 from world.lexicon import Table, held_out_success
 
 IntArray = npt.NDArray[np.int64]
@@ -111,13 +112,9 @@ def play_compositional_batched(
         ]
         maps = None if pair else [_bound_map(decisions, combos, 0)]
     training = np.array(settings.training_cues, dtype=np.int64)
-    tasks = {
-        task: np.array(task.appropriate, dtype=np.int64)
-        for task in {settings.first_task, settings.task_at(settings.iterations)}
-    }
+    tasks = task_arrays(settings)
     iterations = settings.iterations
-    cues_log = np.zeros((iterations, batch), dtype=np.int64)
-    reinforcement_log = np.zeros((iterations, batch), dtype=bool)
+    cues_log, reinforcement_log = outcome_logs(iterations, batch)
 
     def split(noise: npt.NDArray[np.float64], parts: list[Part]) -> list[npt.NDArray[np.float64]]:
         edges = np.cumsum([p.width for p in parts])[:-1]

@@ -62,3 +62,8 @@ def stats_row(label: str, stats: dict[str, Any]) -> str:
 STATS_HEADER = (
     "| | mean | median | p5 | p95 | min | max | not converged |\n|---|---|---|---|---|---|---|---|"
 )
+
+
+def log_scale(ax: Any, **labels: str) -> None:
+    """Label a plot's axes, its y axis on a log scale (learning times span decades)."""
+    ax.set(yscale="log", **labels)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from deploy.experiments.report.common import Experiment, Outcome, fmt
+from deploy.experiments.report.common import Experiment, Outcome, fmt, log_scale
 from schemas.settings import GameSettings, LearnerName, LearnerSettings
 
 STRUCTURES: tuple[LearnerName, ...] = ("holistic", "compositional")
@@ -78,22 +78,13 @@ def write_compositional_plot(outcomes: dict[str, Outcome], out: Path, *, max_wor
         time_ax.plot(
             labels, [float("nan") if m is None else m for m in medians], "o-", label=learner
         )
-        leader = [_memory(o.settings)[0] for o in found]
-        follower = [_memory(o.settings)[1] for o in found]
-        memory_ax.plot(labels, leader, "o-", label=f"{learner}, leader")
-        memory_ax.plot(labels, follower, "s--", label=f"{learner}, follower")
-    time_ax.set(
-        yscale="log",
-        title="Learning time (2 robots, bound leader, IE)",
-        xlabel="verbs x modifiers",
-        ylabel="median convergence iteration",
-    )
-    memory_ax.set(
-        yscale="log",
-        title="Memory per robot",
-        xlabel="verbs x modifiers",
-        ylabel="table cells (x16 bytes)",
-    )
+        cells = [_memory(o.settings) for o in found]
+        for side, style, role in ((0, "o-", "leader"), (1, "s--", "follower")):
+            memory_ax.plot(labels, [c[side] for c in cells], style, label=f"{learner}, {role}")
+    across = "verbs x modifiers"
+    title = "Learning time (2 robots, bound leader, IE)"
+    log_scale(time_ax, title=title, xlabel=across, ylabel="median convergence iteration")
+    log_scale(memory_ax, title="Memory per robot", xlabel=across, ylabel="table cells (x16 bytes)")
     for ax in (time_ax, memory_ax):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deploy.experiments.report.common import Outcome
+from deploy.experiments.report.common import Outcome, log_scale
 from deploy.experiments.report.paper import (
     DROP_VALUES,
     RELEARNERS,
@@ -47,8 +47,8 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
             ]
             label = name if name != "ie" else f"ie ({formula})"
             ax.plot(sizes, [np.nan if m is None else m for m in medians], "o-", label=label)
-        ax.set(
-            yscale="log",
+        log_scale(
+            ax,
             title=f"{robots} robots",
             xlabel="words = cues = actions",
             ylabel="median convergence iteration",
@@ -108,10 +108,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
         p95 = [outcomes[f"radio/{robots}/{p}"].stats["p95"] for p in DROP_VALUES]
         ax.plot(DROP_VALUES, medians, "o-", label=f"{robots} robots, median")
         ax.plot(DROP_VALUES, p95, "s--", label=f"{robots} robots, p95")
-    ax.set(
+    log_scale(
+        ax,
         xlabel="radio packet drop probability",
         ylabel="convergence iteration",
-        yscale="log",
         title="Convergence against radio loss (IE, 2 words)",
     )
     ax.legend()

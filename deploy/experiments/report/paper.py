@@ -42,6 +42,18 @@ CHANGE_AT = 200
 EARLY_CHANGE_AT = 50
 
 
+def changed_task(task: Task, *, at: int, learner: LearnerName = "ie") -> GameSettings:
+    """Section 4.2's experiment: 2 robots, 2 words, the task changed after iteration `at`."""
+    return GameSettings(
+        robots=2,
+        words=2,
+        iterations=at + 1000,
+        task_change_at=at,
+        new_task=task,
+        learner=LearnerSettings(name=learner),
+    )
+
+
 def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Experiment]:
     sizes = [size for size in LANGUAGE_SIZES if size <= max_words]
     found: list[Experiment] = []
@@ -68,22 +80,9 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
                 found.append(Experiment(f"size/{robots}/{name}/{formula}/{size}", settings, seeds))
     for name in RELEARNERS:
         for change_name, task in (("paper", PAPER_CHANGE), ("swap", SWAPPED)):
-            settings = GameSettings(
-                robots=2,
-                words=2,
-                iterations=CHANGE_AT + 1000,
-                task_change_at=CHANGE_AT,
-                new_task=task,
-                learner=LearnerSettings(name=name),
-            )
+            settings = changed_task(task, at=CHANGE_AT, learner=name)
             found.append(Experiment(f"change/{name}/{change_name}", settings, seeds * 5))
-    early = GameSettings(
-        robots=2,
-        words=2,
-        iterations=EARLY_CHANGE_AT + 1000,
-        task_change_at=EARLY_CHANGE_AT,
-        new_task=PAPER_CHANGE,
-    )
+    early = changed_task(PAPER_CHANGE, at=EARLY_CHANGE_AT)
     found.append(Experiment("change/ie/paper-early", early, seeds * 5))
     for robots in (2, 3):
         for z in Z_VALUES:
