@@ -175,6 +175,10 @@ class GameSettings(StrictModel):
                 )
             object.__setattr__(self, "task", Task.uniform(cues=cues, robots=self.robots))
         self._check_task("task", self.task)
+        self._check_change_and_limits(words=words, actions=actions)
+        return self
+
+    def _check_change_and_limits(self, *, words: int, actions: int) -> None:
         if (self.task_change_at is None) != (self.new_task is None):
             raise ValueError("task_change_at: give both --task-change-at and --new-task")
         if self.new_task is not None:
@@ -200,7 +204,6 @@ class GameSettings(StrictModel):
                 f"words: the learner tables would need {self.table_bytes() / 1024**3:.1f} GiB "
                 f"(limit {TABLE_MEMORY_LIMIT_BYTES / 1024**3:.0f} GiB)"
             )
-        return self
 
     def _fill_composition(self) -> None:
         verbs = self.verbs or DEFAULT_VERBS

@@ -90,29 +90,9 @@ def side_by_side(outcomes: dict[str, Outcome]) -> list[str]:
     ]
 
 
-def markdown(
-    outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float, *, max_words: int
-) -> str:
-    lines = [
-        "# talkbots: the paper's experiments, rerun",
-        "",
-        f"Made by `talkbots report` in {seconds:.0f} s. Convergence as defined in the learning "
-        "core: the first iteration after the last failure by which every cue has been seen. "
-        "Statistics are over converged seeds; `not converged` counts the rest.",
-        "",
-        *side_by_side(outcomes),
-        "## Two and three robots, two words (section 4.1)",
-        "",
-        "Paper: 2 robots converge in 5 to 20 iterations; 3 robots average 27 (range 10-80).",
-        "",
-        STATS_HEADER,
-    ]
-    for robots in (2, 3):
-        for leader in ("pair", "bound"):
-            for formula in ("wilson", "printed"):
-                stats = outcomes[f"paper/{robots}/{leader}/{formula}"].stats
-                lines.append(stats_row(f"{robots} robots, {leader}, {formula}", stats))
-    lines += ["", "![histograms](convergence_histograms.png)", ""]
+def size_section(outcomes: dict[str, Outcome]) -> list[str]:
+    """Section 4.1's growing language: medians by language size and learner."""
+    lines: list[str] = []
     sizes = present_sizes(outcomes)
     lines += [
         "## Language size (section 4.1: 'learning time increases exponentially')",
@@ -134,7 +114,12 @@ def markdown(
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["![scaling](convergence_vs_language_size.png)", ""]
-    lines += [
+    return lines
+
+
+def change_section(outcomes: dict[str, Outcome]) -> list[str]:
+    """Section 4.2's changed task: relearning against first learning."""
+    lines = [
         "## Changed task (section 4.2)",
         "",
         f"2 robots, 2 words, pair mode; the task changes after iteration {CHANGE_AT}. `paper`: "
@@ -158,7 +143,12 @@ def markdown(
             f"{fmt(again['median'])} | {fmt(ratio, 2)} | {missing} / {total} |"
         )
     lines += ["", "![relearning](relearning_vs_learning.png)", ""]
-    lines += ["## Sensitivity to z", "", STATS_HEADER]
+    return lines
+
+
+def z_and_radio_sections(outcomes: dict[str, Outcome]) -> list[str]:
+    """Sensitivity to z, and convergence against radio loss."""
+    lines = ["## Sensitivity to z", "", STATS_HEADER]
     for robots in (2, 3):
         for z in Z_VALUES:
             lines.append(stats_row(f"{robots} robots, z = {z}", outcomes[f"z/{robots}/{z}"].stats))
@@ -177,6 +167,35 @@ def markdown(
             stats = outcomes[f"radio/{robots}/{drop}"].stats
             lines.append(stats_row(f"{robots} robots, drop {drop:.0%}", stats))
     lines += ["", "![radio](convergence_vs_radio_loss.png)", ""]
+    return lines
+
+
+def markdown(
+    outcomes: dict[str, Outcome], plots: Sequence[str], seconds: float, *, max_words: int
+) -> str:
+    lines = [
+        "# talkbots: the paper's experiments, rerun",
+        "",
+        f"Made by `talkbots report` in {seconds:.0f} s. Convergence as defined in the learning "
+        "core: the first iteration after the last failure by which every cue has been seen. "
+        "Statistics are over converged seeds; `not converged` counts the rest.",
+        "",
+        *side_by_side(outcomes),
+        "## Two and three robots, two words (section 4.1)",
+        "",
+        "Paper: 2 robots converge in 5 to 20 iterations; 3 robots average 27 (range 10-80).",
+        "",
+        STATS_HEADER,
+    ]
+    for robots in (2, 3):
+        for leader in ("pair", "bound"):
+            for formula in ("wilson", "printed"):
+                stats = outcomes[f"paper/{robots}/{leader}/{formula}"].stats
+                lines.append(stats_row(f"{robots} robots, {leader}, {formula}", stats))
+    lines += ["", "![histograms](convergence_histograms.png)", ""]
+    lines += size_section(outcomes)
+    lines += change_section(outcomes)
+    lines += z_and_radio_sections(outcomes)
     lines += corruption_section()
     lines += scenario_section(outcomes)
     lines += compositional_section(outcomes, max_words=max_words)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -16,13 +17,7 @@ from deploy.experiments.report.paper import (
 )
 
 
-def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written = []
+def _histograms(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, robots, paper in ((axes[0], 2, (5, 20)), (axes[1], 3, (10, 80))):
         for leader in ("pair", "bound"):
@@ -34,10 +29,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
             ax.axvline(27, color="black", linestyle="--", label="paper mean 27")
         ax.set(title=f"{robots} robots, 2 words", xlabel="convergence iteration", ylabel="seeds")
         ax.legend()
-    figure.tight_layout()
-    figure.savefig(out / "convergence_histograms.png", dpi=110)
-    written.append("convergence_histograms.png")
+    return figure
 
+
+def _vs_language_size(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     sizes = present_sizes(outcomes)
     figure, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
     for ax, robots in zip(axes, (2, 3), strict=True):
@@ -55,10 +50,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
         )
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(out / "convergence_vs_language_size.png", dpi=110)
-    written.append("convergence_vs_language_size.png")
+    return figure
 
+
+def _relearning_vs_learning(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, axes = plt.subplots(1, 3, figsize=(14, 4), sharex=True, sharey=True)
     for ax, relearner in zip(axes, RELEARNERS, strict=True):
         for change in ("paper", "swap"):
@@ -82,10 +77,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
             ylim=(0, 300),
         )
         ax.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(out / "relearning_vs_learning.png", dpi=110)
-    written.append("relearning_vs_learning.png")
+    return figure
 
+
+def _sensitivity_to_z(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, ax = plt.subplots(figsize=(6, 4))
     for robots in (2, 3):
         for key, style in (("median", "o-"), ("mean", "s--")):
@@ -98,10 +93,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
     ax.axvline(1.96, color="grey", lw=0.8)
     ax.set(xlabel="z", ylabel="convergence iteration", title="Sensitivity to z (IE, 2 words)")
     ax.legend()
-    figure.tight_layout()
-    figure.savefig(out / "sensitivity_to_z.png", dpi=110)
-    written.append("sensitivity_to_z.png")
+    return figure
 
+
+def _vs_radio_loss(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, ax = plt.subplots(figsize=(6, 4))
     for robots in (2, 3):
         medians = [outcomes[f"radio/{robots}/{p}"].stats["median"] for p in DROP_VALUES]
@@ -115,10 +110,10 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
         title="Convergence against radio loss (IE, 2 words)",
     )
     ax.legend()
-    figure.tight_layout()
-    figure.savefig(out / "convergence_vs_radio_loss.png", dpi=110)
-    written.append("convergence_vs_radio_loss.png")
+    return figure
 
+
+def _context_words(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, ax = plt.subplots(figsize=(6, 4))
     labels, converged = [], []
     for key, label in (("context", "with context"), ("no-context", "--no-context")):
@@ -129,8 +124,29 @@ def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
     ax.set(
         ylabel="seeds converged (%)", ylim=(0, 100), title="context-words: 4 behaviours, 2 words"
     )
-    figure.tight_layout()
-    figure.savefig(out / "context_words.png", dpi=110)
-    written.append("context_words.png")
+    return figure
+
+
+PLOTS = (
+    ("convergence_histograms.png", _histograms),
+    ("convergence_vs_language_size.png", _vs_language_size),
+    ("relearning_vs_learning.png", _relearning_vs_learning),
+    ("sensitivity_to_z.png", _sensitivity_to_z),
+    ("convergence_vs_radio_loss.png", _vs_radio_loss),
+    ("context_words.png", _context_words),
+)
+
+
+def write_plots(outcomes: dict[str, Outcome], out: Path) -> list[str]:
+    """Every plot of the report, as PNG files in `out`; their names."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for name, draw in PLOTS:
+        figure = draw(plt, outcomes)
+        figure.tight_layout()
+        figure.savefig(out / name, dpi=110)
     plt.close("all")
-    return written
+    return [name for name, _ in PLOTS]
