@@ -7,7 +7,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.settings import GameSettings, Task
+from schemas.settings import GameSettings
+from schemas.task import Task
 
 #: 2: one turn per robot and iteration replaced the cue, tick and sensors messages.
 SCHEMA_VERSION = 2

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from schemas.settings import GameSettings, robot_ids
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
 from schemas.toml_files import read_toml
 
 Name = str

@@ -11,8 +11,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.command_line import FlagError, from_flags
 from schemas.flags import Flag, secure_flag, to_argv
+from schemas.names import robot_index
 from schemas.runfiles import RunFolder
-from schemas.settings import robot_index
 from schemas.transport import CredentialsError, TransportSettings, check_secure
 
 #: A run or robot id: one chunk of a key expression.
@@ -37,7 +37,9 @@ Pace = Annotated[
     Flag("--pace", help="Cap the iteration rate (Hz), so a person can watch."),
 ]
 RUN_FLAG = Flag("--run", help="The run's id.")
-RUNS_DIR_FLAG = Flag(path={"file_okay": False}, help="The folder of run folders.")
+#: Where runs keep their folders, unless told.
+RUNS_DIR = Path("runs")
+RunsDir = Annotated[Path, Flag(path={"file_okay": False}, help="The folder of run folders.")]
 
 
 class ProcessOptions(BaseModel):
@@ -122,7 +124,7 @@ class WorldOptions(ProcessOptions):
             help="GameSettings as JSON (talkbots run writes it).",
         ),
     ]
-    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    runs_dir: RunsDir = RUNS_DIR
     action_timeout_secs: ActionTimeout = 10.0
     start_timeout_secs: Annotated[
         float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the troupe.")
@@ -167,7 +169,7 @@ class DashboardOptions(ProcessOptions):
             help="The run's settings.json (default: RUNS_DIR/RUN/settings.json).",
         ),
     ] = None
-    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    runs_dir: RunsDir = RUNS_DIR
     save_path: Annotated[
         Path | None, Flag("--save", help="Write the recording to this .rrd file.")
     ] = None
@@ -225,7 +227,7 @@ class TroupeOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    runs_dir: RunsDir = RUNS_DIR
     run_id: Annotated[Name | None, Flag(help="Name of the run (default: time, seed, random).")] = (
         None
     )
@@ -293,7 +295,7 @@ class LaunchOptions(BaseModel):
             help="Passed to ssh as -o KEY=VALUE (repeatable), e.g. IdentityFile=~/.ssh/troupe.",
         ),
     ] = ()
-    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    runs_dir: RunsDir = RUNS_DIR
     presence_timeout_secs: Annotated[
         float,
         Field(ge=1),

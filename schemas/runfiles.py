@@ -22,7 +22,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from schemas.settings import GameSettings, Task
+from schemas.settings import GameSettings
+from schemas.task import Task
 
 log = logging.getLogger("talkbots.runfiles")
 

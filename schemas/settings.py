@@ -13,12 +13,11 @@ from schemas.names import (
     MAX_VERBS,
     action_name,
     robot_ids,
-    robot_index,
     word_name,
 )
 from schemas.radio import RadioSettings, load_radio_config
-from schemas.scenarios import SCENARIOS, ScenarioName, ScenarioShape
-from schemas.task import ACTION_NAMES, StrictModel, Task, load_task
+from schemas.scenarios import SCENARIOS, ScenarioName
+from schemas.task import StrictModel, Task, load_task
 
 LearnerName = Literal[
     "ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep", "holistic", "compositional"
@@ -383,20 +382,3 @@ class GameSettings(StrictModel):
         if changed and self.new_task is not None:
             return self.new_task
         return self.first_task
-
-
-__all__ = [
-    "ACTION_NAMES",
-    "MANNERS",
-    "SCENARIOS",
-    "GameSettings",
-    "LearnerSettings",
-    "ScenarioName",
-    "ScenarioShape",
-    "Task",
-    "action_name",
-    "load_task",
-    "robot_ids",
-    "robot_index",
-    "word_name",
-]

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from schemas.settings import GameSettings
+
 
 def convergence_iteration(
     reinforcements: Sequence[int],
@@ -72,3 +74,28 @@ def batched_convergence_iteration(
         seen_all &= seen
         converged_at = np.maximum(converged_at, np.where(seen, first, 0))
     return np.where(seen_all, converged_at, -1).astype(np.int64)
+
+
+def batched_learning_and_relearning(
+    settings: GameSettings,
+    reinforcements: npt.NDArray[np.bool_],
+    cues: npt.NDArray[np.integer],
+    *,
+    clean: npt.NDArray[np.bool_] | None = None,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64] | None]:
+    """Per seed, convergence on the first task and (after a task change) iterations from the
+    change to convergence on the new one; -1 where a seed did not."""
+    change = settings.task_change_at
+    never = frozenset(settings.held_out_cues)
+    first = slice(0, change or len(reinforcements))
+
+    def converged(part: slice) -> npt.NDArray[np.int64]:
+        return batched_convergence_iteration(
+            reinforcements[part],
+            cues[part],
+            n_cues=settings.n_cues,
+            clean=None if clean is None else clean[part],
+            never_cued=never,
+        )
+
+    return converged(first), None if change is None else converged(slice(change, None))

@@ -12,8 +12,10 @@ import math
 
 from agents.randomness import WORLD, DecisionSource, Purpose
 from schemas.messages import SensorReading
+from schemas.names import MANNERS
 from schemas.runfiles import LogEntry
-from schemas.settings import MANNERS, GameSettings, Task
+from schemas.settings import GameSettings
+from schemas.task import Task
 from world.judge import observed_action
 from world.physics import INTERVAL_SECS, Arena, Pose, column_poses, zone_named
 from world.task import draw_cue, task_reinforcement

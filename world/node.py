@@ -32,9 +32,10 @@ from schemas.messages import (
     TableSnapshot,
     Turn,
 )
+from schemas.names import robot_ids
 from schemas.processes import WorldOptions
 from schemas.runfiles import IterationRecord, LogEntry
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings
 from world.admission import Admission, Waits
 from world.feed import DashboardFeed
 from world.finals import Finals

@@ -8,7 +8,7 @@ import time
 from typing import IO
 
 from schemas.runfiles import IterationRecord, LogEntry
-from schemas.settings import Task
+from schemas.task import Task
 from world.model import WorldModel
 
 

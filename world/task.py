@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from agents.randomness import WORLD, DecisionSource, Purpose
-from schemas.settings import Task
+from schemas.task import Task
 
 
 def draw_cue(decisions: DecisionSource, *, iteration: int, cues: int) -> int:

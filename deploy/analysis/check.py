@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.runfiles import LogEntry, RunFolder, RunSummary
-from schemas.settings import GameSettings, Task
+from schemas.settings import GameSettings
+from schemas.task import Task
 from world.task import task_reinforcement
 
 

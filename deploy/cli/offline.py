@@ -76,7 +76,7 @@ def check(run_dir: Path) -> None:
 @click.command()
 def scenarios() -> None:
     """List the scenarios, a line each."""
-    from schemas.settings import SCENARIOS
+    from schemas.scenarios import SCENARIOS
 
     for name, shape in SCENARIOS.items():
         click.echo(f"{name:17} {shape.summary}")

@@ -23,7 +23,7 @@ from deploy import launch
 from deploy.analysis.check import Audit, audit_run
 from deploy.rigs.partition import PortPartition, check_partitions
 from schemas.flags import Flag
-from schemas.processes import RUNS_DIR_FLAG, TroupeOptions
+from schemas.processes import RUNS_DIR, RunsDir, TroupeOptions
 from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
 
@@ -58,7 +58,7 @@ class SoakOptions(BaseModel):
         Field(ge=0.5),
         Flag(help="Kill one robot (in turn) with SIGKILL this often; the supervisor restarts."),
     ] = 10.0
-    runs_dir: Annotated[Path, RUNS_DIR_FLAG] = Path("runs")
+    runs_dir: RunsDir = RUNS_DIR
     run_id: str | None = None
     kill_world: Annotated[bool, Flag(help="Kill the world too, in turn with the robots.")] = False
     partition_every: Annotated[

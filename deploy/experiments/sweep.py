@@ -11,7 +11,8 @@ import numpy as np
 import numpy.typing as npt
 
 from agents.brains import table_memory
-from schemas.settings import GameSettings, robot_ids
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
 from world.engines.batched import batchable, play_batched
 from world.engines.batched_compositional import compositional_batchable, play_compositional_batched
 from world.engines.scalar import GameResult, Troupe, brain_tables, play

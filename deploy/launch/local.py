@@ -21,6 +21,7 @@ from deploy.launch.children import (
     wait_for_listener,
 )
 from deploy.launch.supervisor import POLL_SECS, Supervisor
+from schemas.names import robot_ids
 from schemas.processes import (
     DashboardOptions,
     RobotOptions,
@@ -30,7 +31,7 @@ from schemas.processes import (
     role_of,
 )
 from schemas.runfiles import RunFolder
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
 
 log = logging.getLogger("talkbots.launch")

@@ -20,10 +20,10 @@ from deploy.launch.children import (
     wait_for_listener,
 )
 from deploy.launch.supervisor import Supervisor
+from schemas.names import robot_ids
 from schemas.plan import HostPlan, LaunchPlan
 from schemas.processes import RobotOptions, RouterOptions, WorldOptions, role_of
 from schemas.runfiles import RunFolder
-from schemas.settings import robot_ids
 from schemas.transport import TransportSettings
 
 log = logging.getLogger("talkbots.launch")

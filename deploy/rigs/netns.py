@@ -22,9 +22,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from schemas.names import robot_ids
 from schemas.processes import LaunchOptions, launch_argv
 from schemas.runfiles import RunFolder
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings
 
 _created = itertools.count()
 LAUNCH_TIMEOUT_SECS = 200

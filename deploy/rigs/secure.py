@@ -29,7 +29,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from schemas.settings import robot_ids
+from schemas.names import robot_ids
 
 WORLD_ID, ROUTER_ID, DASHBOARD_ID, LAUNCHER_ID = "world", "router", "dashboard", "launcher"
 VALIDITY = dt.timedelta(days=825)

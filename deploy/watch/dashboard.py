@@ -21,7 +21,8 @@ from bus import keys
 from bus.port import BusPort
 from deploy.watch.tables import log_table
 from schemas.messages import IterationView, RadioStats, RunControl, TableSnapshot, WorldState
-from schemas.settings import GameSettings, robot_ids
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
 from world.physics import (
     ARENA_HEIGHT_M,

@@ -7,7 +7,8 @@ import numpy as np
 import rerun as rr
 
 from schemas.messages import TableSnapshot
-from schemas.settings import MANNERS, GameSettings, action_name
+from schemas.names import MANNERS, action_name
+from schemas.settings import GameSettings
 
 #: Above this many cells a table is logged as tensors only: labels would be unreadable.
 MAX_LABELLED_CELLS = 1600

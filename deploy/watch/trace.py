@@ -8,8 +8,9 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from schemas.names import action_name, word_name
 from schemas.runfiles import IterationRecord
-from schemas.settings import GameSettings, action_name, word_name
+from schemas.settings import GameSettings
 
 #: Longer runs show their first rows up to convergence, then one line for the rest.
 MAX_TRACE_ROWS = 60

@@ -12,7 +12,8 @@ import rerun.blueprint as rrb
 
 from bus import keys
 from deploy.watch.dashboard import FINAL_TABLES_WAIT_SECS, Dashboard
-from schemas.settings import GameSettings, robot_ids
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
 
 
 def blueprint(ids: list[str]) -> rrb.Blueprint:

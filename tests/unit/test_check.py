@@ -5,8 +5,9 @@ import json
 import pytest
 
 from deploy.analysis.check import audit_run
+from schemas.names import robot_ids
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings
 from world.engines.scalar import play, tables
 
 

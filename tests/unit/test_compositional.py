@@ -16,8 +16,9 @@ from agents.radio import (
 )
 from agents.randomness import DecisionSource
 from deploy.experiments.sweep import sweep
+from schemas.names import robot_ids
 from schemas.radio import RadioFaults
-from schemas.settings import GameSettings, LearnerSettings, robot_ids
+from schemas.settings import GameSettings, LearnerSettings
 from world.engines.batched_compositional import play_compositional_batched
 from world.engines.scalar import Troupe, lexicon, play
 from world.model import WorldModel

@@ -3,7 +3,8 @@ import pytest
 
 from agents.learners import RULES
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerSettings, Task
+from schemas.settings import GameSettings, LearnerSettings
+from schemas.task import Task
 from world.engines.batched import play_batched
 from world.engines.scalar import play
 

@@ -306,7 +306,7 @@ def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_
 def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_world(tmp_path):
     from deploy.analysis.check import Audit, _reinforcements
     from schemas.runfiles import RunFolder
-    from schemas.settings import Task
+    from schemas.task import Task
     from world.model import WorldModel
 
     settings = GameSettings(robots=2, words=2, seed=1, iterations=12)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from agents.learners import TIE_TOLERANCE, IntervalEstimation, TableLearner
-from schemas.settings import Task
+from schemas.task import Task
 from world.convergence import convergence_iteration
 from world.task import task_reinforcement
 

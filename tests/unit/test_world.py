@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from deploy.experiments.sweep import sweep
-from schemas.settings import GameSettings, Task
+from schemas.settings import GameSettings
+from schemas.task import Task
 from world.engines.scalar import play
 from world.judge import observed_action
 from world.model import WorldModel

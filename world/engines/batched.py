@@ -16,9 +16,11 @@ from agents.brains import LEADER_INDEX, rule_for_robot
 from agents.learners import TableState
 from agents.radio import DRAWS_PER_PACKET, PACKET_BITS, PACKET_VALUES, encode_word, link_robot
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
+from schemas.names import robot_ids
 from schemas.radio import RadioFaults
-from schemas.settings import GameSettings, Task, robot_ids
-from world.convergence import batched_convergence_iteration
+from schemas.settings import GameSettings
+from schemas.task import Task
+from world.convergence import batched_learning_and_relearning
 from world.model import needs_physics
 
 #: COMBINATIONS[v, i] = C(v, i), for ranking sets of packet values.
@@ -196,22 +198,9 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
             follower_log[iteration - 1] = follower_actions
             heard_log[iteration - 1] = np.where(heard_rows == settings.silence_row, -1, heard_rows)
 
-    change = settings.task_change_at
-    first_end = change or iterations
-    convergence = batched_convergence_iteration(
-        reinforcement_log[:first_end],
-        cues_log[:first_end],
-        n_cues=cues_n,
-        clean=clean_log[:first_end],
+    convergence, relearning = batched_learning_and_relearning(
+        settings, reinforcement_log, cues_log, clean=clean_log
     )
-    relearning = None
-    if change is not None:
-        relearning = batched_convergence_iteration(
-            reinforcement_log[change:],
-            cues_log[change:],
-            n_cues=cues_n,
-            clean=clean_log[change:],
-        )
     return BatchedResult(
         seeds=seeds,
         cues=cues_log,

@@ -17,8 +17,9 @@ import numpy.typing as npt
 from agents.brains import LEADER_INDEX, rule_for_robot
 from agents.learners import Rule, TableState
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
-from schemas.settings import GameSettings, robot_ids
-from world.convergence import batched_convergence_iteration
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
+from world.convergence import batched_learning_and_relearning
 from world.engines.batched import outcome_logs, task_arrays
 from world.lexicon import Table, held_out_success
 
@@ -167,19 +168,7 @@ def play_compositional_batched(
         reinforcement_log[iteration - 1] = correct
 
     never = frozenset(settings.held_out_cues)
-    change = settings.task_change_at
-    first_end = change or iterations
-    convergence = batched_convergence_iteration(
-        reinforcement_log[:first_end],
-        cues_log[:first_end],
-        n_cues=settings.n_cues,
-        never_cued=never,
-    )
-    relearning = None
-    if change is not None:
-        relearning = batched_convergence_iteration(
-            reinforcement_log[change:], cues_log[change:], n_cues=settings.n_cues, never_cued=never
-        )
+    convergence, relearning = batched_learning_and_relearning(settings, reinforcement_log, cues_log)
     generalisation = None
     if never:
         ids = robot_ids(settings.robots)

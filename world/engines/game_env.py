@@ -22,7 +22,8 @@ from pettingzoo.utils import parallel_to_aec, wrappers
 from agents.radio import RadioLink, say
 from agents.randomness import DecisionSource
 from agents.step import listen
-from schemas.settings import GameSettings, robot_ids
+from schemas.names import robot_ids
+from schemas.settings import GameSettings
 from world.model import WorldModel, needs_physics
 
 SPEAK, ACT = 0, 1

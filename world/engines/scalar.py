@@ -9,8 +9,9 @@ from agents.brains import Follower, Leader, make_follower, make_leader
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
 from agents.step import listen, respond, speak
+from schemas.names import robot_ids
 from schemas.runfiles import IterationRecord
-from schemas.settings import GameSettings, robot_ids
+from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
 from world.lexicon import Table, lexicon_from_tables
 from world.model import WorldModel, needs_physics

@@ -9,7 +9,9 @@ from agents.learners import Formula
 from deploy.experiments.report.common import Experiment, Outcome, run_one
 from deploy.experiments.report.compositional import compositional_experiments
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerName, LearnerSettings, ScenarioName, Task
+from schemas.scenarios import ScenarioName
+from schemas.settings import GameSettings, LearnerName, LearnerSettings
+from schemas.task import Task
 
 RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
 
