@@ -6,9 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from agents.clock import Clock
-
-LEADER_ID = "leader"
-WORLD_ID = "world"
+from schemas.names import LEADER_ID, WORLD_ID
 
 
 @dataclass

@@ -7,13 +7,13 @@ from __future__ import annotations
 from agents.brains import Follower, Leader, make_follower, make_leader
 from agents.clock import WALL_CLOCK, Clock
 from agents.node import RobotNode
-from agents.presence import LEADER_ID
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
 from agents.step import listen, respond, speak
 from bus import keys
 from bus.port import BusPort
 from schemas.messages import Action, RadioFrame, Turn
+from schemas.names import LEADER_ID
 from schemas.processes import RobotOptions
 from schemas.settings import GameSettings
 

@@ -17,9 +17,9 @@ from agents.throttle import Throttle
 from bus import keys
 from bus.port import BusPort, Sender
 from schemas.messages import Message, RadioStats, Status, TableSnapshot
+from schemas.names import LEADER_ID
 from schemas.processes import Role
 
-LEADER_ID = "leader"
 #: A stopping robot waits this long for its last checkpoint to reach the disk.
 CHECKPOINT_FLUSH_SECS = 2.0
 

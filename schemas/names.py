@@ -16,14 +16,19 @@ MANNERS: tuple[tuple[str, float], ...] = (
 MAX_VERBS = len(ACTION_NAMES)
 
 
+#: The ids on the bus that are not followers: the leader (robot 0) and the world.
+LEADER_ID = "leader"
+WORLD_ID = "world"
+
+
 def robot_ids(robots: int) -> list[str]:
     """Robot ids by index: the leader first, then followers f1, f2, ..."""
-    return ["leader", *(f"f{i}" for i in range(1, robots))]
+    return [LEADER_ID, *(f"f{i}" for i in range(1, robots))]
 
 
 def robot_index(robot_id: str) -> int:
     """leader -> 0, f1 -> 1, f2 -> 2, ..."""
-    if robot_id == "leader":
+    if robot_id == LEADER_ID:
         return 0
     if robot_id.startswith("f") and robot_id[1:].isdigit() and int(robot_id[1:]) >= 1:
         return int(robot_id[1:])

@@ -7,11 +7,11 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 
 from schemas.messages import Action, Status
+from schemas.names import WORLD_ID
 from schemas.settings import GameSettings
 
 #: Presence tokens of dashboards: alive/dashboard-<instance>/<instance>.
 OBSERVER_PREFIX = "dashboard-"
-WORLD_ID = "world"
 #: count(what, detail, *args): the world counts and logs what it drops or notices.
 Count = Callable[..., None]
 Note = Callable[..., None]

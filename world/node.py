@@ -32,14 +32,14 @@ from schemas.messages import (
     TableSnapshot,
     Turn,
 )
-from schemas.names import robot_ids
+from schemas.names import WORLD_ID, robot_ids
 from schemas.processes import WorldOptions
 from schemas.runfiles import IterationRecord, LogEntry
 from schemas.settings import GameSettings
 from world.admission import Admission, Waits
 from world.feed import DashboardFeed
 from world.finals import Finals
-from world.membership import WORLD_ID, Troupe
+from world.membership import Troupe
 from world.model import WorldModel
 from world.run_log import RunLog
 

@@ -29,9 +29,9 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from schemas.names import robot_ids
+from schemas.names import WORLD_ID, robot_ids
 
-WORLD_ID, ROUTER_ID, DASHBOARD_ID, LAUNCHER_ID = "world", "router", "dashboard", "launcher"
+ROUTER_ID, DASHBOARD_ID, LAUNCHER_ID = "router", "dashboard", "launcher"
 VALIDITY = dt.timedelta(days=825)
 MANIFEST = "manifest.json"
 ACL_FILE = "acl.json5"

@@ -28,6 +28,13 @@ PLAN = Path(__file__).resolve().parents[2] / "deploy" / "plans" / "two-hosts.tom
             ["sweep", "--scenario", "compositional", "--cues", "5", "--seeds", "1"],
             "cues: the compositional scenario has verbs x modifiers = 3 x 2 = 6 cues, not 5",
         ),
+        (
+            ["run", "--in-process", "--radio-burst", "x"],
+            "--radio-burst: expected ENTER,LEAVE probabilities, got 'x'",
+        ),
+        (["dashboard", "--run", "r"], "give exactly one of --save PATH, --spawn, --web, --url URL"),
+        (["robot", "--id", "f1", "--role", "leader", "--run", "r"], "robot f1 cannot be a leader"),
+        (["robot", "--id", "f/1", "--role", "follower", "--run", "r"], "id: String should match"),
     ],
 )
 def test_bad_flags_get_one_line(tmp_path, argv, message):
@@ -52,3 +59,16 @@ def test_out_of_range_numbers_of_this_stop_are_refused_by_name(argv, flag):
     )
     assert completed.returncode == 2
     assert f"Invalid value for '{flag}'" in completed.stderr
+
+
+@pytest.mark.timeout(60)
+def test_a_world_given_bad_settings_says_which_field_in_one_line(tmp_path):
+    settings = tmp_path / "settings.json"
+    settings.write_text('{"robots": 1}')
+    argv = ["world", "--run", "r", "--settings", str(settings)]
+    completed = subprocess.run(talkbots(*argv), capture_output=True, text=True, timeout=50)
+    assert completed.returncode == 2
+    (line,) = completed.stderr.strip().splitlines()
+    assert (
+        line == f"talkbots: error: {settings}: robots: Input should be greater than or equal to 2"
+    )

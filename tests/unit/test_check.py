@@ -84,3 +84,10 @@ def test_a_changed_task_the_audit_cannot_read_is_a_finding_not_a_crash(run_dir):
         "all 60 reinforcements agree with the task and the recorded actions: "
         "iterations [31] disagree"
     ]
+
+
+def test_a_log_line_that_is_not_an_entry_is_named_not_a_crash(run_dir):
+    with (run_dir / "log.jsonl").open("a") as log:
+        log.write('{"iteration": "sixty-one"}\n')
+    with pytest.raises(ValueError, match=r"not a finished run .*log.jsonl:61: not a log entry"):
+        audit_run(run_dir)
