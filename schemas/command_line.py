@@ -139,11 +139,9 @@ def _loaded(spec: FlagField, value: Any) -> Any:
         raise FlagError(str(error)) from error
 
 
-def from_flags(
-    model: type[Model], flags: dict[str, Any], *, fixed: Mapping[str, Any] | None = None
-) -> Model:
-    """Pop the model's flags out of a command's keyword arguments and build the model; `fixed`
-    holds fields a command sets itself. A refusal is a FlagError naming the flag."""
+def from_flags(model: type[Model], flags: dict[str, Any]) -> Model:
+    """Pop the model's flags out of a command's keyword arguments and build the model; a
+    refusal is a FlagError naming the flag."""
     document: dict[str, Any] = {}
     overrides: list[tuple[tuple[str, ...], Any]] = []
     specs = list(flag_fields(model))
@@ -168,8 +166,6 @@ def from_flags(
         overrides.append((spec.location, value))
     for location, value in overrides:  # flags win over a loaded file's values
         _put(document, location, value)
-    for name, value in (fixed or {}).items():
-        document[name] = value
     try:
         return model.model_validate(document, strict=False)
     except ValidationError as error:

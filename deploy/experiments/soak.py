@@ -92,76 +92,88 @@ def soak(settings: GameSettings, options: SoakOptions) -> SoakResult:
 
 def _soak_troupe(troupe: launch.TroupeRun, options: SoakOptions) -> SoakResult:
     """Kill and partition on schedule while the supervisor keeps the troupe going."""
-    seconds, kill_every, kill_world = options.seconds, options.kill_every, options.kill_world
-    partition_every, partition_secs = options.partition_every, options.partition_secs
     result = SoakResult(troupe.run_dir, Audit())
     done = threading.Event()
     port = RunFolder(troupe.run_dir).endpoint_port()
-    partition = PortPartition(port) if partition_every else None
-    heals = result.heals
-
-    def partitions() -> None:
-        assert partition is not None
-        begun = time.monotonic()
-        while not done.wait(partition_every):
-            if time.monotonic() + partition_secs > begun + seconds:
-                break
-            cut_at = time.monotonic()
-            partition.cut()
-            log.warning("soak: partitioned the world's port %d for %.0f s", port, partition_secs)
-            done.wait(partition_secs)
-            partition.heal()
-            heals.append((cut_at - begun, time.monotonic() - cut_at, time.time()))
-            log.warning("soak: healed the partition")
-
-    def faults() -> None:
-        log_path = RunFolder(troupe.run_dir).log
-        while not done.is_set() and not (log_path.exists() and log_path.stat().st_size):
-            done.wait(0.1)
-        started = time.monotonic()
-        robots = [c for c in troupe.children if c.robot_id is not None]
-        if kill_world:  # the world too, in turn: it is restarted and takes up its log
-            robots += [c for c in troupe.children if c.role == "world"]
-        turn = 0
-        next_kill = started + kill_every
-        while not done.wait(max(0.0, min(next_kill, started + seconds) - time.monotonic())):
-            now = time.monotonic()
-            if now >= started + seconds:
-                break
-            victim = robots[turn % len(robots)]
-            turn += 1
-            next_kill = now + kill_every
-            if victim.process.poll() is not None:
-                continue
-            old_pid = victim.pid
-            os.kill(old_pid, signal.SIGKILL)
-            result.kills.append((now - started, victim.name, old_pid, time.time()))
-            log.warning("soak: killed %s (pid %d)", victim.name, old_pid)
-            while victim.pid == old_pid and not done.wait(0.05):
-                pass
-            result.restarts.append(time.monotonic() - now)
-        world = next(c for c in troupe.children if c.role == "world")
-        if world.process.poll() is None:
-            world.process.send_signal(signal.SIGTERM)
-
-    scheduler = threading.Thread(target=faults, name="soak-faults", daemon=True)
+    partition = PortPartition(port) if options.partition_every else None
+    scheduler = threading.Thread(
+        target=_kill_on_schedule,
+        args=(troupe, options, result, done),
+        name="soak-faults",
+        daemon=True,
+    )
+    cutter = threading.Thread(
+        target=_cut_on_schedule,
+        args=(partition, options, result, done),
+        name="soak-partitions",
+        daemon=True,
+    )
     scheduler.start()
-    cutter = threading.Thread(target=partitions, name="soak-partitions", daemon=True)
     if partition is not None:
         cutter.start()
     try:
-        launch.supervise(
-            troupe,
-            restart_policy="on-failure",
-            max_restarts=int(seconds / max(kill_every, 0.1)) + 2,
-        )
+        limit = int(options.seconds / max(options.kill_every, 0.1)) + 2
+        launch.supervise(troupe, restart_policy="on-failure", max_restarts=limit)
     finally:
         done.set()
         scheduler.join(timeout=10)
         if partition is not None:
-            cutter.join(timeout=partition_secs + 10)
+            cutter.join(timeout=options.partition_secs + 10)
             partition.heal()
     return result
+
+
+def _cut_on_schedule(
+    partition: PortPartition | None, options: SoakOptions, result: SoakResult, done: threading.Event
+) -> None:
+    """Cut the world off every partition_every seconds for partition_secs, until done."""
+    if partition is None:
+        return
+    begun = time.monotonic()
+    while not done.wait(options.partition_every):
+        if time.monotonic() + options.partition_secs > begun + options.seconds:
+            break
+        cut_at = time.monotonic()
+        partition.cut()
+        log.warning("soak: partitioned the world's port for %.0f s", options.partition_secs)
+        done.wait(options.partition_secs)
+        partition.heal()
+        result.heals.append((cut_at - begun, time.monotonic() - cut_at, time.time()))
+        log.warning("soak: healed the partition")
+
+
+def _kill_on_schedule(
+    troupe: launch.TroupeRun, options: SoakOptions, result: SoakResult, done: threading.Event
+) -> None:
+    """From the first iteration on, SIGKILL a robot (in turn; the world too with kill_world)
+    every kill_every seconds; after `seconds`, tell the world to stop."""
+    log_path = RunFolder(troupe.run_dir).log
+    while not done.is_set() and not (log_path.exists() and log_path.stat().st_size):
+        done.wait(0.1)
+    started = time.monotonic()
+    victims = [c for c in troupe.children if c.robot_id is not None]
+    if options.kill_world:  # the world too, in turn: it is restarted and takes up its log
+        victims += [c for c in troupe.children if c.role == "world"]
+    end, turn = started + options.seconds, 0
+    next_kill = started + options.kill_every
+    while not done.wait(max(0.0, min(next_kill, end) - time.monotonic())):
+        now = time.monotonic()
+        if now >= end:
+            break
+        victim = victims[turn % len(victims)]
+        turn, next_kill = turn + 1, now + options.kill_every
+        if victim.process.poll() is not None:
+            continue
+        old_pid = victim.pid
+        os.kill(old_pid, signal.SIGKILL)
+        result.kills.append((now - started, victim.name, old_pid, time.time()))
+        log.warning("soak: killed %s (pid %d)", victim.name, old_pid)
+        while victim.pid == old_pid and not done.wait(0.05):
+            pass
+        result.restarts.append(time.monotonic() - now)
+    world = troupe.child("world")
+    if world is not None and world.running():
+        world.process.send_signal(signal.SIGTERM)
 
 
 def recoveries(
