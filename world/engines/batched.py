@@ -110,6 +110,67 @@ def batched_air(
     return np.where(whole & (rank < words), rank, -1)
 
 
+def _bound_word_map(settings: GameSettings, decisions: BatchedDecisionSource) -> IntArray | None:
+    """A bound leader's word for each action, per seed (None: a pair leader chooses words)."""
+    if settings.leader != "bound":
+        return None
+    draws = decisions.uniforms(LEADER_INDEX, 0, Purpose.WORD_MAP, settings.n_words)
+    return np.argsort(draws, axis=1, kind="stable")[:, : settings.n_actions]
+
+
+class _Recording:
+    """Every choice of every seed, by iteration, to hold the engine to the scalar one seed by
+    seed (sweeps record none: iterations 0)."""
+
+    def __init__(self, iterations: int, batch: int, followers: int) -> None:
+        self.leader_actions = np.zeros((iterations, batch), dtype=np.int64)
+        self.words = np.zeros_like(self.leader_actions)
+        self.follower_actions = np.zeros((iterations, batch, followers), dtype=np.int64)
+        self.heard = np.zeros_like(self.follower_actions)
+
+    def write(
+        self,
+        iteration: int,
+        leader_action: IntArray,
+        word: IntArray,
+        follower_actions: IntArray,
+        heard: IntArray,
+    ) -> None:
+        at = iteration - 1
+        self.leader_actions[at], self.words[at] = leader_action, word
+        self.follower_actions[at], self.heard[at] = follower_actions, heard
+
+
+class _Air:
+    """The air between the leader and each follower, for every seed at once."""
+
+    def __init__(self, settings: GameSettings, decisions: BatchedDecisionSource, batch: int):
+        ids = robot_ids(settings.robots)
+        self.settings, self.decisions = settings, decisions
+        self.faults = [settings.radio.faults(ids[0], follower) for follower in ids[1:]]
+        self.in_burst = np.zeros((len(self.faults), batch), dtype=bool)
+        words = settings.n_words
+        self.codebook = np.array(
+            [encode_word(w, words=words) for w in range(words)], dtype=np.int64
+        )
+
+    def heard_row(self, follower: int, iteration: int, word: IntArray) -> IntArray:
+        """The table row follower (0-based) hears the leader's word in: the word, or silence."""
+        faults = self.faults[follower]
+        if faults.faultless:
+            return word
+        heard = batched_air(
+            faults,
+            self.decisions,
+            link_robot(0, follower + 1),
+            iteration,
+            self.codebook[word],
+            self.in_burst[follower],
+            words=self.settings.n_words,
+        )
+        return np.where(heard < 0, self.settings.silence_row, heard)
+
+
 def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = False) -> BatchedResult:
     """Play `settings` once per seed (settings.seed is ignored).
 
@@ -124,7 +185,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
     seeds = np.asarray(seeds, dtype=np.int64)
     batch = len(seeds)
     decisions = BatchedDecisionSource(seeds)
-    cues_n, words_n, actions_n = settings.n_cues, settings.n_words, settings.n_actions
+    cues_n, actions_n = settings.n_cues, settings.n_actions
     followers_n = settings.robots - 1
     all_seeds = np.arange(batch)
     leader_rule = rule_for_robot(settings, LEADER_INDEX)
@@ -134,22 +195,13 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         TableState.zeros(batch, rows=settings.follower_rows, choices=actions_n)
         for _ in follower_rules
     ]
-    ids = robot_ids(settings.robots)
-    link_faults = [settings.radio.faults(ids[0], ids[f + 1]) for f in range(followers_n)]
-    in_burst = np.zeros((followers_n, batch), dtype=bool)
-    codebook = np.array([encode_word(w, words=words_n) for w in range(words_n)], dtype=np.int64)
-    word_map = None
-    if settings.leader == "bound":
-        draws = decisions.uniforms(LEADER_INDEX, 0, Purpose.WORD_MAP, words_n)
-        word_map = np.argsort(draws, axis=1, kind="stable")[:, :actions_n]
+    air = _Air(settings, decisions, batch)
+    word_map = _bound_word_map(settings, decisions)
 
     tasks = task_arrays(settings)
     iterations = settings.iterations
     cues_log, reinforcement_log = outcome_logs(iterations, batch)
-    leader_log = np.zeros((iterations if record else 0, batch), dtype=np.int64)
-    word_log = np.zeros_like(leader_log)
-    follower_log = np.zeros((iterations if record else 0, batch, followers_n), dtype=np.int64)
-    heard_log = np.zeros_like(follower_log)
+    recording = _Recording(iterations if record else 0, batch, followers_n)
     leader_width = leader_rule.noise_width(settings.leader_choices)
     follower_width = [rule.noise_width(actions_n) for rule in follower_rules]
     follower_actions = np.empty((batch, followers_n), dtype=np.int64)
@@ -168,19 +220,7 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
             leader_action, word = choice, word_map[all_seeds, choice]
         correct = leader_action == appropriate[cue, 0]
         for f, rule in enumerate(follower_rules):
-            if link_faults[f].faultless:
-                heard_rows[:, f] = word
-            else:
-                heard = batched_air(
-                    link_faults[f],
-                    decisions,
-                    link_robot(0, f + 1),
-                    iteration,
-                    codebook[word],
-                    in_burst[f],
-                    words=words_n,
-                )
-                heard_rows[:, f] = np.where(heard < 0, settings.silence_row, heard)
+            heard_rows[:, f] = air.heard_row(f, iteration, word)
             noise = decisions.uniforms(f + 1, iteration, Purpose.CHOICE, follower_width[f])
             action = rule.choose(followers[f], (all_seeds, heard_rows[:, f]), noise)
             follower_actions[:, f] = action
@@ -193,10 +233,8 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         cues_log[iteration - 1] = cue
         reinforcement_log[iteration - 1] = correct
         if record:
-            leader_log[iteration - 1] = leader_action
-            word_log[iteration - 1] = word
-            follower_log[iteration - 1] = follower_actions
-            heard_log[iteration - 1] = np.where(heard_rows == settings.silence_row, -1, heard_rows)
+            heard = np.where(heard_rows == settings.silence_row, -1, heard_rows)
+            recording.write(iteration, leader_action, word, follower_actions, heard)
 
     convergence, relearning = batched_learning_and_relearning(
         settings, reinforcement_log, cues_log, clean=clean_log
@@ -205,10 +243,10 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         seeds=seeds,
         cues=cues_log,
         reinforcements=reinforcement_log,
-        leader_actions=leader_log if record else None,
-        words=word_log if record else None,
-        follower_actions=follower_log if record else None,
-        heard=heard_log if record else None,
+        leader_actions=recording.leader_actions if record else None,
+        words=recording.words if record else None,
+        follower_actions=recording.follower_actions if record else None,
+        heard=recording.heard if record else None,
         convergence=convergence,
         relearning=relearning,
     )

@@ -82,44 +82,12 @@ def play_compositional_batched(
     batch = len(seeds)
     decisions = BatchedDecisionSource(seeds)
     everyone = np.arange(batch)
-    pair = settings.leader == "pair"
     compositional = settings.compositional
-    leader_rule = rule_for_robot(settings, LEADER_INDEX)
-    if compositional:
-        leader = [
-            Part.zeros(leader_rule, batch, rows=verbs, choices=verbs * (verbs if pair else 1)),
-            Part.zeros(
-                leader_rule, batch, rows=modifiers, choices=modifiers * (modifiers if pair else 1)
-            ),
-        ]
-        followers = [
-            [
-                Part.zeros(rule_for_robot(settings, f), batch, rows=verbs + 1, choices=verbs),
-                Part.zeros(
-                    rule_for_robot(settings, f), batch, rows=modifiers + 1, choices=modifiers
-                ),
-            ]
-            for f in range(1, settings.robots)
-        ]
-        maps = (
-            None if pair else [_bound_map(decisions, verbs, 0), _bound_map(decisions, modifiers, 1)]
-        )
-    else:
-        combos = settings.n_cues
-        leader = [Part.zeros(leader_rule, batch, rows=combos, choices=settings.leader_choices)]
-        followers = [
-            [Part.zeros(rule_for_robot(settings, f), batch, rows=combos + 1, choices=combos)]
-            for f in range(1, settings.robots)
-        ]
-        maps = None if pair else [_bound_map(decisions, combos, 0)]
+    leader, followers, maps = _tables(settings, decisions, batch)
     training = np.array(settings.training_cues, dtype=np.int64)
     tasks = task_arrays(settings)
     iterations = settings.iterations
     cues_log, reinforcement_log = outcome_logs(iterations, batch)
-
-    def split(noise: npt.NDArray[np.float64], parts: list[Part]) -> list[npt.NDArray[np.float64]]:
-        edges = np.cumsum([p.width for p in parts])[:-1]
-        return list(np.split(noise, edges, axis=1))
 
     def say(part: int, choice: IntArray, size: int) -> tuple[IntArray, IntArray]:
         if maps is None:
@@ -132,7 +100,7 @@ def play_compositional_batched(
         appropriate = tasks[settings.task_at(iteration)]
         draw = decisions.uniform(WORLD, iteration, Purpose.CUE)
         cue = training[np.minimum((draw * len(training)).astype(np.int64), len(training) - 1)]
-        noise = split(
+        noise = _split(
             decisions.uniforms(LEADER_INDEX, iteration, Purpose.CHOICE, leader_width), leader
         )
         if compositional:
@@ -151,7 +119,7 @@ def play_compositional_batched(
         correct = action == appropriate[cue, 0]
         follower_choices = []
         for f, parts in enumerate(followers):
-            noise = split(
+            noise = _split(
                 decisions.uniforms(f + 1, iteration, Purpose.CHOICE, follower_width[f]), parts
             )
             chosen = [p.choose(r, n) for p, r, n in zip(parts, heard, noise, strict=True)]
@@ -167,22 +135,84 @@ def play_compositional_batched(
         cues_log[iteration - 1] = cue
         reinforcement_log[iteration - 1] = correct
 
-    never = frozenset(settings.held_out_cues)
     convergence, relearning = batched_learning_and_relearning(settings, reinforcement_log, cues_log)
-    generalisation = None
-    if never:
-        ids = robot_ids(settings.robots)
-        generalisation = []
-        for seed in range(batch):
-            word_map = None if maps is None else tuple(int(w) for m in maps for w in m[seed])
-            solved = held_out_success(
-                settings,
-                leader=[p.table(seed) for p in leader],
-                word_map=word_map,
-                followers={
-                    r: [p.table(seed) for p in parts]
-                    for r, parts in zip(ids[1:], followers, strict=True)
-                },
-            )
-            generalisation.append(solved or 0.0)
+    generalisation = _generalisation(settings, leader, followers, maps, batch)
     return BatchedCompositionalResult(seeds, convergence, relearning, generalisation)
+
+
+Maps = list[IntArray] | None
+
+
+def _tables(
+    settings: GameSettings, decisions: BatchedDecisionSource, batch: int
+) -> tuple[list[Part], list[list[Part]], Maps]:
+    """Every seed's tables: the leader's and each follower's (a verb and a modifier table
+    each, compositional; one table a whole utterance, holistic), and a bound leader's maps."""
+    assert settings.composition is not None
+    verbs, modifiers = settings.composition
+    pair = settings.leader == "pair"
+    leader_rule = rule_for_robot(settings, LEADER_INDEX)
+    robots = range(1, settings.robots)
+    if settings.compositional:
+        leader = [
+            Part.zeros(leader_rule, batch, rows=verbs, choices=verbs * (verbs if pair else 1)),
+            Part.zeros(
+                leader_rule, batch, rows=modifiers, choices=modifiers * (modifiers if pair else 1)
+            ),
+        ]
+        followers = [
+            [
+                Part.zeros(rule_for_robot(settings, f), batch, rows=verbs + 1, choices=verbs),
+                Part.zeros(
+                    rule_for_robot(settings, f), batch, rows=modifiers + 1, choices=modifiers
+                ),
+            ]
+            for f in robots
+        ]
+        if pair:
+            return leader, followers, None
+        return (
+            leader,
+            followers,
+            [_bound_map(decisions, verbs, 0), _bound_map(decisions, modifiers, 1)],
+        )
+    combos = settings.n_cues
+    leader = [Part.zeros(leader_rule, batch, rows=combos, choices=settings.leader_choices)]
+    followers = [
+        [Part.zeros(rule_for_robot(settings, f), batch, rows=combos + 1, choices=combos)]
+        for f in robots
+    ]
+    return leader, followers, None if pair else [_bound_map(decisions, combos, 0)]
+
+
+def _split(noise: npt.NDArray[np.float64], parts: list[Part]) -> list[npt.NDArray[np.float64]]:
+    """One robot's noise, cut into each of its tables' share."""
+    edges = np.cumsum([p.width for p in parts])[:-1]
+    return list(np.split(noise, edges, axis=1))
+
+
+def _generalisation(
+    settings: GameSettings,
+    leader: list[Part],
+    followers: list[list[Part]],
+    maps: Maps,
+    batch: int,
+) -> list[float] | None:
+    """Per seed, the share of held-out combinations its learned language solves."""
+    if not settings.held_out_cues:
+        return None
+    ids = robot_ids(settings.robots)
+    generalisation = []
+    for seed in range(batch):
+        word_map = None if maps is None else tuple(int(w) for m in maps for w in m[seed])
+        solved = held_out_success(
+            settings,
+            leader=[p.table(seed) for p in leader],
+            word_map=word_map,
+            followers={
+                r: [p.table(seed) for p in parts]
+                for r, parts in zip(ids[1:], followers, strict=True)
+            },
+        )
+        generalisation.append(solved or 0.0)
+    return generalisation
