@@ -16,18 +16,16 @@ from __future__ import annotations
 import re
 import uuid
 
+from schemas.messages import NAME_PATTERN
+
 ROOT = "talkbots"
-_CHUNK = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+_CHUNK = re.compile(NAME_PATTERN)
 ANY = "*"
 
 
 def new_instance() -> str:
     """A process's instance id: the last chunk of its presence token, new at every start."""
     return uuid.uuid4().hex[:12]
-
-
-def is_valid_chunk(value: str) -> bool:
-    return bool(_CHUNK.match(value))
 
 
 def _chunk(value: str, what: str) -> str:

@@ -14,7 +14,9 @@ from schemas.task import Task
 SCHEMA_VERSION = 2
 
 #: A key-expression chunk: no '/', no wildcards, nothing zenoh would read as syntax.
-Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]
+#: A run, robot or instance id: one chunk of a key expression.
+NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
+Name = Annotated[str, Field(pattern=NAME_PATTERN)]
 Iteration = Annotated[int, Field(ge=1)]
 Count = Annotated[int, Field(ge=0)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]

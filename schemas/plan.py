@@ -6,6 +6,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from schemas.messages import NAME_PATTERN
 from schemas.names import robot_ids
 from schemas.settings import GameSettings
 from schemas.toml_files import read_toml
@@ -16,7 +17,7 @@ Name = str
 class HostPlan(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    name: str = Field(pattern=NAME_PATTERN)
     #: Where this host listens (its router, or its world in peer mode).
     listen: tuple[str, ...] = ()
     #: Where this host's processes connect.
@@ -35,7 +36,7 @@ class HostPlan(BaseModel):
 class LaunchPlan(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    run: str = Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")
+    run: str = Field(pattern=NAME_PATTERN)
     game: GameSettings
     hosts: tuple[HostPlan, ...]
     #: Cap the world's iteration rate (Hz), as `talkbots run --pace`.

@@ -11,12 +11,11 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.command_line import FlagError, from_flags
 from schemas.flags import Flag, secure_flag, to_argv
+from schemas.messages import Name
 from schemas.names import robot_index
 from schemas.runfiles import RunFolder
 from schemas.transport import CredentialsError, TransportSettings, check_secure
 
-#: A run or robot id: one chunk of a key expression.
-Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]
 Role = Literal["leader", "follower"]
 #: While a robot is gone: start no iteration until it is back, or play on without it.
 Absent = Literal["pause", "go-on"]

@@ -41,18 +41,6 @@ class IterationRecord:
     reinforcement: int
     heard: tuple[int | None, ...] = ()
 
-    @classmethod
-    def from_json(cls, entry: dict[str, Any]) -> IterationRecord:
-        return cls(
-            iteration=entry["iteration"],
-            cue=entry["cue"],
-            leader_action=entry["leader_action"],
-            word=entry["word"],
-            follower_actions=tuple(entry["follower_actions"]),
-            reinforcement=entry["reinforcement"],
-            heard=tuple(entry["heard"]),
-        )
-
     def as_json(self) -> dict[str, Any]:
         return {
             "iteration": self.iteration,

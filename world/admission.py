@@ -33,10 +33,6 @@ class Waits:
         self.clock.wait(self.changed, remaining)
         return True
 
-    def notify(self) -> None:
-        with self.changed:
-            self.changed.notify_all()
-
 
 class Admission:
     def __init__(

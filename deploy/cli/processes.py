@@ -50,7 +50,7 @@ def router(context: click.Context, /, **flags: Any) -> None:
     on other machines connect to it as clients or peers. Runs until Ctrl-C."""
     from bus.session import ZenohBus
 
-    flags["transport__mode"] = "router"
+    flags["transport__mode"] = "router"  # --mode is a transport flag; a router is one
     options = process_options(RouterOptions, flags, identity="router")
     stop = threading.Event()
     on_signals(stop.set)
