@@ -1,8 +1,11 @@
 """A bare zenoh chain with the hops of one talkbots iteration, for `talkbots bench`.
 
-world -> leader (cue) -> followers (word) -> world (actions): the same hops and message count
-as an iteration, with raw bytes, no validation, no learning, no physics. It is the floor our
-distributed iteration is measured against.
+world -> the leader (its turn, with the cue) and the followers (their turn, one put fanned
+out, as talkbots sends it when the game uses no readings), leader -> followers (the word, one
+put fanned out), every robot -> world (its action), a follower acting once it has both its turn
+and the word: the hops and message count of an iteration, with the zenoh configuration and
+publisher settings talkbots uses, but raw bytes, no validation, no learning, no physics. It is
+the floor our distributed iteration is measured against.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import time
 
 import zenoh
 
+from bus.session import publisher_qos
 from bus.transport import zenoh_config
 from schemas.transport import TransportSettings
 
@@ -46,22 +50,26 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
         session.liveliness().declare_subscriber(f"{PREFIX}/alive/*", on_alive, history=True)
         if not ready.wait(60):
             raise SystemExit("bench chain: robots did not come")
-        cue = session.declare_publisher(f"{PREFIX}/cue", express=True)
+        qos = publisher_qos(lossy=False)
+        turns = [session.declare_publisher(f"{PREFIX}/turn/{key}", **qos) for key in ("0", "all")]
 
         def one_iteration(iteration: int, timeout_secs: float) -> bool:
             with lock:
                 count[0] = 0
                 arrived.clear()
-            cue.put(iteration.to_bytes(4, "little", signed=True))
+            payload = iteration.to_bytes(4, "little", signed=True)
+            for turn in turns:
+                turn.put(payload)
             return arrived.wait(timeout_secs)
 
         # Warm-up, untimed: peers that joined last may not have met each other yet (the
         # leader's words reach a follower only once they are directly connected).
         deadline = time.monotonic() + 60
-        while not all(one_iteration(-1, 1.0) for _ in range(WARM_UP_ITERATIONS)):
+        while not all(one_iteration(-1 - i, 1.0) for i in range(WARM_UP_ITERATIONS)):
             if time.monotonic() > deadline:
                 raise SystemExit("bench chain: the troupe never completed an iteration")
         latencies = []
+        cpu_started = time.process_time()
         started = time.perf_counter()
         for iteration in range(iterations):
             begun = time.perf_counter()
@@ -69,35 +77,62 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
                 raise SystemExit(f"bench chain: iteration {iteration} timed out")
             latencies.append(time.perf_counter() - begun)
         wall = time.perf_counter() - started
+        cpu = time.process_time() - cpu_started
         session.put(f"{PREFIX}/stop", b"")
     latencies.sort()
     return {
         "iterations_per_second": iterations / wall,
         "latency_p50_ms": 1000 * statistics.median(latencies),
         "latency_p99_ms": 1000 * latencies[int(0.99 * (len(latencies) - 1))],
+        "world_cpu_us_per_iteration": 1e6 * cpu / iterations,
     }
 
 
 def run_robot(transport: TransportSettings, *, index: int) -> None:
     stop = threading.Event()
+    qos = publisher_qos(lossy=False)
+    #: CPU seconds when the first timed iteration came (the world numbers them from 0).
+    timed_from: list[float] = []
+    first_timed = (0).to_bytes(4, "little", signed=True)
     with zenoh.open(zenoh_config(transport)) as session:
-        action = session.declare_publisher(f"{PREFIX}/action/{index}", express=True)
+        action = session.declare_publisher(f"{PREFIX}/action/{index}", **qos)
+        turn_key = f"{PREFIX}/turn/{0 if index == 0 else 'all'}"
         if index == 0:
-            word = session.declare_publisher(f"{PREFIX}/word", express=True)
+            word = session.declare_publisher(f"{PREFIX}/word", **qos)
 
-            def on_cue(sample: zenoh.Sample) -> None:
+            def on_turn(sample: zenoh.Sample) -> None:
                 payload = sample.payload.to_bytes()
+                if payload == first_timed:
+                    timed_from.append(time.process_time())
                 word.put(payload)
                 action.put(payload)
 
-            session.declare_subscriber(f"{PREFIX}/cue", on_cue)
+            session.declare_subscriber(turn_key, on_turn)
         else:
-            session.declare_subscriber(
-                f"{PREFIX}/word", lambda sample: action.put(sample.payload.to_bytes())
-            )
+            # A follower acts once it has both its turn and the word of an iteration, in
+            # whichever order they come.
+            lock = threading.Lock()
+            pending: set[bytes] = set()
+
+            def on_input(sample: zenoh.Sample) -> None:
+                payload = sample.payload.to_bytes()
+                if payload == first_timed and not timed_from:
+                    timed_from.append(time.process_time())
+                with lock:
+                    if payload not in pending:
+                        pending.add(payload)
+                        return
+                    pending.discard(payload)
+                action.put(payload)
+
+            session.declare_subscriber(turn_key, on_input)
+            session.declare_subscriber(f"{PREFIX}/word", on_input)
         session.declare_subscriber(f"{PREFIX}/stop", lambda sample: stop.set())
         session.liveliness().declare_token(f"{PREFIX}/alive/{index}")
         stop.wait(300)
+        # CPU of the timed iterations (the stop comes right after the last one).
+        spent = time.process_time() - (timed_from[0] if timed_from else 0.0)
+    print(json.dumps({"cpu_seconds": spent}), flush=True)
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from bus.port import BusCounters, M, Sender, decode
+from bus.port import BusCounters, Decoder, M, Sender
 from schemas.messages import Message
 
 
@@ -83,10 +83,10 @@ class FakeBus:
         self.network.deliver(key, payload)
 
     def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
-        counters = self.counters
+        decode = Decoder(self.counters, model)
 
         def on_payload(actual_key: str, payload: bytes) -> None:
-            message = decode(counters, actual_key, model, payload)
+            message = decode(payload, lambda: actual_key)
             if message is not None:
                 callback(message)
 

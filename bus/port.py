@@ -6,7 +6,7 @@ import logging
 import threading
 from collections import Counter
 from collections.abc import Callable
-from typing import Protocol, TypeVar
+from typing import Any, Protocol, TypeVar
 
 from pydantic import ValidationError
 
@@ -88,13 +88,20 @@ def one_line(error: Exception) -> str:
     return str(error).splitlines()[0] if str(error) else type(error).__name__
 
 
-def decode(counters: BusCounters, key: str, model: type[M], payload: bytes) -> M | None:
-    """Validate a payload at the edge: the message, or None after counting the rejection."""
-    kind = model.model_fields["kind"].default
-    try:
-        message = model.model_validate_json(payload)
-    except ValidationError as error:
-        counters.count_rejected(key, kind, error)
-        return None
-    counters.count_received(kind)
-    return message
+class Decoder:
+    """Validates the payloads of one subscription at the edge: the message, or None after
+    counting the rejection. The key is asked for only to report a rejection."""
+
+    def __init__(self, counters: BusCounters, model: type[M]) -> None:
+        self.counters = counters
+        self.kind: str = model.model_fields["kind"].default
+        self.validate = model.model_validate_json
+
+    def __call__(self, payload: bytes, key: Callable[[], str]) -> Any:
+        try:
+            message = self.validate(payload)
+        except ValidationError as error:
+            self.counters.count_rejected(key(), self.kind, error)
+            return None
+        self.counters.count_received(self.kind)
+        return message

@@ -13,7 +13,7 @@ from typing import Any
 
 import zenoh
 
-from bus.port import BusCounters, M, Sender, decode
+from bus.port import BusCounters, Decoder, M, Sender
 from bus.transport import zenoh_config
 from schemas.messages import Message
 from schemas.transport import TransportSettings
@@ -22,6 +22,19 @@ log = logging.getLogger("talkbots.bus")
 
 #: session.close() can take 11-13 s and then raise under loss or a partition; never wait longer.
 CLOSE_TIMEOUT_SECS = 5.0
+
+
+def publisher_qos(*, lossy: bool) -> dict[str, Any]:
+    """How a publisher sends (the bench's bare chain sends alike). Must-deliver traffic blocks
+    rather than drop and goes first; lossy traffic (dashboards' state) may drop, and its lower
+    priority keeps it from stalling cues, actions and rewards."""
+    return {
+        "congestion_control": zenoh.CongestionControl.DROP
+        if lossy
+        else zenoh.CongestionControl.BLOCK,
+        "priority": zenoh.Priority.DATA if lossy else zenoh.Priority.DATA_HIGH,
+        "express": True,
+    }
 
 
 class BusUnavailable(ConnectionError):
@@ -75,16 +88,7 @@ class ZenohBus:
         return self._session
 
     def sender(self, key: str, *, lossy: bool = False) -> Sender:
-        # Must-deliver traffic blocks rather than drop and goes first; radio may drop, and its
-        # lower priority keeps a congested radio from stalling cues, actions and rewards.
-        publisher = self.session.declare_publisher(
-            key,
-            congestion_control=zenoh.CongestionControl.DROP
-            if lossy
-            else zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.DATA if lossy else zenoh.Priority.DATA_HIGH,
-            express=True,
-        )
+        publisher = self.session.declare_publisher(key, **publisher_qos(lossy=lossy))
         self._declared.append(publisher)
         return ZenohSender(publisher, self.counters)
 
@@ -93,13 +97,16 @@ class ZenohBus:
         self.session.put(key, payload)
 
     def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
-        counters = self.counters
+        decode = Decoder(self.counters, model)
 
         def on_sample(sample: zenoh.Sample) -> None:
-            message = decode(counters, str(sample.key_expr), model, sample.payload.to_bytes())
+            message = decode(sample.payload.to_bytes(), lambda: str(sample.key_expr))
             if message is not None:
                 callback(message)
 
+        # A callback subscriber: zenoh runs it in a Python thread of its own. Measured and
+        # dropped: indirect=False (on zenoh's network thread) creates an OS thread for every
+        # put made from the callback, and stalls the network thread while Python holds the GIL.
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
     def declare_presence(self, key: str) -> None:

@@ -64,7 +64,7 @@ def distributed_rate(
 
 
 def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
-    """The bare zenoh chain: one world and `robots` robot processes of bus/chain.py."""
+    """The bare zenoh chain: one world and `robots` robot processes of bus/bare_chain.py."""
     port = launch.free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     command = [sys.executable, "-m", "bus.bare_chain"]
@@ -87,8 +87,9 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
     children = [
         subprocess.Popen(
             [*command, "robot", "--endpoint", endpoint, "--index", str(i)],
-            stdout=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
+            text=True,
         )
         for i in range(robots)
     ]
@@ -97,6 +98,14 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
         if world.returncode != 0:
             raise RuntimeError(f"bare chain failed: {err.strip().splitlines()[-1:]}")
         figures: dict[str, float] = json.loads(out.strip().splitlines()[-1])
+        robot_cpu = []
+        for child in children:
+            printed = child.communicate(timeout=30)[0].strip().splitlines()
+            if printed:
+                robot_cpu.append(json.loads(printed[-1])["cpu_seconds"])
+        if robot_cpu:
+            mean = sum(robot_cpu) / len(robot_cpu)
+            figures["robot_cpu_us_per_iteration_mean"] = 1e6 * mean / iterations
         return figures
     finally:
         processes: list[subprocess.Popen[Any]] = [world, *children]
