@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import pymunk
 
 from agents.randomness import WORLD, DecisionSource, Purpose
+from world.steering import Driven, steering
 
 INCH_M = 0.0254
 ROBOT_LENGTH_M = 9 * INCH_M
@@ -217,7 +218,7 @@ class Arena:
         # The wheel speeds hold for the whole interval: only the heading that the forward
         # speed follows changes from step to step (the world steps every iteration, so the
         # Python work per step is what the world spends most of its time on).
-        driven: list[tuple[pymunk.Body, pymunk.Body, float]] = []
+        driven: list[Driven] = []
         for robot_id, body in self.bodies.items():
             left, right = wheel_command(actions.get(robot_id))
             left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
@@ -231,9 +232,9 @@ class Arena:
             self.motion[robot_id] = Motion(
                 encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
             )
+        steer = steering(self.space, driven)
         for step in range(steps):
-            for body, control, forward_m_per_s in driven:
-                control.velocity = body.rotation_vector * forward_m_per_s
+            steer()
             self.space.step(TIME_STEP_SECS)
             if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
                 self._record_bumps()
