@@ -253,7 +253,8 @@ class RobotNode:
                 return
             if not self._take_turn(turn):
                 return
-            self.inputs.readings[iteration] = turn.sensors
+            if turn.sensors is not None:
+                self.inputs.readings[iteration] = turn.sensors
             self._pump()
 
     def _repeat_decision(self, iteration: int) -> None:

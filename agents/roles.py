@@ -63,6 +63,7 @@ class FollowerNode(RobotNode):
 
     def _subscribe_role_inputs(self) -> None:
         self.bus.subscribe(keys.radio_tx(self.run, LEADER_ID), RadioFrame, self.on_radio)
+        self.bus.subscribe(keys.followers_turn(self.run), Turn, self.on_turn)
 
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.brain = make_follower(settings, decisions, index=self.index)

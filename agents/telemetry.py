@@ -119,9 +119,11 @@ class Reporter:
         self.log = log
         self.cost = RunCost()
         self.finals: list[tuple[Sender, Message]] = []
-        self._send_table = bus.sender(keys.table(run, robot_id), lossy=True)
+        # Periodic snapshots go to dashboards only, and only while one listens: the world
+        # takes the final ones (32 robots' periodic ones were a fifth of its messages).
+        self._send_table = bus.sender(keys.live(keys.table(run, robot_id)), lossy=True)
         self._send_final_table = bus.sender(keys.table(run, robot_id))
-        self._send_radio_stats = bus.sender(keys.radio_stats(run, robot_id), lossy=True)
+        self._send_radio_stats = bus.sender(keys.live(keys.radio_stats(run, robot_id)), lossy=True)
         self._send_final_radio_stats = bus.sender(keys.radio_stats(run, robot_id))
         self._send_status = bus.sender(keys.status(run, robot_id))
 
@@ -146,7 +148,7 @@ class Reporter:
     def learned(self, iteration: int, brain: Leader | Follower, link: RadioLink | None) -> None:
         """Checkpoint and publish the tables when they are due."""
         self.checkpoints.save_if_due(iteration, brain, link, self.counters)
-        if self.snapshots.due(iteration):
+        if self.snapshots.due(iteration) and self._send_table.listened():
             self._send_table(self._table(brain, iteration, final=False))
             if link is not None:
                 self._send_radio_stats(self._link(link, iteration, final=False))

@@ -1,14 +1,18 @@
 """The key space: every key expression is built here, nowhere else.
 
-talkbots/{run}/world/reinforcement  Reinforcement   world -> robots (when no turn carries it)
-talkbots/{run}/world/control        RunControl      world, launcher -> everyone
-talkbots/{run}/world/state          WorldState      world -> dashboards
-talkbots/{run}/robot/{id}/turn      Turn            world -> robot id
-talkbots/{run}/robot/{id}/action    Action          robot id -> world
-talkbots/{run}/robot/{id}/radio/tx  RadioFrame      robot id -> robots
-talkbots/{run}/robot/{id}/table     TableSnapshot   robot id -> world, dashboards
-talkbots/{run}/robot/{id}/status    Status          robot id -> world
-talkbots/{run}/alive/{id}           liveliness token of robot id (or "world")
+talkbots/{run}/world/reinforcement         Reinforcement  world -> robots (when no turn carries it)
+talkbots/{run}/world/control               RunControl     world, launcher -> everyone
+talkbots/{run}/world/state                 WorldState     world -> dashboards
+talkbots/{run}/world/turn                  Turn           world -> every follower (no readings)
+talkbots/{run}/robot/{id}/turn             Turn           world -> robot id
+talkbots/{run}/robot/{id}/action           Action         robot id -> world
+talkbots/{run}/robot/{id}/radio/tx         RadioFrame     robot id -> robots
+talkbots/{run}/robot/{id}/table            TableSnapshot  robot id -> world, dashboards: final
+talkbots/{run}/robot/{id}/table/live       TableSnapshot  robot id -> dashboards: periodic
+talkbots/{run}/robot/{id}/radio/stats      RadioStats     robot id -> world, dashboards: final
+talkbots/{run}/robot/{id}/radio/stats/live RadioStats     robot id -> dashboards: periodic
+talkbots/{run}/robot/{id}/status           Status         robot id -> world
+talkbots/{run}/alive/{id}                  liveliness token of robot id (or "world")
 """
 
 from __future__ import annotations
@@ -50,6 +54,10 @@ def control(run: str) -> str:
     return world(run, "control")
 
 
+def followers_turn(run: str) -> str:
+    return world(run, "turn")
+
+
 def robot(run: str, robot_id: str, topic: str) -> str:
     return f"{ROOT}/{_chunk(run, 'run id')}/robot/{_chunk(robot_id, 'robot id')}/{topic}"
 
@@ -72,6 +80,11 @@ def radio_stats(run: str, robot_id: str) -> str:
 
 def table(run: str, robot_id: str) -> str:
     return robot(run, robot_id, "table")
+
+
+def live(key: str) -> str:
+    """The key of the periodic snapshots beside a final one's (a table's, radio counters')."""
+    return f"{key}/live"
 
 
 def status(run: str, robot_id: str) -> str:

@@ -11,7 +11,8 @@ from schemas.settings import GameSettings
 from schemas.task import Task
 
 #: 2: one turn per robot and iteration replaced the cue, tick and sensors messages.
-SCHEMA_VERSION = 2
+#: 3: readings only when the game uses them; the followers' turn without them is one message.
+SCHEMA_VERSION = 3
 
 #: A key-expression chunk: no '/', no wildcards, nothing zenoh would read as syntax.
 #: A run, robot or instance id: one chunk of a key expression.
@@ -25,7 +26,7 @@ Reward = Annotated[int, Field(ge=0, le=1)]
 
 class Message(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     run: Name
 
 
@@ -45,14 +46,16 @@ class SensorReading(BaseModel):
 
 
 class Turn(Message):
-    """World -> one robot: iteration t begins. One message per robot and iteration carries all
-    the world tells it: its sensor readings, the cue (to the leader only) and the
-    reinforcement of t-1, which the robot learns from before it decides t."""
+    """World -> robots: iteration t begins. It carries all the world tells a robot: its sensor
+    readings (when the game's decisions use them), the cue (to the leader only) and the
+    reinforcement of t-1, which the robot learns from before it decides t. A turn with
+    readings goes to each robot on its own key; without them, the followers' turn is one
+    message to all of them (robot None)."""
 
     kind: Literal["turn"] = "turn"
     iteration: Iteration
-    robot: Name
-    sensors: SensorReading = SensorReading()
+    robot: Name | None = None
+    sensors: SensorReading | None = None
     cue: Count | None = None
     #: The reinforcement of iteration - 1, unless the world sent it on its own already (before
     #: a pause or at the end) or there was none.

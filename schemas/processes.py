@@ -214,7 +214,10 @@ class RouterOptions(ProcessOptions):
 
 
 DashboardChoice = Literal["save", "spawn", "web", "none"]
-Topology = Literal["peer", "router"]
+Topology = Literal["auto", "peer", "router"]
+#: With topology "auto", troupes up to this many robots mesh as peers, larger ones go through a
+#: router: a full mesh of 64 robots (2,016 links) did not finish forming in 60 s.
+PEER_MESH_MAX_ROBOTS = 32
 
 
 def _world_default(name: str) -> Any:
@@ -242,8 +245,11 @@ class TroupeOptions(BaseModel):
     )
     topology: Annotated[
         Topology,
-        Flag(help="peer: robots mesh with the world; router: all clients of a router child."),
-    ] = "peer"
+        Flag(
+            help="peer: robots mesh with the world; router: all clients of a router child; "
+            f"auto: peer up to {PEER_MESH_MAX_ROBOTS} robots, router above."
+        ),
+    ] = "auto"
     secure: Annotated[
         Path | None,
         secure_flag(
@@ -265,9 +271,11 @@ class TroupeOptions(BaseModel):
         """How the dashboard child shows the run: a given viewer URL wins."""
         return "url" if self.dashboard_url else self.dashboard
 
-    @property
-    def through_router(self) -> bool:
-        return self.topology == "router" or self.secure is not None
+    def through_router(self, robots: int) -> bool:
+        """Whether a troupe of this many robots goes through a router child."""
+        if self.secure is not None or self.topology == "router":
+            return True
+        return self.topology == "auto" and robots > PEER_MESH_MAX_ROBOTS
 
 
 class LaunchOptions(BaseModel):

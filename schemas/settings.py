@@ -273,6 +273,12 @@ class GameSettings(StrictModel):
         return SCENARIOS[self.scenario].contexts if self.context else 1
 
     @property
+    def robots_read_sensors(self) -> bool:
+        """Whether any robot's decisions use its sensor readings: only then do the turns carry
+        them (a follower that tells contexts apart by the light it stands in)."""
+        return self.contexts > 1
+
+    @property
     def follower_rows(self) -> int:
         """Per context, one row per word and one for silence (no word heard whole)."""
         return self.contexts * (self.n_words + 1)

@@ -57,8 +57,11 @@ class WorldModel:
         self.task_override: Task | None = None
         self.training_cues = settings.training_cues
 
-    def begin(self, iteration: int) -> tuple[int, dict[str, SensorReading]]:
-        """Set the scene of an iteration: the cue and every robot's readings."""
+    def begin(
+        self, iteration: int, *, readings: bool = True
+    ) -> tuple[int, dict[str, SensorReading]]:
+        """Set the scene of an iteration: the cue and (unless told not to) every robot's
+        readings."""
         settings = self.settings
         if settings.scenario in ("paper", "compositional"):
             drawn = draw_cue(self.decisions, iteration=iteration, cues=len(self.training_cues))
@@ -74,6 +77,8 @@ class WorldModel:
             cue = 0 if self.zone == "bright" else 1
         if self.arena is not None:
             self._before = {r: self.arena.pose(r) for r in self.robot_ids}
+        if not readings:
+            return cue, {}
         infrared = self.arena.infrared_counts() if self.arena is not None else {}
         return cue, {
             r: self.read(r, iteration, index, infrared=infrared.get(r, 0))

@@ -96,6 +96,8 @@ class WorldNode:
         self._actions: dict[str, Action] = {}
         #: This iteration's turns, kept to send again to a robot that comes back.
         self._turns: dict[str, Turn] = {}
+        #: ... but for the followers' one turn of an iteration without readings.
+        self._followers_turn: Turn | None = None
         #: (iteration, reinforcement, missing) concluded but not sent yet: the next turn
         #: carries it.
         self._held: tuple[int, int, tuple[str, ...]] | None = None
@@ -105,6 +107,7 @@ class WorldNode:
         self._send_reinforcement = bus.sender(keys.reinforcement(run))
         self._send_control = bus.sender(keys.control(run))
         self._send_turn = {rid: bus.sender(keys.turn(run, rid)) for rid in self.troupe.expected}
+        self._send_followers_turn = bus.sender(keys.followers_turn(run))
         state = bus.sender(keys.state(run), lossy=True)
         self.feed = DashboardFeed(state, run=run, scenario=settings.scenario, clock=clock)
         self.admission = Admission(
@@ -142,11 +145,12 @@ class WorldNode:
 
     def connect(self) -> None:
         run = self.run
-        self.bus.subscribe(keys.action(run, keys.ANY), Action, self.on_action)
-        self.bus.subscribe(keys.status(run, keys.ANY), Status, self.on_status)
-        self.bus.subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
-        self.bus.subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
-        self.bus.subscribe(keys.control(run), RunControl, self.on_control)
+        subscribe = self.bus.subscribe
+        subscribe(keys.action(run, keys.ANY), Action, self.on_action)
+        subscribe(keys.status(run, keys.ANY), Status, self.on_status)
+        subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
+        subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
+        subscribe(keys.control(run), RunControl, self.on_control)
         self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
         self.bus.declare_presence(keys.alive(run, WORLD_ID) + f"/{self.instance}")
 
@@ -227,7 +231,10 @@ class WorldNode:
                 self._count(str(name), str(detail), *args)
             else:
                 self._actions[action.robot] = action
-                self._changed.notify_all()
+                # Only the last awaited action ends the wait: waking the main thread for each
+                # of 32 actions cost a thread hand-over apiece.
+                if not self.troupe.awaited(self._actions):
+                    self._changed.notify_all()
 
     # -- admission ----------------------------------------------------------------------------
     def wait_for_troupe(self, timeout_secs: float) -> bool:
@@ -289,26 +296,40 @@ class WorldNode:
         return WorldOutcome(records, reason == "completed", reason, wall, played)
 
     def _send_turns(self, robot_ids: list[str]) -> None:
+        """Send these robots this iteration's turns again, each on its own key."""
         for robot_id in robot_ids:
-            self._send_turn[robot_id](self._turns[robot_id])
+            turn = self._turns.get(robot_id)
+            if turn is None and self._followers_turn is not None:
+                turn = self._followers_turn.model_copy(update={"robot": robot_id})
+            if turn is not None:
+                self._send_turn[robot_id](turn)
 
     def _begin(self, iteration: int) -> int:
-        """Send every robot its turn for the iteration; the leader's cue."""
-        cue, readings = self.model.begin(iteration)
+        """Send every robot its turn for the iteration; the leader's cue. Without readings the
+        followers' turns are all alike: one message for all of them (one put where 31 cost
+        the world of 32 robots a millisecond an iteration)."""
+        sensing = self.settings.robots_read_sensors
+        cue, readings = self.model.begin(iteration, readings=sensing)
         held, self._held = self._held, None
         before = held[1] if held is not None and held[0] == iteration - 1 else None
+        leader, *followers = self.troupe.expected
+        turn = Turn(run=self.run, iteration=iteration, reinforcement_before=before)
         self._turns = {
-            robot_id: Turn(
-                run=self.run,
-                iteration=iteration,
-                robot=robot_id,
-                sensors=readings[robot_id],
-                cue=cue if index == 0 else None,
-                reinforcement_before=before,
+            leader: turn.model_copy(
+                update={"robot": leader, "cue": cue, "sensors": readings.get(leader)}
             )
-            for index, robot_id in enumerate(self.troupe.expected)
         }
-        self._send_turns(self.troupe.expected)
+        if sensing:
+            self._followers_turn = None
+            for robot_id in followers:
+                self._turns[robot_id] = turn.model_copy(
+                    update={"robot": robot_id, "sensors": readings[robot_id]}
+                )
+            self._send_turns(self.troupe.expected)
+        else:
+            self._followers_turn = turn
+            self._send_turns([leader])
+            self._send_followers_turn(turn)
         return cue
 
     def _collect_actions(self, iteration: int) -> dict[str, Action]:

@@ -9,8 +9,9 @@ own is `router`). The router's access control, default deny, lets:
 - each robot publish only on its own keys (action, radio, table, status) and hold only its own
   presence token;
 - the dashboard and the launcher read and announce their own presence, nothing else;
-- every certificate read what its process subscribes to: a robot only its own turn, the
-  leader's radio, run control and reinforcement (never the world state, which tells the cue);
+- every certificate read what its process subscribes to: a robot only its own turn (and a
+  follower the followers' turn), the leader's radio, run control and reinforcement (never
+  the world state, which tells the cue);
 
 and nobody else (no certificate, or one of another CA) connects at all.
 """
@@ -29,14 +30,22 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from schemas.names import WORLD_ID, robot_ids
+from schemas.names import LEADER_ID, WORLD_ID, robot_ids
 
 ROUTER_ID, DASHBOARD_ID, LAUNCHER_ID = "router", "dashboard", "launcher"
 VALIDITY = dt.timedelta(days=825)
 MANIFEST = "manifest.json"
 ACL_FILE = "acl.json5"
 RUN = "talkbots/*"
-ROBOT_TOPICS = ("action", "radio/tx", "radio/stats", "table", "status")
+ROBOT_TOPICS = (
+    "action",
+    "radio/tx",
+    "radio/stats",
+    "radio/stats/live",
+    "table",
+    "table/live",
+    "status",
+)
 
 
 def _key() -> ec.EllipticCurvePrivateKey:
@@ -200,6 +209,8 @@ def access_control(robots: list[str]) -> dict[str, Any]:
             f"{RUN}/robot/{robot}/turn",
             f"{RUN}/robot/leader/radio/tx",
         ]
+        if robot != LEADER_ID:
+            reads.append(f"{RUN}/world/turn")
         rules += [
             _allow(f"{robot}-publish", ["put", "delete"], ["ingress"], robot_keys),
             _allow(

@@ -89,8 +89,10 @@ class Dashboard:
     def connect(self, bus: BusPort) -> None:
         run = self.run
         bus.subscribe(keys.state(run), WorldState, self.on_state)
-        bus.subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
-        bus.subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
+        for final_or_live in (lambda key: key, keys.live):
+            table, stats = keys.table(run, keys.ANY), keys.radio_stats(run, keys.ANY)
+            bus.subscribe(final_or_live(table), TableSnapshot, self.on_table)
+            bus.subscribe(final_or_live(stats), RadioStats, self.on_radio_stats)
         bus.subscribe(keys.control(run), RunControl, self.on_control)
 
     def log_static(self) -> None:

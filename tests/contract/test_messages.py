@@ -107,7 +107,7 @@ def test_truncated_payloads_are_rejected(message):
         ({"iteration": "3"}, "Input should be a valid integer"),
         ({"iteration": 0}, "greater than or equal to 1"),
         ({"run": "r/1"}, "String should match pattern"),
-        ({"schema_version": 1}, "Input should be 2"),
+        ({"schema_version": 2}, "Input should be 3"),
         ({"kind": "tick"}, "Input should be 'turn'"),
         ({"reinforcement_before": 2}, "less than or equal to 1"),
         ({"cue": -1}, "greater than or equal to 0"),
