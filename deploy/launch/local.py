@@ -90,7 +90,8 @@ def start_troupe(
     level = options.log_level
     # peer: robots connect to the world and mesh by gossip. router: a router child in the
     # middle, every other process a client of it (one link each, however many robots).
-    if options.through_router:
+    through_router = options.through_router(settings.robots)
+    if through_router:
         router = RouterOptions(transport=TransportSettings(listen=(endpoint,), credentials=secure))
         troupe.spawn("router", "router", None, child_command(router, log_level=level))
         if not wait_for_listener(port):
@@ -111,7 +112,7 @@ def start_troupe(
         observers=0 if options.dashboard_mode == "none" else 1,
     )
     troupe.spawn("world", "world", None, child_command(world, log_level=level))
-    if not options.through_router and not wait_for_listener(port):
+    if not through_router and not wait_for_listener(port):
         log.error("the world is not listening on %s after 30 s", endpoint)
     for robot_id in robot_ids(settings.robots):
         robot = RobotOptions(

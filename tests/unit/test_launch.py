@@ -5,6 +5,7 @@ import signal
 import pytest
 
 from deploy.launch import LineCounter, Supervisor
+from schemas.processes import PEER_MESH_MAX_ROBOTS, TroupeOptions
 
 
 def test_the_progress_counter_reads_only_what_was_added_and_only_whole_lines(tmp_path):
@@ -33,3 +34,11 @@ def test_an_ending_signal_inside_is_caught_as_an_event_and_the_old_handler_comes
     assert signal.getsignal(signum) is before
     ended = json.loads((tmp_path / "ended-test.json").read_text())
     assert (ended["how"], ended["signal"]) == ("signal", signal.Signals(signum).name)
+
+
+def test_the_default_topology_meshes_small_troupes_and_routes_large_ones():
+    default = TroupeOptions()
+    assert not default.through_router(PEER_MESH_MAX_ROBOTS)
+    assert default.through_router(PEER_MESH_MAX_ROBOTS + 1)
+    assert not TroupeOptions(topology="peer").through_router(64)
+    assert TroupeOptions(topology="router").through_router(2)
