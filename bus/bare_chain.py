@@ -48,6 +48,9 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
                 ready.set()
 
         session.liveliness().declare_subscriber(f"{PREFIX}/alive/*", on_alive, history=True)
+        # Through a router, tokens of robots that came before this subscriber were not always
+        # seen (every other run of two robots): the robots start once this line is out.
+        print(json.dumps({"subscribed": True}), flush=True)
         if not ready.wait(60):
             raise SystemExit("bench chain: robots did not come")
         qos = publisher_qos(lossy=False)
@@ -142,16 +145,21 @@ def main() -> None:
     parser.add_argument("--robots", type=int, default=3)
     parser.add_argument("--iterations", type=int, default=1000)
     parser.add_argument("--index", type=int, default=0)
+    parser.add_argument(
+        "--through-router", action="store_true", help="Be a client of a router at --endpoint."
+    )
     args = parser.parse_args()
+    client = TransportSettings(mode="client", connect=(args.endpoint,))
     if args.role == "world":
         figures = run_world(
-            TransportSettings(listen=(args.endpoint,)),
+            client if args.through_router else TransportSettings(listen=(args.endpoint,)),
             robots=args.robots,
             iterations=args.iterations,
         )
         print(json.dumps(figures), flush=True)
     else:
-        run_robot(TransportSettings(connect=(args.endpoint,)), index=args.index)
+        peer = TransportSettings(connect=(args.endpoint,))
+        run_robot(client if args.through_router else peer, index=args.index)
 
 
 if __name__ == "__main__":

@@ -114,18 +114,20 @@ def bench(**flags: Any) -> None:
         )
     click.echo(
         f"best of {repeats}: robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms "
-        "| start-up s | robot peak RSS MiB | CPU us/iteration world, robot"
+        "| start-up s | robot peak RSS MiB | CPU us/iteration world, robot (bare: world, robot)"
     )
     for row in rows:
         ours, bare = row["talkbots"], row["bare"]
         robot_cpu = ours["robot_cpu_us_per_iteration_mean"] or 0.0
-        size = f"{row['robots']}" + (" router" if row["topology"] == "router" else "")
+        bare_robot_cpu = bare.get("robot_cpu_us_per_iteration_mean") or 0.0
+        size = f"{row['robots']} {row['topology']}"
         click.echo(
-            f"{size:>9} | {bare['iterations_per_second']:9,.0f} | "
+            f"{size:>10} | {bare['iterations_per_second']:9,.0f} | "
             f"{ours['iterations_per_second']:13,.0f} | {row['ratio']:5.2f} | "
             f"{ours['latency_p50_ms']:6.2f} / {ours['latency_p99_ms']:6.2f} | "
             f"{ours['startup_seconds']:10.2f} | {ours['robot_peak_rss_mib_max']:.1f} | "
-            f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f}"
+            f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f} "
+            f"({bare['world_cpu_us_per_iteration']:,.0f}, {bare_robot_cpu:,.0f})"
         )
     engines = measure.engines(seeds=10_000, iterations=200)
     click.echo(
@@ -138,7 +140,9 @@ def bench(**flags: Any) -> None:
     click.echo(
         f"dashboard (3 robots, best of {dashboard_repeats}): "
         f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without, "
-        f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}"
+        f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}; "
+        f"pairs {', '.join(f'{r:.2f}' for r in cost['pair_ratios'])} "
+        f"(worst {cost['worst_pair_ratio']:.2f})"
     )
     figures = {"chains": rows, "engines": engines, "dashboard": cost}
     if options.json_path is not None:

@@ -12,9 +12,11 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from deploy import launch
+from deploy.launch.children import child_command
 from schemas.flags import Flag
-from schemas.processes import DashboardChoice, Topology, TroupeOptions
+from schemas.processes import DashboardChoice, RouterOptions, Topology, TroupeOptions
 from schemas.settings import GameSettings
+from schemas.transport import TransportSettings
 
 
 class BenchOptions(BaseModel):
@@ -63,11 +65,24 @@ def distributed_rate(
     return float(summary.iterations_per_second)
 
 
-def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
-    """The bare zenoh chain: one world and `robots` robot processes of bus/bare_chain.py."""
+def bare_chain(*, robots: int, iterations: int, through_router: bool = False) -> dict[str, float]:
+    """The bare zenoh chain: one world and `robots` robot processes of bus/bare_chain.py, as
+    peers or (through_router) all clients of a router, as a talkbots troupe would be."""
     port = launch.free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     command = [sys.executable, "-m", "bus.bare_chain"]
+    helpers: list[subprocess.Popen[Any]] = []
+    if through_router:
+        router = RouterOptions(transport=TransportSettings(listen=(endpoint,)))
+        helpers.append(
+            subprocess.Popen(
+                child_command(router, log_level="WARNING"),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        launch.wait_for_listener(port)
+    mode = ["--through-router"] if through_router else []
     world = subprocess.Popen(
         [
             *command,
@@ -78,15 +93,17 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
             str(robots),
             "--iterations",
             str(iterations),
+            *mode,
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    launch.wait_for_listener(port)
+    assert world.stdout is not None
+    world.stdout.readline()  # subscribed: the robots may come
     children = [
         subprocess.Popen(
-            [*command, "robot", "--endpoint", endpoint, "--index", str(i)],
+            [*command, "robot", "--endpoint", endpoint, "--index", str(i), *mode],
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
@@ -108,13 +125,15 @@ def bare_chain(*, robots: int, iterations: int) -> dict[str, float]:
             figures["robot_cpu_us_per_iteration_mean"] = 1e6 * mean / iterations
         return figures
     finally:
-        processes: list[subprocess.Popen[Any]] = [world, *children]
-        for child in processes:
+        for child in [world, *children]:
             try:
                 child.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 child.kill()
                 child.wait()
+        for helper in helpers:
+            helper.terminate()
+            helper.wait(timeout=10)
 
 
 def talkbots_chain(
@@ -185,12 +204,16 @@ def dashboard_cost(*, robots: int, iterations: int, repeats: int) -> dict[str, A
                 distributed_rate(settings, dashboard="save", runs_dir=Path(folder))
             )
     best_without, best_with = max(without), max(with_dashboard)
+    pairs = [ours / theirs for ours, theirs in zip(with_dashboard, without, strict=True)]
     return {
         "robots": robots,
         "iterations": iterations,
         "without_dashboard_iterations_per_second": best_without,
         "with_dashboard_iterations_per_second": best_with,
         "ratio": best_with / best_without,
+        #: Each pair of runs (with, then without, back to back): the worst one counts.
+        "pair_ratios": pairs,
+        "worst_pair_ratio": min(pairs),
         "runs": {"without": without, "with": with_dashboard},
     }
 
@@ -208,18 +231,27 @@ def chains(
     repeats: int = 1,
     router_too: bool = True,
 ) -> list[dict[str, Any]]:
-    """Bare zenoh against talkbots, side by side for each troupe size: the best of `repeats`
-    runs of each, alternated, so that a busy moment of the machine spoils neither alone.
-    router_too: the largest troupe once more with every process a client of a router (each
-    robot then holds one link instead of one to every other process: less memory)."""
+    """Bare zenoh against talkbots, side by side for each troupe size, in the topology the
+    default command line picks for it (peers, or a router for large troupes), the bare chain
+    in the same one: the best of `repeats` runs of each, alternated, so that a busy moment of
+    the machine spoils neither alone. router_too: the largest troupe that meshes as peers once
+    more with every process a client of a router."""
     rows = []
-    sizes: list[tuple[int, Topology]] = [(robots, "peer") for robots in robot_counts]
-    if router_too:
-        sizes.append((max(robot_counts), "router"))
+    default = TroupeOptions()
+    sizes: list[tuple[int, Topology]] = [
+        (robots, "router" if default.through_router(robots) else "peer") for robots in robot_counts
+    ]
+    meshed = [robots for robots, topology in sizes if topology == "peer"]
+    if router_too and meshed:
+        sizes.append((max(meshed), "router"))
     for robots, topology in sizes:
         bares, ours = [], []
         for _ in range(repeats):
-            bares.append(bare_chain(robots=robots, iterations=iterations))
+            bares.append(
+                bare_chain(
+                    robots=robots, iterations=iterations, through_router=topology == "router"
+                )
+            )
             ours.append(
                 talkbots_chain(
                     robots=robots, iterations=iterations, runs_dir=runs_dir, topology=topology
@@ -267,6 +299,12 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
     if router:
         ax.plot(
             [r["robots"] for r in router],
+            [r["bare"]["iterations_per_second"] for r in router],
+            "v",
+            label="bare zenoh chain through a router",
+        )
+        ax.plot(
+            [r["robots"] for r in router],
             [r["talkbots"]["iterations_per_second"] for r in router],
             "^",
             label="talkbots through a router",
@@ -279,7 +317,8 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
         ylabel="iterations/s",
         title="Distributed iteration rate on 2 cores",
     )
-    ax.set_xticks(robots, [str(r) for r in robots])
+    sizes = sorted({row["robots"] for row in rows + router})
+    ax.set_xticks(sizes, [str(r) for r in sizes])
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.legend()
     figure.tight_layout()
