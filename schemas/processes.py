@@ -216,8 +216,10 @@ class RouterOptions(ProcessOptions):
 DashboardChoice = Literal["save", "spawn", "web", "none"]
 Topology = Literal["auto", "peer", "router"]
 #: With topology "auto", troupes up to this many robots mesh as peers, larger ones go through a
-#: router: a full mesh of 64 robots (2,016 links) did not finish forming in 60 s.
-PEER_MESH_MAX_ROBOTS = 32
+#: router. Measured (iterations/s, peer against router): 8 robots 273 / 206, 16 robots 89 / 78,
+#: 32 robots 35-43 / 46-49 (and 62 against 56 MiB a robot); a full mesh of 64 robots (2,016
+#: links) did not finish forming in 60 s.
+PEER_MESH_MAX_ROBOTS = 16
 
 
 def _world_default(name: str) -> Any:

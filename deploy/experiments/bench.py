@@ -18,6 +18,9 @@ from schemas.processes import DashboardChoice, RouterOptions, Topology, TroupeOp
 from schemas.settings import GameSettings
 from schemas.transport import TransportSettings
 
+#: The largest troupe whose full mesh of peers forms here in reasonable time (64 did not in 60 s).
+MESH_FORMS_UP_TO = 32
+
 
 class BenchOptions(BaseModel):
     """`talkbots bench`: what it measures, how often, and where it writes the figures."""
@@ -27,7 +30,7 @@ class BenchOptions(BaseModel):
     robot_counts: Annotated[
         tuple[Annotated[int, Field(ge=2)], ...],
         Flag("--robots", help="Troupe sizes (repeatable)."),
-    ] = (2, 3, 8, 32)
+    ] = (2, 3, 8, 32, 64)
     iterations: Annotated[int, Field(ge=10), Flag(help="Iterations per run.")] = 500
     dashboard_repeats: Annotated[
         int, Field(ge=1), Flag(help="Runs with and without the dashboard (best taken).")
@@ -229,21 +232,22 @@ def chains(
     iterations: int,
     runs_dir: Path,
     repeats: int = 1,
-    router_too: bool = True,
+    other_too: bool = True,
 ) -> list[dict[str, Any]]:
     """Bare zenoh against talkbots, side by side for each troupe size, in the topology the
     default command line picks for it (peers, or a router for large troupes), the bare chain
     in the same one: the best of `repeats` runs of each, alternated, so that a busy moment of
-    the machine spoils neither alone. router_too: the largest troupe that meshes as peers once
-    more with every process a client of a router."""
+    the machine spoils neither alone. other_too: the largest troupe of up to 32 robots once
+    more in the other topology (peers where the default puts a router, and the other way)."""
     rows = []
     default = TroupeOptions()
     sizes: list[tuple[int, Topology]] = [
         (robots, "router" if default.through_router(robots) else "peer") for robots in robot_counts
     ]
-    meshed = [robots for robots, topology in sizes if topology == "peer"]
-    if router_too and meshed:
-        sizes.append((max(meshed), "router"))
+    both = [size for size in sizes if size[0] <= MESH_FORMS_UP_TO]
+    if other_too and both:
+        robots, topology = max(both)
+        sizes.append((robots, "peer" if topology == "router" else "router"))
     for robots, topology in sizes:
         bares, ours = [], []
         for _ in range(repeats):
