@@ -20,7 +20,6 @@ there the receiver's link applies the faults packet by packet, each fault a pure
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass, field
 from math import comb
 
@@ -146,9 +145,13 @@ class RadioLink:
     in_burst: bool = False
     stats: LinkStats = field(default_factory=LinkStats)
 
+    def __post_init__(self) -> None:
+        # Asked at every transmission; comparing the faults with none builds a model each time.
+        self._faultless = self.faults.faultless
+
     def transmit(self, packets: tuple[int, ...], *, iteration: int) -> Delivery:
         faults = self.faults
-        if faults.faultless:
+        if self._faultless:
             return Delivery(packets)
         robot = link_robot(self.sender_index, self.receiver_index)
 
@@ -210,11 +213,9 @@ class RadioLink:
         stats.packets_corrupted += delivery.corrupted
         stats.packets_late += delivery.late
         stats.words_sent += len(outcomes)
-        tally = Counter({"heard": 0, "lost": 0, "garbled": 0})
-        tally.update(outcomes)
-        stats.words_heard += tally["heard"]
-        stats.words_lost += tally["lost"]
-        stats.words_garbled += tally["garbled"]
+        stats.words_heard += outcomes.count("heard")
+        stats.words_lost += outcomes.count("lost")
+        stats.words_garbled += outcomes.count("garbled")
 
 
 def say(settings: GameSettings, word: int) -> tuple[int, ...]:

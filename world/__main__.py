@@ -1,7 +1,12 @@
-"""`python -m world world ...`: the world process, without the rest of the command line."""
+"""`python -m world world ...`: the world process, without the rest of the command line (and,
+as a robot, without pydantic's plugins: see agents/__main__.py)."""
 
-from schemas.command_line import command_group
-from world.process import world
+import os
+
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+
+from schemas.command_line import command_group  # noqa: E402
+from world.process import world  # noqa: E402
 
 entry = command_group("The talkbots world process.")
 entry.add_command(world)
