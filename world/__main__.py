@@ -5,8 +5,8 @@ import os
 
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
-from schemas.command_line import command_group  # noqa: E402
-from world.process import world  # noqa: E402
+from schemas.command_line import command_group
+from world.process import world
 
 entry = command_group("The talkbots world process.")
 entry.add_command(world)
