@@ -145,12 +145,11 @@ class WorldNode:
 
     def connect(self) -> None:
         run = self.run
-        subscribe = self.bus.subscribe
-        subscribe(keys.action(run, keys.ANY), Action, self.on_action)
-        subscribe(keys.status(run, keys.ANY), Status, self.on_status)
-        subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
-        subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
-        subscribe(keys.control(run), RunControl, self.on_control)
+        self.bus.subscribe(keys.action(run, keys.ANY), Action, self.on_action)
+        self.bus.subscribe(keys.status(run, keys.ANY), Status, self.on_status)
+        self.bus.subscribe(keys.table(run, keys.ANY), TableSnapshot, self.on_table)
+        self.bus.subscribe(keys.radio_stats(run, keys.ANY), RadioStats, self.on_radio_stats)
+        self.bus.subscribe(keys.control(run), RunControl, self.on_control)
         self.bus.watch_presence(keys.alive(run, keys.ANY) + "/*", self.on_presence)
         self.bus.declare_presence(keys.alive(run, WORLD_ID) + f"/{self.instance}")
 
