@@ -25,10 +25,12 @@ CLOSE_TIMEOUT_SECS = 5.0
 
 
 def publisher_qos(*, lossy: bool) -> dict[str, Any]:
-    """How a publisher sends (the bench's bare chain sends alike). Must-deliver traffic blocks
-    rather than drop and goes first; lossy traffic (dashboards' state) may drop, and its lower
-    priority keeps it from stalling cues, actions and rewards."""
+    """How a publisher sends (the bench's bare chain sends alike). Payloads are labelled JSON,
+    so that generic zenoh tools show them as text. Must-deliver traffic blocks rather than drop
+    and goes first; lossy traffic (dashboards' state) may drop, and its lower priority keeps it
+    from stalling cues, actions and rewards."""
     return {
+        "encoding": zenoh.Encoding.APPLICATION_JSON,
         "congestion_control": zenoh.CongestionControl.DROP
         if lossy
         else zenoh.CongestionControl.BLOCK,

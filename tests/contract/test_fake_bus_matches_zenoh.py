@@ -94,3 +94,21 @@ def test_fake_bus_observes_what_zenoh_observes():
 )
 def test_key_matching_agrees_with_zenoh(expression, key):
     assert key_matches(expression, key) == zenoh.KeyExpr(expression).intersects(zenoh.KeyExpr(key))
+
+
+@pytest.mark.timeout(60)
+def test_messages_on_the_wire_are_labelled_json():
+    with zenoh_pair() as (a, b, _):
+        got: list[zenoh.Sample] = []
+        arrived = threading.Event()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            got.append(sample)
+            arrived.set()
+
+        a.session.declare_subscriber(keys.action(RUN, keys.ANY), on_sample)
+        send = b.sender(keys.action(RUN, "f1"))
+        wait_until(send.listened, timeout_secs=10, what="the subscriber to be seen")
+        send(Action(run=RUN, iteration=1, robot="f1", instance="i", action=0))
+        assert arrived.wait(10)
+        assert str(got[0].encoding) == str(zenoh.Encoding.APPLICATION_JSON)
