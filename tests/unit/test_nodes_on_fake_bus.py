@@ -105,12 +105,17 @@ class TurnSpy(FakeNetwork):
         super().deliver(key, payload)
 
 
-def test_without_readings_the_followers_turns_are_one_message():
-    settings = GameSettings(robots=3, words=2, seed=2, iterations=5)
-    network = TurnSpy()
-    world, _ = build(settings, network)
+def played(settings: GameSettings, network: FakeNetwork):
+    """A world and its robots on the network, after a game played to its end."""
+    world, nodes = build(settings, network)
     assert world.wait_for_troupe(timeout_secs=1.0)
     assert world.play().completed
+    return world, nodes
+
+
+def test_without_readings_the_followers_turns_are_one_message():
+    network = TurnSpy()
+    played(GameSettings(robots=3, words=2, seed=2, iterations=5), network)
     keys_of_turns = [key for key, _ in network.turns]
     assert keys_of_turns == [keys.turn(RUN, "leader"), keys.followers_turn(RUN)] * 5
     shared = [turn for key, turn in network.turns if key == keys.followers_turn(RUN)]
@@ -363,9 +368,7 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
 def test_the_world_acknowledges_every_robots_final_messages_and_a_robot_can_say_them_again():
     settings = GameSettings(robots=3, words=2, seed=1, iterations=5)
     network = FakeNetwork()
-    world, nodes = build(settings, network)
-    assert world.wait_for_troupe(timeout_secs=1.0)
-    assert world.play().completed
+    _, nodes = played(settings, network)
     assert all(node.acknowledged.is_set() for node in nodes)
     statuses = []
     FakeBus(network).subscribe(keys.status(RUN, "f1"), Status, statuses.append)
