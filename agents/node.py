@@ -44,8 +44,10 @@ from schemas.processes import RobotOptions
 from schemas.settings import GameSettings
 
 #: Periodic table snapshots (for dashboards) go out every snapshot_every iterations, and at
-#: least this long apart: a viewer needs a few a second, not one per 10 of 400 iterations/s.
-SNAPSHOT_MIN_SECS = 0.2
+#: least this long apart: a person reads a table a second, not one per 10 of 400 iterations/s.
+#: Five a second were two fifths of the dashboard's CPU (3 robots: 548-934 -> 350-374 us an
+#: iteration).
+SNAPSHOT_MIN_SECS = 1.0
 #: A decision waiting for its reinforcement: (iteration, table row, what was decided).
 Awaiting = tuple[int, int, int | LeaderDecision]
 

@@ -82,7 +82,7 @@ class RobotOptions(ProcessOptions):
         int,
         Field(ge=0),
         Flag(
-            help="Publish the learner table every N iterations, at most 5 times a second "
+            help="Publish the learner table every N iterations, at most once a second "
             "(0: only at the end)."
         ),
     ] = 10
