@@ -6,7 +6,7 @@ import logging
 import threading
 from collections import Counter
 from collections.abc import Callable
-from typing import Any, Protocol, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 from pydantic import ValidationError
 
@@ -88,16 +88,16 @@ def one_line(error: Exception) -> str:
     return str(error).splitlines()[0] if str(error) else type(error).__name__
 
 
-class Decoder:
+class Decoder(Generic[M]):
     """Validates the payloads of one subscription at the edge: the message, or None after
     counting the rejection. The key is asked for only to report a rejection."""
 
     def __init__(self, counters: BusCounters, model: type[M]) -> None:
         self.counters = counters
         self.kind: str = model.model_fields["kind"].default
-        self.validate = model.model_validate_json
+        self.validate: Callable[[bytes], M] = model.model_validate_json
 
-    def __call__(self, payload: bytes, key: Callable[[], str]) -> Any:
+    def __call__(self, payload: bytes, key: Callable[[], str]) -> M | None:
         try:
             message = self.validate(payload)
         except ValidationError as error:

@@ -105,6 +105,12 @@ class Troupe:
         skip = self.gone | self.returned_in
         return [r for r in self.expected if r not in acted and r not in skip]
 
+    def all_acted(self, acted: Collection[str]) -> bool:
+        """Whether no action is awaited any more; counting first, so that each of 32 actions
+        does not walk the troupe."""
+        skip = self.gone | self.returned_in
+        return len(acted) + len(skip) >= len(self.expected) and not self.awaited(acted)
+
     def away(self) -> list[str]:
         """Robots gone or back but not ready yet."""
         return sorted(self.gone | self.returning)

@@ -30,7 +30,6 @@ from schemas.messages import (
     RunControl,
     Status,
     TableSnapshot,
-    Turn,
 )
 from schemas.names import WORLD_ID, robot_ids
 from schemas.processes import WorldOptions
@@ -42,6 +41,7 @@ from world.finals import Finals
 from world.membership import Troupe
 from world.model import WorldModel
 from world.run_log import RunLog
+from world.turns import Turns
 
 #: What a robot reports of itself: its table or its radio counters.
 M = TypeVar("M", TableSnapshot, RadioStats)
@@ -94,10 +94,6 @@ class WorldNode:
         #: CPU seconds this process spent playing (all its threads).
         self.cpu_seconds = 0.0
         self._actions: dict[str, Action] = {}
-        #: This iteration's turns, kept to send again to a robot that comes back.
-        self._turns: dict[str, Turn] = {}
-        #: ... but for the followers' one turn of an iteration without readings.
-        self._followers_turn: Turn | None = None
         #: (iteration, reinforcement, missing) concluded but not sent yet: the next turn
         #: carries it.
         self._held: tuple[int, int, tuple[str, ...]] | None = None
@@ -106,8 +102,7 @@ class WorldNode:
         self._paused = threading.Event()
         self._send_reinforcement = bus.sender(keys.reinforcement(run))
         self._send_control = bus.sender(keys.control(run))
-        self._send_turn = {rid: bus.sender(keys.turn(run, rid)) for rid in self.troupe.expected}
-        self._send_followers_turn = bus.sender(keys.followers_turn(run))
+        self.turns = Turns(bus, run=run, robot_ids=self.troupe.expected)
         state = bus.sender(keys.state(run), lossy=True)
         self.feed = DashboardFeed(state, run=run, scenario=settings.scenario, clock=clock)
         self.admission = Admission(
@@ -116,7 +111,7 @@ class WorldNode:
             options,
             self.log,
             send_start=self._send_start,
-            resend_turns=self._send_turns,
+            resend_turns=self.turns.send_again,
         )
 
     @classmethod
@@ -232,7 +227,7 @@ class WorldNode:
                 self._actions[action.robot] = action
                 # Only the last awaited action ends the wait: waking the main thread for each
                 # of 32 actions cost a thread hand-over apiece.
-                if not self.troupe.awaited(self._actions):
+                if self.troupe.all_acted(self._actions):
                     self._changed.notify_all()
 
     # -- admission ----------------------------------------------------------------------------
@@ -294,41 +289,12 @@ class WorldNode:
         played = len(records) - len(self.resumed)
         return WorldOutcome(records, reason == "completed", reason, wall, played)
 
-    def _send_turns(self, robot_ids: list[str]) -> None:
-        """Send these robots this iteration's turns again, each on its own key."""
-        for robot_id in robot_ids:
-            turn = self._turns.get(robot_id)
-            if turn is None and self._followers_turn is not None:
-                turn = self._followers_turn.model_copy(update={"robot": robot_id})
-            if turn is not None:
-                self._send_turn[robot_id](turn)
-
     def _begin(self, iteration: int) -> int:
-        """Send every robot its turn for the iteration; the leader's cue. Without readings the
-        followers' turns are all alike: one message for all of them (one put where 31 cost
-        the world of 32 robots a millisecond an iteration)."""
-        sensing = self.settings.robots_read_sensors
-        cue, readings = self.model.begin(iteration, readings=sensing)
+        """Send every robot its turn for the iteration; the leader's cue."""
+        cue, readings = self.model.begin(iteration, readings=self.settings.robots_read_sensors)
         held, self._held = self._held, None
         before = held[1] if held is not None and held[0] == iteration - 1 else None
-        leader, *followers = self.troupe.expected
-        turn = Turn(run=self.run, iteration=iteration, reinforcement_before=before)
-        self._turns = {
-            leader: turn.model_copy(
-                update={"robot": leader, "cue": cue, "sensors": readings.get(leader)}
-            )
-        }
-        if sensing:
-            self._followers_turn = None
-            for robot_id in followers:
-                self._turns[robot_id] = turn.model_copy(
-                    update={"robot": robot_id, "sensors": readings[robot_id]}
-                )
-            self._send_turns(self.troupe.expected)
-        else:
-            self._followers_turn = turn
-            self._send_turns([leader])
-            self._send_followers_turn(turn)
+        self.turns.send(iteration, cue=cue, readings=readings, reinforcement_before=before)
         return cue
 
     def _collect_actions(self, iteration: int) -> dict[str, Action]:

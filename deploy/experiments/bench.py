@@ -129,14 +129,21 @@ def bare_chain(*, robots: int, iterations: int, through_router: bool = False) ->
         return figures
     finally:
         for child in [world, *children]:
-            try:
-                child.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait()
+            _end(child)
         for helper in helpers:
-            helper.terminate()
-            helper.wait(timeout=10)
+            _end(helper, asked=True)
+
+
+def _end(process: subprocess.Popen[Any], *, asked: bool = False) -> None:
+    """End a process of the bare chain: it ends by itself (or, asked, on SIGTERM) within 10 s,
+    or is killed (a zenoh session can take 11-13 s to close)."""
+    if asked:
+        process.terminate()
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 def talkbots_chain(

@@ -89,10 +89,11 @@ class Dashboard:
     def connect(self, bus: BusPort) -> None:
         run = self.run
         bus.subscribe(keys.state(run), WorldState, self.on_state)
-        for final_or_live in (lambda key: key, keys.live):
-            table, stats = keys.table(run, keys.ANY), keys.radio_stats(run, keys.ANY)
-            bus.subscribe(final_or_live(table), TableSnapshot, self.on_table)
-            bus.subscribe(final_or_live(stats), RadioStats, self.on_radio_stats)
+        table, stats = keys.table(run, keys.ANY), keys.radio_stats(run, keys.ANY)
+        for key in (table, keys.live(table)):
+            bus.subscribe(key, TableSnapshot, self.on_table)
+        for key in (stats, keys.live(stats)):
+            bus.subscribe(key, RadioStats, self.on_radio_stats)
         bus.subscribe(keys.control(run), RunControl, self.on_control)
 
     def log_static(self) -> None:
