@@ -44,6 +44,7 @@ def test_a_live_troupe_rejects_garbage_on_every_key_and_is_unchanged(tmp_path):
             keys.reinforcement("fuzz"),
             keys.control("fuzz"),
             *(keys.turn("fuzz", r) for r in ("leader", "f1")),
+            keys.followers_turn("fuzz"),
             *(keys.action("fuzz", r) for r in ("leader", "f1", "f2")),
             keys.radio_tx("fuzz", "leader"),
             keys.status("fuzz", "f1"),

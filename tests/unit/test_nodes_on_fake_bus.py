@@ -28,6 +28,7 @@ RUN = "test-run"
 LISTENED = [
     keys.turn(RUN, "leader"),
     keys.turn(RUN, "f1"),
+    keys.followers_turn(RUN),
     keys.reinforcement(RUN),
     keys.control(RUN),
     keys.action(RUN, "leader"),
