@@ -7,24 +7,29 @@ choices for the same seed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from agents.learners import Rule, TableLearner, make_rule
+from agents.learners import Rule, TableLearner
+from agents.radio import utterance_packets
 from agents.randomness import DecisionSource, Purpose
+from agents.rules import make_rule
+from schemas.names import LEADER_ID, robot_ids
 from schemas.settings import STRUCTURED_LEARNERS, GameSettings, LearnerSettings
 
 LEADER_INDEX = 0
-
-
-#: The sweep learner's patience is capped so a long chain of followers still moves.
-MAX_PATIENCE = 1_000_000
+#: The odometer leaves a choice that succeeded only after so many failures in a row that the
+#: radio alone would cause them less often than this, per try.
+SPURIOUS_BREAK_CHANCE = 1e-6
+MAX_HOLD = 64
 
 
 def rule_for_robot(settings: GameSettings, index: int) -> Rule:
-    """The rule robot `index` learns with; only the sweep learner depends on the index."""
+    """The rule robot `index` learns with; the enumerating learners depend on the index."""
     learner: LearnerSettings = settings.learner
+    hold = radio_hold(settings)
     # The compositional scenario's two learners differ in their tables, not in their rule.
     return make_rule(
         "ie" if learner.name in STRUCTURED_LEARNERS else learner.name,
@@ -32,9 +37,33 @@ def rule_for_robot(settings: GameSettings, index: int) -> Rule:
         formula=learner.formula,
         forgetting=learner.forgetting,
         exploration=learner.exploration,
-        patience=min(settings.n_actions ** (settings.robots - 1 - index), MAX_PATIENCE),
+        level=settings.robots - 1 - index,
+        robots=settings.robots,
+        actions=settings.n_actions,
         block=settings.n_actions if index == LEADER_INDEX and settings.leader == "pair" else 0,
+        # A follower holds one failure longer: the leader's recalling a pair charges the
+        # pair's word once (docs/learners.md).
+        hold=hold if index == LEADER_INDEX else hold + 1,
     )
+
+
+def radio_hold(settings: GameSettings) -> int:
+    """Failures in a row that end a choice that succeeded: 1 on a perfect radio; on a faulty
+    one, enough that the radio's own faults (the game's fault settings: what a robot knows of
+    its hardware) end it less often than SPURIOUS_BREAK_CHANCE."""
+    packets = utterance_packets(settings.radio_vocabularies)
+    fine = 1.0
+    for follower in robot_ids(settings.robots)[1:]:
+        faults = settings.radio.faults(LEADER_ID, follower)
+        burst = faults.burst_enter / (faults.burst_enter + faults.burst_leave or 1.0)
+        lost = faults.drop + faults.late + faults.corrupt + burst * faults.burst_drop
+        fine *= (1.0 - min(lost, 1.0)) ** packets
+    failing = 1.0 - fine
+    if failing <= 0.0:
+        return 1
+    if failing >= 1.0:
+        return MAX_HOLD
+    return min(MAX_HOLD, max(1, math.ceil(math.log(SPURIOUS_BREAK_CHANCE) / math.log(failing))))
 
 
 def decode_pair(choice: int, actions: int) -> tuple[int, int]:

@@ -12,7 +12,7 @@ import logging
 import os
 import threading
 from collections import Counter
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,9 @@ from agents.radio import RadioLink
 log = logging.getLogger("talkbots.checkpoint")
 
 TEMP_SUFFIX = ".tmp"
-FIELDS = ("successes", "tries", "current", "strikes")
+#: Every field of a TableState; a checkpoint without the newer ones (an older robot's) takes them
+#: as zeros.
+FIELDS = tuple(f.name for f in fields(TableState))
 
 
 @dataclass(frozen=True)
@@ -106,20 +108,23 @@ def load_checkpoint(path: Path) -> Checkpoint | None:
     if not path.exists():
         return None
     with np.load(path, allow_pickle=False) as saved:
-        states = tuple(
-            TableState(
-                successes=saved[f"successes_{i}"].astype(np.float64),
-                tries=saved[f"tries_{i}"].astype(np.float64),
-                current=saved[f"current_{i}"].astype(np.int64),
-                strikes=saved[f"strikes_{i}"].astype(np.int64),
-            )
-            for i in range(int(saved["tables"]))
-        )
+        states = tuple(_saved_state(saved, i) for i in range(int(saved["tables"])))
         counters = {
             str(n): int(v)
             for n, v in zip(saved["counter_names"], saved["counter_values"], strict=True)
         }
         return Checkpoint(int(saved["learned_through"]), states, counters)
+
+
+def _saved_state(saved: np.lib.npyio.NpzFile, table: int) -> TableState:
+    tries = saved[f"tries_{table}"].astype(np.float64)
+    blank = TableState.zeros(rows=tries.shape[-2], choices=tries.shape[-1])
+    kept = {
+        name: saved[f"{name}_{table}"].astype(getattr(blank, name).dtype)
+        for name in FIELDS
+        if f"{name}_{table}" in saved
+    }
+    return replace(blank, **kept)
 
 
 def remove_orphans(folder: Path) -> list[Path]:

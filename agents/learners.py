@@ -9,7 +9,7 @@ Randomness arrives as uniforms in [0, 1), one block per decision; rules never dr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -97,22 +97,34 @@ class TableState:
     """A learner's counters, for one robot (rows, choices) or a batch (seeds, rows, choices).
 
     successes, tries: float64, shape (..., rows, choices); float so that fading counters
-    (ie-forget) share the representation. current, strikes: int64, shape (..., rows): the choice
-    a row is sweeping and its failures in a row (used by the sweep learner only).
+    (ie-forget) share the representation. The enumerating learners (agents/enumerators.py) keep
+    more, shape (..., rows) unless said: current, the choice a row holds; strikes, its failures
+    since; phase, searching, holding or relearning; visited (..., rows, choices), what this
+    pass of the search (or this relearning) has tried; succeeded_at and broken_at, the robot's
+    number of updates when the row last succeeded and when its held choice last failed.
     """
 
     successes: FloatArray
     tries: FloatArray
     current: IntArray
     strikes: IntArray
+    phase: IntArray
+    visited: npt.NDArray[np.bool_]
+    succeeded_at: IntArray
+    broken_at: IntArray
 
     @classmethod
     def zeros(cls, *leading: int, rows: int, choices: int) -> TableState:
+        cells, per_row = (*leading, rows, choices), (*leading, rows)
         return cls(
-            successes=np.zeros((*leading, rows, choices), dtype=np.float64),
-            tries=np.zeros((*leading, rows, choices), dtype=np.float64),
-            current=np.zeros((*leading, rows), dtype=np.int64),
-            strikes=np.zeros((*leading, rows), dtype=np.int64),
+            successes=np.zeros(cells, dtype=np.float64),
+            tries=np.zeros(cells, dtype=np.float64),
+            current=np.zeros(per_row, dtype=np.int64),
+            strikes=np.zeros(per_row, dtype=np.int64),
+            phase=np.zeros(per_row, dtype=np.int64),
+            visited=np.zeros(cells, dtype=np.bool_),
+            succeeded_at=np.zeros(per_row, dtype=np.int64),
+            broken_at=np.zeros(per_row, dtype=np.int64),
         )
 
     @property
@@ -257,86 +269,6 @@ class ThompsonSampling(Rule):
         return samples
 
 
-@dataclass(frozen=True)
-class Sweep(Rule):
-    """Ours: enumerate each row's choices in a fixed cyclic order, an odometer across robots.
-
-    A row keeps its choice while it succeeds and moves to the next one after `patience` failures
-    in a row. Robots further up the chain are more patient (the last follower 1, the one before
-    it A, ..., the leader A^(R-1)), so while the leader holds one (action, word) the followers
-    run through all their actions for that word: the joint space is searched without repeats.
-
-    Choices come in blocks of `block` (the leader's actions for one word); a fresh row r starts
-    in block r, so different cues start on different words and do not fight over one follower
-    row. A choice that has succeeded is proven: it takes `patience * choices` failures to leave,
-    so another row's search cannot shake it loose, yet a changed task is still relearned.
-    """
-
-    name: ClassVar[str] = "sweep"
-    summary: ClassVar[str] = "cyclic enumeration, patience grows up the chain (ours: odometer)"
-    patience: int = 1
-    block: int = 0
-
-    def choose(self, state: TableState, index: Index, noise: FloatArray) -> IntArray:
-        choices = state.choices
-        block = self.block or choices
-        fresh = np.sum(state.tries[index], axis=-1) == 0
-        row = np.asarray(index[-1])
-        first_block = (row % (choices // block)) * block
-        offset = np.minimum((noise[..., -1] * block).astype(np.int64), block - 1)
-        return np.where(fresh, first_block + offset, state.current[index]).astype(np.int64)
-
-    def update(
-        self, state: TableState, index: Index, choice: IntArray, reinforcement: FloatArray
-    ) -> None:
-        super().update(state, index, choice, reinforcement)
-        strikes = np.where(reinforcement > 0, 0, state.strikes[index] + 1)
-        proven = state.successes[(*index, choice)] > 0
-        patience = np.where(proven, self.patience * state.choices, self.patience)
-        shift = strikes >= patience
-        state.current[index] = np.where(shift, (choice + 1) % state.choices, choice)
-        state.strikes[index] = np.where(shift, 0, strikes)
-
-
-RULES: dict[str, type[Rule]] = {
-    rule.name: rule
-    for rule in (
-        IntervalEstimation,
-        WinStayIntervalEstimation,
-        ForgettingIntervalEstimation,
-        UCB1,
-        ThompsonSampling,
-        Sweep,
-    )
-}
-
-
-def make_rule(
-    name: str,
-    *,
-    z: float = 1.96,
-    formula: Formula = "wilson",
-    forgetting: float = 0.8,
-    exploration: float = 2.0,
-    patience: int = 1,
-    block: int = 0,
-) -> Rule:
-    """The rule called `name`, with the parameters that apply to it."""
-    if name == "ie":
-        return IntervalEstimation(z=z, formula=formula)
-    if name == "ie-stay":
-        return WinStayIntervalEstimation(z=z, formula=formula)
-    if name == "ie-forget":
-        return ForgettingIntervalEstimation(z=z, formula=formula, forgetting=forgetting)
-    if name == "ucb1":
-        return UCB1(exploration=exploration)
-    if name == "thompson":
-        return ThompsonSampling()
-    if name == "sweep":
-        return Sweep(patience=patience, block=block)
-    raise ValueError(f"unknown learner {name!r} (known: {', '.join(RULES)})")
-
-
 class TableLearner:
     """One robot's table of inputs x choices under one rule: what a robot process holds."""
 
@@ -370,15 +302,7 @@ class TableLearner:
         )
 
     def table_bytes(self) -> int:
-        return sum(
-            int(a.nbytes)
-            for a in (
-                self.state.successes,
-                self.state.tries,
-                self.state.current,
-                self.state.strikes,
-            )
-        )
+        return sum(int(getattr(self.state, f.name).nbytes) for f in fields(self.state))
 
 
 def upper_bound_scalar(successes: float, tries: float, *, z: float, formula: Formula) -> float:

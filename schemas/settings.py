@@ -20,7 +20,15 @@ from schemas.scenarios import SCENARIOS, ScenarioName
 from schemas.task import StrictModel, Task, load_task
 
 LearnerName = Literal[
-    "ie", "ie-stay", "ie-forget", "ucb1", "thompson", "sweep", "holistic", "compositional"
+    "ie",
+    "ie-stay",
+    "ie-forget",
+    "ucb1",
+    "thompson",
+    "sweep",
+    "odometer",
+    "holistic",
+    "compositional",
 ]
 #: The compositional scenario's learners: both interval estimation, over different tables.
 STRUCTURED_LEARNERS = ("holistic", "compositional")

@@ -85,7 +85,7 @@ def scenarios() -> None:
 @click.command()
 def learners() -> None:
     """List the learners, a line each."""
-    from agents.learners import RULES
+    from agents.rules import RULES
 
     for name, rule in RULES.items():
         click.echo(f"{name:13} {rule.summary}")

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from agents.learners import RULES
+from agents.rules import RULES
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.settings import GameSettings, LearnerSettings
 from schemas.task import Task
@@ -31,6 +31,15 @@ CONFIGS = [
     dict(robots=4, words=2, learner=LearnerSettings(name="sweep")),
     dict(robots=2, words=4, cues=3, actions=3, learner=LearnerSettings(name="ucb1")),
     dict(robots=3, words=2, learner=LearnerSettings(name="ie-forget", formula="printed")),
+    dict(robots=3, words=4, radio=NOISY_AIR, learner=LearnerSettings(name="odometer")),
+    dict(robots=3, words=3, leader="bound", learner=LearnerSettings(name="odometer")),
+    dict(
+        robots=2,
+        words=5,
+        learner=LearnerSettings(name="odometer"),
+        task_change_at=60,
+        new_task=Task(appropriate=((1, 1), (0, 0), (2, 2), (3, 3), (4, 4))),
+    ),
     dict(
         robots=2,
         words=2,

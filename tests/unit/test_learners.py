@@ -4,15 +4,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from agents.learners import (
-    RULES,
     TableLearner,
     TableState,
     interval_upper_bound,
     interval_upper_bound_row,
-    make_rule,
     select_best,
     upper_bound_scalar,
 )
+from agents.rules import RULES, make_rule
 
 
 @pytest.mark.parametrize(
@@ -68,7 +67,7 @@ def test_select_best_works_row_wise_on_batches():
 
 @pytest.mark.parametrize("name", sorted(RULES))
 def test_every_learner_settles_on_the_only_rewarded_choice(name):
-    learner = TableLearner(make_rule(name, patience=1), rows=1, choices=4)
+    learner = TableLearner(make_rule(name), rows=1, choices=4)
     rng = np.random.default_rng(0)
     chosen = []
     for _ in range(300):
@@ -84,7 +83,7 @@ def test_unknown_learner_is_refused_with_the_known_ones():
 
 
 def test_sweep_enumerates_without_repeats_until_a_success():
-    learner = TableLearner(make_rule("sweep", patience=1), rows=1, choices=5)
+    learner = TableLearner(make_rule("sweep"), rows=1, choices=5)
     seen = []
     for _ in range(5):
         choice = learner.choose(0, np.array([0.0]))

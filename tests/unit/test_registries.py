@@ -5,7 +5,7 @@ import typing
 
 from click.testing import CliRunner
 
-from agents.learners import RULES
+from agents.rules import RULES
 from deploy.cli import main
 from schemas.scenarios import SCENARIOS, ScenarioName
 from schemas.settings import STRUCTURED_LEARNERS, LearnerName
