@@ -99,3 +99,33 @@ def batched_learning_and_relearning(
         )
 
     return converged(first), None if change is None else converged(slice(change, None))
+
+
+def batched_relapses(
+    reinforcements: npt.NDArray[np.bool_],
+    cues: npt.NDArray[np.integer],
+    *,
+    n_cues: int,
+    clean: npt.NDArray[np.bool_] | None = None,
+    never_cued: frozenset[int] = frozenset(),
+) -> npt.NDArray[np.int64]:
+    """Per seed, the failures after it first converged: the first iteration by which every
+    cue had been presented since the last failure before it. A learner that holds the language
+    it learned, while the task stays put, relapses 0 times. Shapes (iterations, seeds)."""
+    iterations, seeds = reinforcements.shape
+    counted = np.ones_like(reinforcements) if clean is None else clean
+    failed = ~reinforcements & counted
+    numbers = np.arange(1, iterations + 1)[:, None]
+    last_failure = np.maximum.accumulate(np.where(failed, numbers, 0), axis=0)
+    least_recent = np.full((iterations, seeds), iterations + 1, dtype=np.int64)
+    for cue in sorted(set(range(n_cues)) - never_cued):
+        shown = (cues == cue) & counted
+        least_recent = np.minimum(
+            least_recent, np.maximum.accumulate(np.where(shown, numbers, 0), axis=0)
+        )
+    converged = least_recent > last_failure
+    ever = converged.any(axis=0)
+    first = np.where(ever, np.argmax(converged, axis=0), iterations)
+    after = np.arange(iterations)[:, None] > first[None, :]
+    relapses: npt.NDArray[np.int64] = np.sum(failed & after, axis=0).astype(np.int64)
+    return relapses

@@ -56,6 +56,10 @@ def sweep(settings: GameSettings, seeds: int, json_path: Path | None) -> None:
             f"relearning: mean {again['mean']:.1f}, median {again['median']:.0f}, "
             f"not relearned {again['not_converged']}"
         )
+    if "seeds_that_relapsed" in document:
+        out.print(
+            f"relapsed (failed again after converging): {document['seeds_that_relapsed']} seeds"
+        )
     out.print(
         f"{result.game_iterations_per_second:,.0f} game-iterations/s ({result.wall_seconds:.2f} s)"
     )

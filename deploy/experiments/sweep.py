@@ -49,6 +49,8 @@ class SweepResult:
     wall_seconds: float
     #: Per seed, the share of held-out combinations the learned language solves.
     generalisation: list[float] | None = None
+    #: Per seed, failures after it first converged (batched runs without a task change).
+    relapses: npt.NDArray[np.int64] | None = None
 
     @property
     def game_iterations_per_second(self) -> float:
@@ -78,6 +80,8 @@ class SweepResult:
             document["relearning"] = convergence_statistics(self.relearning)
         if self.generalisation is not None:
             document["held_out_success"] = float(np.mean(self.generalisation))
+        if self.relapses is not None:
+            document["seeds_that_relapsed"] = int(np.sum(self.relapses > 0))
         return document
 
 
@@ -122,6 +126,7 @@ def sweep(
     convergence: list[npt.NDArray[np.int64]] = []
     relearning: list[npt.NDArray[np.int64]] = []
     generalisation: list[float] = []
+    relapses: list[npt.NDArray[np.int64]] = []
     started = time.perf_counter()
     if compositional_batchable(settings):
         for begin in range(0, seeds, CHUNK_SEEDS):
@@ -148,6 +153,8 @@ def sweep(
         convergence.append(result.convergence)
         if result.relearning is not None:
             relearning.append(result.relearning)
+        if result.relapses is not None:
+            relapses.append(result.relapses)
         if on_progress is not None:
             on_progress(begin + len(chunk))
     return SweepResult(
@@ -157,4 +164,5 @@ def sweep(
         relearning=np.concatenate(relearning) if relearning else None,
         wall_seconds=time.perf_counter() - started,
         generalisation=generalisation or None,
+        relapses=np.concatenate(relapses) if relapses else None,
     )

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from agents.checkpoint import (
+    FIELDS,
     CheckpointWriter,
     checkpoint_path,
     load_checkpoint,
@@ -22,6 +23,10 @@ def table(seed: int) -> TableState:
     state.successes[:] = rng.integers(0, 5, (3, 4))
     state.tries[:] = state.successes + rng.integers(0, 5, (3, 4))
     state.current[:] = rng.integers(0, 4, 3)
+    state.phase[:] = rng.integers(0, 3, 3)
+    state.visited[:] = rng.random((3, 4)) < 0.5
+    state.succeeded_at[:] = rng.integers(0, 100, 3)
+    state.broken_at[:] = rng.integers(0, 100, 3)
     return state
 
 
@@ -31,8 +36,22 @@ def test_a_checkpoint_round_trips(tmp_path):
     save_checkpoint(path, learned_through=42, state=state)
     loaded = load_checkpoint(path)
     assert loaded is not None and loaded.learned_through == 42
-    for name in ("successes", "tries", "current", "strikes"):
+    for name in FIELDS:
         assert np.array_equal(getattr(loaded.state, name), getattr(state, name))
+        assert getattr(loaded.state, name).dtype == getattr(state, name).dtype
+
+
+def test_a_checkpoint_of_an_older_robot_takes_the_newer_fields_as_zeros(tmp_path):
+    path = checkpoint_path(tmp_path, "f1")
+    state = table(2)
+    old = {"learned_through": np.array(7), "tables": np.array(1)}
+    old |= {f"{name}_0": getattr(state, name) for name in ("successes", "tries", "current")}
+    old |= {"strikes_0": state.strikes}
+    old |= {"counter_names": np.array([], dtype=np.str_), "counter_values": np.array([])}
+    np.savez(path, **old)
+    loaded = load_checkpoint(path)
+    assert loaded is not None and np.array_equal(loaded.state.tries, state.tries)
+    assert not loaded.state.visited.any() and not loaded.state.phase.any()
 
 
 def test_no_checkpoint_is_none(tmp_path):

@@ -20,7 +20,7 @@ from schemas.names import robot_ids
 from schemas.radio import RadioFaults
 from schemas.settings import GameSettings
 from schemas.task import Task
-from world.convergence import batched_learning_and_relearning
+from world.convergence import batched_learning_and_relearning, batched_relapses
 from world.model import needs_physics
 
 #: COMBINATIONS[v, i] = C(v, i), for ranking sets of packet values.
@@ -56,6 +56,8 @@ class BatchedResult:
     heard: npt.NDArray[np.int64] | None
     convergence: IntArray
     relearning: IntArray | None
+    #: Per seed, failures after it first converged (counted only without a task change).
+    relapses: IntArray | None = None
 
 
 def batchable(settings: GameSettings) -> bool:
@@ -249,4 +251,13 @@ def play_batched(settings: GameSettings, seeds: IntArray, *, record: bool = Fals
         heard=recording.heard if record else None,
         convergence=convergence,
         relearning=relearning,
+        relapses=None
+        if settings.task_change_at is not None
+        else batched_relapses(
+            reinforcement_log,
+            cues_log,
+            n_cues=cues_n,
+            clean=clean_log,
+            never_cued=frozenset(settings.held_out_cues),
+        ),
     )
