@@ -62,3 +62,19 @@ def test_compositional_scenario_in_processes_equals_in_process(tmp_path, learner
     ).stdout
     assert "topographic_similarity" in printed
     assert "quickly" in printed
+
+
+@pytest.mark.timeout(180)
+def test_the_odometer_in_processes_makes_the_in_process_choices_through_a_change(tmp_path):
+    """Each robot process holds one digit of the search; a changed task is relearned by
+    recalling the other cue's pair, as in the in-process engine."""
+    new_task = tmp_path / "swapped.toml"
+    new_task.write_text('appropriate = [["straight", "straight"], ["spin", "spin"]]\n')
+    flags = ("--learner", "odometer", "--robots", "2", "--words", "2", "--seed", "3")
+    change = ("--task-change-at", "40", "--new-task", str(new_task))
+    run = run_troupe(tmp_path, *flags, *change, "--iterations", "80")
+    settings = GameSettings.model_validate_json(json.dumps(run.document["settings"]))
+    expected = play(settings, physics=True)
+    assert run.document["records"] == [r.as_json() for r in expected.records]
+    assert expected.convergence_iteration is not None
+    assert expected.relearning_iterations is not None
