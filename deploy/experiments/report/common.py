@@ -30,6 +30,8 @@ class Outcome:
     stats: dict[str, Any] = field(default_factory=dict)
     #: Mean share of held-out combinations solved (compositional scenario with held_out).
     held_out_success: float | None = None
+    #: Per seed, failures after it first converged (batched runs without a task change).
+    relapses: npt.NDArray[np.int64] | None = None
 
 
 def run_one(experiment: Experiment) -> Outcome:
@@ -44,6 +46,7 @@ def run_one(experiment: Experiment) -> Outcome:
     outcome.stats = convergence_statistics(result.convergence)
     if result.generalisation:
         outcome.held_out_success = float(np.mean(result.generalisation))
+    outcome.relapses = result.relapses
     return outcome
 
 

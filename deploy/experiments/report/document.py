@@ -16,6 +16,7 @@ from deploy.experiments.report.compositional import (
     write_compositional_plot,
 )
 from deploy.experiments.report.figures import write_plots
+from deploy.experiments.report.odometer import odometer_section, write_odometer_plot
 from deploy.experiments.report.paper import (
     CHANGE_AT,
     CORRUPTION_VOCABULARIES,
@@ -112,6 +113,9 @@ def size_section(outcomes: dict[str, Outcome]) -> list[str]:
                 cells.append(f"{fmt(stats['median'])} ({stats['not_converged']})")
             label = name if name != "ie" else f"ie ({formula})"
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        floors = [outcomes[f"floor/{robots}/{size}"].stats for size in sizes]
+        cells = [f"{fmt(stats['median'])} ({stats['not_converged']})" for stats in floors]
+        lines.append("| *floor: a centralised planner* | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["![scaling](convergence_vs_language_size.png)", ""]
     return lines
@@ -162,10 +166,14 @@ def z_and_radio_sections(outcomes: dict[str, Outcome]) -> list[str]:
         "",
         STATS_HEADER,
     ]
-    for robots in (2, 3):
-        for drop in DROP_VALUES:
-            stats = outcomes[f"radio/{robots}/{drop}"].stats
-            lines.append(stats_row(f"{robots} robots, drop {drop:.0%}", stats))
+    for name in ("ie", "odometer"):
+        for robots in (2, 3):
+            for drop in DROP_VALUES:
+                key = (
+                    f"radio/{robots}/{drop}" if name == "ie" else f"radio/odometer/{robots}/{drop}"
+                )
+                stats = outcomes[key].stats
+                lines.append(stats_row(f"{name}, {robots} robots, drop {drop:.0%}", stats))
     lines += ["", "![radio](convergence_vs_radio_loss.png)", ""]
     return lines
 
@@ -192,8 +200,11 @@ def markdown(
             for formula in ("wilson", "printed"):
                 stats = outcomes[f"paper/{robots}/{leader}/{formula}"].stats
                 lines.append(stats_row(f"{robots} robots, {leader}, {formula}", stats))
+        stats = outcomes[f"paper/{robots}/pair/odometer"].stats
+        lines.append(stats_row(f"{robots} robots, pair, odometer (ours)", stats))
     lines += ["", "![histograms](convergence_histograms.png)", ""]
     lines += size_section(outcomes)
+    lines += odometer_section(outcomes, present_sizes(outcomes))
     lines += change_section(outcomes)
     lines += z_and_radio_sections(outcomes)
     lines += corruption_section()
@@ -263,6 +274,7 @@ def build_report(
     plots = [
         *write_plots(outcomes, out),
         write_compositional_plot(outcomes, out, max_words=max_words),
+        write_odometer_plot(outcomes, out, present_sizes(outcomes)),
     ]
     seconds = time.perf_counter() - started
     document = markdown(outcomes, plots, seconds, max_words=max_words)
@@ -273,6 +285,7 @@ def build_report(
             "convergence": o.stats,
             "relearning": None if o.relearning is None else convergence_statistics(o.relearning),
             "wall_seconds": o.seconds,
+            **({} if o.relapses is None else {"seeds_that_relapsed": int(np.sum(o.relapses > 0))}),
             **({} if o.held_out_success is None else {"held_out_success": o.held_out_success}),
             **(
                 {"memory": o.settings.table_cells_by_robot()}

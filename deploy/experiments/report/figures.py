@@ -24,6 +24,8 @@ def _histograms(plt: Any, outcomes: dict[str, Outcome]) -> Any:
             values = outcomes[f"paper/{robots}/{leader}/wilson"].convergence
             values = values[values >= 0]
             ax.hist(values, bins=np.arange(0, 150, 4), alpha=0.55, label=f"IE, {leader}")
+        ours = outcomes[f"paper/{robots}/pair/odometer"].convergence
+        ax.hist(ours[ours >= 0], bins=np.arange(0, 150, 4), alpha=0.55, label="odometer, pair")
         ax.axvspan(*paper, color="grey", alpha=0.15, label=f"paper: {paper[0]}-{paper[1]}")
         if robots == 3:
             ax.axvline(27, color="black", linestyle="--", label="paper mean 27")
@@ -42,6 +44,8 @@ def _vs_language_size(plt: Any, outcomes: dict[str, Outcome]) -> Any:
             ]
             label = name if name != "ie" else f"ie ({formula})"
             ax.plot(sizes, [np.nan if m is None else m for m in medians], "o-", label=label)
+        floors = [outcomes[f"floor/{robots}/{size}"].stats["median"] for size in sizes]
+        ax.plot(sizes, [np.nan if m is None else m for m in floors], "k--", label="floor")
         log_scale(
             ax,
             title=f"{robots} robots",
@@ -54,7 +58,9 @@ def _vs_language_size(plt: Any, outcomes: dict[str, Outcome]) -> Any:
 
 
 def _relearning_vs_learning(plt: Any, outcomes: dict[str, Outcome]) -> Any:
-    figure, axes = plt.subplots(1, 3, figsize=(14, 4), sharex=True, sharey=True)
+    figure, axes = plt.subplots(
+        1, len(RELEARNERS), figsize=(4.7 * len(RELEARNERS), 4), sharex=True, sharey=True
+    )
     for ax, relearner in zip(axes, RELEARNERS, strict=True):
         for change in ("paper", "swap"):
             outcome = outcomes[f"change/{relearner}/{change}"]
@@ -98,16 +104,17 @@ def _sensitivity_to_z(plt: Any, outcomes: dict[str, Outcome]) -> Any:
 
 def _vs_radio_loss(plt: Any, outcomes: dict[str, Outcome]) -> Any:
     figure, ax = plt.subplots(figsize=(6, 4))
-    for robots in (2, 3):
-        medians = [outcomes[f"radio/{robots}/{p}"].stats["median"] for p in DROP_VALUES]
-        p95 = [outcomes[f"radio/{robots}/{p}"].stats["p95"] for p in DROP_VALUES]
-        ax.plot(DROP_VALUES, medians, "o-", label=f"{robots} robots, median")
-        ax.plot(DROP_VALUES, p95, "s--", label=f"{robots} robots, p95")
+    for name, prefix in (("IE", "radio"), ("odometer", "radio/odometer")):
+        for robots in (2, 3):
+            medians = [outcomes[f"{prefix}/{robots}/{p}"].stats["median"] for p in DROP_VALUES]
+            p95 = [outcomes[f"{prefix}/{robots}/{p}"].stats["p95"] for p in DROP_VALUES]
+            ax.plot(DROP_VALUES, medians, "o-", label=f"{name}, {robots} robots, median")
+            ax.plot(DROP_VALUES, p95, "s--", label=f"{name}, {robots} robots, p95")
     log_scale(
         ax,
         xlabel="radio packet drop probability",
         ylabel="convergence iteration",
-        title="Convergence against radio loss (IE, 2 words)",
+        title="Convergence against radio loss (2 words)",
     )
     ax.legend()
     return figure

@@ -8,12 +8,13 @@ from concurrent.futures import ProcessPoolExecutor
 from agents.learners import Formula
 from deploy.experiments.report.common import Experiment, Outcome, run_one
 from deploy.experiments.report.compositional import compositional_experiments
+from deploy.experiments.report.odometer import floor_outcomes, odometer_experiments
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.scenarios import ScenarioName
 from schemas.settings import GameSettings, LearnerName, LearnerSettings
 from schemas.task import Task
 
-RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep")
+RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep", "odometer")
 
 LANGUAGE_SIZES = (2, 3, 4, 5, 6, 7, 8)
 #: Iterations per run by language size: long enough for IE's median on 3 robots to fit.
@@ -26,7 +27,11 @@ SCALING_LEARNERS: tuple[tuple[LearnerName, Formula], ...] = (
     ("ucb1", "wilson"),
     ("thompson", "wilson"),
     ("sweep", "wilson"),
+    ("odometer", "wilson"),
 )
+#: The odometer's two-robot runs are this long at least: long enough to show it holds what it
+#: learned (0 relapses in 20,000 iterations without a change).
+HOLD_ITERATIONS = 20_000
 Z_VALUES = (0.25, 0.5, 1.0, 1.5, 1.96, 2.5, 3.0, 4.0)
 DROP_VALUES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
 CORRUPTION_VOCABULARIES = (2, 16, 40, 300)
@@ -70,13 +75,18 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
                     learner=LearnerSettings(formula=formula),
                 )
                 found.append(Experiment(f"paper/{robots}/{leader}/{formula}", settings, seeds * 5))
+        odometer = GameSettings(robots=robots, words=2, learner=LearnerSettings(name="odometer"))
+        found.append(Experiment(f"paper/{robots}/pair/odometer", odometer, seeds * 5))
     for robots in (2, 3):
         for name, formula in SCALING_LEARNERS:
             for size in sizes:
+                iterations = ITERATIONS_BY_SIZE[size]
+                if name == "odometer" and robots == 2:
+                    iterations = max(iterations, HOLD_ITERATIONS)
                 settings = GameSettings(
                     robots=robots,
                     words=size,
-                    iterations=ITERATIONS_BY_SIZE[size],
+                    iterations=iterations,
                     learner=LearnerSettings(name=name, formula=formula),
                 )
                 found.append(Experiment(f"size/{robots}/{name}/{formula}/{size}", settings, seeds))
@@ -108,6 +118,9 @@ def experiments(seeds: int, *, max_words: int = LANGUAGE_SIZES[-1]) -> list[Expe
             radio = RadioSettings(default=RadioFaults(drop=drop))
             settings = GameSettings(robots=robots, words=2, iterations=3000, radio=radio)
             found.append(Experiment(f"radio/{robots}/{drop}", settings, seeds * 5))
+            odometer = settings.model_copy(update={"learner": LearnerSettings(name="odometer")})
+            found.append(Experiment(f"radio/odometer/{robots}/{drop}", odometer, seeds * 5))
+    found += odometer_experiments(seeds, sizes, ITERATIONS_BY_SIZE)
     return found + compositional_experiments(seeds, max_words=max_words)
 
 
@@ -127,6 +140,11 @@ def run_all(
             outcomes[outcome.key] = outcome
             if on_done is not None:
                 on_done(outcome)
+    sizes = [size for size in LANGUAGE_SIZES if size <= max_words]
+    for outcome in floor_outcomes(seeds, sizes, ITERATIONS_BY_SIZE):
+        outcomes[outcome.key] = outcome
+        if on_done is not None:
+            on_done(outcome)
     return outcomes
 
 
