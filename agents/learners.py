@@ -33,12 +33,28 @@ def interval_upper_bound(
     `wilson` divides by 1 + z^2/n (the Wilson score bound Kaelbling's method uses); `printed`
     divides by 1 + z^2/(2n), as the paper prints it. With n = 0 the bound is 1, its limit.
     """
+    if np.ndim(tries) == 0:  # one cell: the arithmetic below works in place on arrays
+        one = interval_upper_bound(
+            np.reshape(successes, 1), np.reshape(tries, 1), z=z, formula=formula
+        )
+        return one.reshape(())
+    # Operation for operation the arithmetic of interval_upper_bound_row, written in place:
+    # the batched engine spends much of its time here, most of it allocating temporaries.
     with np.errstate(divide="ignore", invalid="ignore"):
         p = successes / tries
         z2_over_n = (z * z) / tries
-        spread = (z / np.sqrt(tries)) * np.sqrt(p * (1.0 - p) + z2_over_n / 4.0)
-        denominator = 1.0 + (z2_over_n if formula == "wilson" else z2_over_n / 2.0)
-        bound = (p + z2_over_n / 2.0 + spread) / denominator
+        spread = np.sqrt(tries)
+        np.divide(z, spread, out=spread)
+        variance = 1.0 - p
+        variance *= p
+        variance += z2_over_n / 4.0
+        spread *= np.sqrt(variance, out=variance)
+        bound = z2_over_n / 2.0
+        bound += p
+        bound += spread
+        denominator = z2_over_n if formula == "wilson" else z2_over_n / 2.0
+        denominator += 1.0
+        bound /= denominator
     return np.where(tries > 0, bound, 1.0)
 
 
@@ -72,6 +88,11 @@ def select_best_row(
     return tied[min(math.floor(tie_uniform * len(tied)), len(tied) - 1)]
 
 
+#: Up to this many choices, select_best works column by column: numpy reduces a long axis of
+#: seeds many times faster than many short rows of choices (10,000 seeds x 2 choices: 3x).
+COLUMNWISE_UP_TO = 16
+
+
 def select_best(
     scores: FloatArray, tie_uniform: FloatArray | float, preference: FloatArray | None = None
 ) -> IntArray:
@@ -80,6 +101,8 @@ def select_best(
     Scores within TIE_TOLERANCE of the best tie. `preference`, when given, narrows the ties to
     those with the largest preference before the random draw.
     """
+    if scores.shape[-1] <= COLUMNWISE_UP_TO:
+        return _select_best_by_column(scores, tie_uniform, preference)
     best = np.max(scores, axis=-1, keepdims=True)
     tied = scores >= best - TIE_TOLERANCE
     if preference is not None:
@@ -89,6 +112,34 @@ def select_best(
     pick = np.minimum(np.floor(np.asarray(tie_uniform) * count).astype(np.int64), count - 1)
     running = np.cumsum(tied, axis=-1)
     chosen: IntArray = np.argmax(running > pick[..., None], axis=-1).astype(np.int64)
+    return chosen
+
+
+def _select_best_by_column(
+    scores: FloatArray, tie_uniform: FloatArray | float, preference: FloatArray | None
+) -> IntArray:
+    columns = [scores[..., j] for j in range(scores.shape[-1])]
+    best = columns[0]
+    for column in columns[1:]:
+        best = np.maximum(best, column)
+    tied = [column >= best - TIE_TOLERANCE for column in columns]
+    if preference is not None:
+        preferred = [np.where(t, preference[..., j], -np.inf) for j, t in enumerate(tied)]
+        most = preferred[0]
+        for column in preferred[1:]:
+            most = np.maximum(most, column)
+        tied = [t & (p >= most) for t, p in zip(tied, preferred, strict=True)]
+    count = np.zeros(np.shape(best), dtype=np.int64)
+    for t in tied:
+        count += t
+    pick = np.minimum(np.floor(np.asarray(tie_uniform) * count).astype(np.int64), count - 1)
+    chosen = np.zeros(np.shape(best), dtype=np.int64)
+    running = np.zeros_like(chosen)
+    for t in tied[:-1]:
+        # The choice is the first column whose running count of ties passes pick: count the
+        # columns before it.
+        running += t
+        chosen += running <= pick
     return chosen
 
 
@@ -160,7 +211,7 @@ class Rule:
         return None
 
     def choose(self, state: TableState, index: Index, noise: FloatArray) -> IntArray:
-        successes, tries = state.successes[index], state.tries[index]
+        successes, tries = rows_of(state.successes, index), rows_of(state.tries, index)
         return select_best(
             self.scores(successes, tries, noise), noise[..., -1], self.preference(successes, tries)
         )
@@ -184,8 +235,37 @@ class Rule:
         if decay != 1.0:
             state.successes[index] *= decay
             state.tries[index] *= decay
-        state.successes[(*index, choice)] += reinforcement
-        state.tries[(*index, choice)] += 1.0
+        add_to_cells(state.successes, index, choice, reinforcement)
+        add_to_cells(state.tries, index, choice, 1.0)
+
+
+def _batch_rows(table: np.ndarray, index: Index) -> npt.NDArray[np.intp] | None:
+    """For a batch's index (seed indices, rows) into a C-contiguous (seeds, rows, ...) table,
+    the rows' positions in the table flattened to (seeds * rows, ...); None otherwise. numpy's
+    indexing with two index arrays is 5-8x slower than a take along one axis."""
+    if len(index) != 2 or not isinstance(index[0], np.ndarray) or not table.flags.c_contiguous:
+        return None
+    seeds, rows = index
+    flat: npt.NDArray[np.intp] = seeds * table.shape[1] + rows
+    return flat
+
+
+def rows_of(table: np.ndarray, index: Index) -> np.ndarray:
+    """table[index]: one robot's row, or one row per seed of a batch."""
+    flat = _batch_rows(table, index)
+    if flat is None:
+        return table[index]
+    return np.take(table.reshape(-1, *table.shape[2:]), flat, axis=0)
+
+
+def add_to_cells(table: FloatArray, index: Index, choice: IntArray, value: Any) -> None:
+    """table[(*index, choice)] += value (seeds are distinct: no cell is hit twice)."""
+    flat = _batch_rows(table, index)
+    if flat is None:
+        table[(*index, choice)] += value
+        return
+    cells = table.reshape(-1)
+    cells[flat * table.shape[-1] + choice] += value
 
 
 @dataclass(frozen=True)

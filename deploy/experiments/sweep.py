@@ -19,8 +19,9 @@ from world.engines.scalar import GameResult, Troupe, brain_tables, play
 from world.lexicon import held_out_success
 
 #: Seeds per batched call: large enough to amortise numpy's per-call cost, small enough that the
-#: per-iteration logs (iterations x seeds) stay in cache-friendly sizes.
-CHUNK_SEEDS = 2_000
+#: per-iteration logs (iterations x seeds) stay in cache-friendly sizes. The paper's 2 x 2 sweep
+#: on 10,000 seeds: 2,000 a call 2.9M game-iterations/s, 5,000 3.8M, 10,000 3.5M.
+CHUNK_SEEDS = 5_000
 
 
 def convergence_statistics(values: npt.NDArray[np.int64]) -> dict[str, Any]:
