@@ -41,8 +41,10 @@ DEFAULT_MODIFIERS = 2
 #: The radio's framing sends a word as distinct 4-bit values: at most C(16, 8) words.
 MAX_RADIO_WORDS = 12_870
 
-#: Two float64 counters per table cell; refuse games whose tables could not fit in memory.
+#: Refuse games whose tables could not fit in memory.
 TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
+#: A table cell holds two float64 counters and whether the enumerating learners tried it.
+TABLE_BYTES_PER_CELL = 2 * 8 + 1
 
 
 class LearnerSettings(StrictModel):
@@ -388,7 +390,7 @@ class GameSettings(StrictModel):
         return sum(self.table_cells_by_robot().values())
 
     def table_bytes(self) -> int:
-        return 2 * 8 * self.table_cells()
+        return TABLE_BYTES_PER_CELL * self.table_cells()
 
     def task_at(self, iteration: int) -> Task:
         """The task in force at an iteration (numbered from 1)."""
