@@ -84,7 +84,8 @@ def option(spec: FlagField, *, ranges: bool, default: Any = None) -> Callable[[F
         name = flag.switch_off or spec.name
         return click.option(name, spec.parameter, is_flag=True, default=None, help=help_text)
     shown = spec.default if default is None else default
-    if shown not in (None, (), "") and flag.load is None and flag.parse is None:
+    has_default = not spec.required and shown not in (None, (), "")
+    if has_default and flag.load is None and flag.parse is None:
         help_text = f"{help_text}  [default: {_shown(shown)}]".strip()
     click_type = _click_type(spec)
     if not ranges and isinstance(click_type, click.IntRange | click.FloatRange):
