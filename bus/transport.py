@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import socket
 
 import zenoh
 
@@ -66,3 +67,19 @@ def zenoh_config(transport: TransportSettings) -> zenoh.Config:
     if transport.credentials is not None:
         _secure(config, transport)
     return config
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that the OS says is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def with_known_listen(transport: TransportSettings) -> TransportSettings:
+    """The transport of a peer that must say where it listens (a world started by hand): one
+    given no endpoint listens on a port chosen now instead of one zenoh picks and keeps to
+    itself."""
+    if transport.listen or transport.mode != "peer":
+        return transport
+    return transport.model_copy(update={"listen": (f"tcp/127.0.0.1:{free_port()}",)})

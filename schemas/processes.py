@@ -124,6 +124,14 @@ class WorldOptions(ProcessOptions):
         ),
     ]
     runs_dir: RunsDir = RUNS_DIR
+    endpoint_file: Annotated[
+        Path | None,
+        Flag(
+            path={"dir_okay": False},
+            help="Also write the endpoint the world listens on to this file (it is printed, "
+            "and written to the run folder's `endpoint`, either way).",
+        ),
+    ] = None
     action_timeout_secs: ActionTimeout = 10.0
     start_timeout_secs: Annotated[
         float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the troupe.")

@@ -14,6 +14,7 @@ from pydantic import ValidationError
 
 from bus.lifecycle import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, exit_now_if_stuck, on_signals
 from bus.session import ZenohBus
+from bus.transport import with_known_listen
 from schemas.command_line import FlagError, model_options
 from schemas.flags import describe
 from schemas.processes import WorldOptions, process_options
@@ -33,10 +34,12 @@ def world_main(options: WorldOptions, settings: GameSettings) -> int:
     folder = RunFolder(options.run_dir)
     folder.path.mkdir(parents=True, exist_ok=True)
     resumed = folder.take_up_log() if options.resume else []
+    transport = with_known_listen(options.transport)
     with (
-        ZenohBus(options.transport) as bus,
+        ZenohBus(transport) as bus,
         folder.log.open("a" if options.resume else "w", encoding="utf-8") as log_file,
     ):
+        announce_endpoint(transport.listen, folder, options.endpoint_file)
         node = WorldNode.from_options(bus, options, settings, log_file=log_file, resumed=resumed)
         interrupted = threading.Event()
 
@@ -65,6 +68,21 @@ def world_main(options: WorldOptions, settings: GameSettings) -> int:
         else (EXIT_INTERRUPTED if interrupted.is_set() else EXIT_FAILED)
     )
     return exit_now_if_stuck(bus, code)
+
+
+def announce_endpoint(listen: tuple[str, ...], folder: RunFolder, extra: Path | None) -> None:
+    """Say where robots started by hand connect: on stdout, in the run folder's `endpoint`
+    file and, when asked, in another file too."""
+    if not listen:
+        return  # a client of a router: robots connect to the router
+    endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")
+    print(f"world listening on {', '.join(listen)}", flush=True)
+    folder.write_endpoint(endpoint)
+    if extra is not None:
+        try:
+            extra.write_text(endpoint + "\n", encoding="utf-8")
+        except OSError as error:
+            raise FlagError(f"--endpoint-file {extra}: {error.strerror}") from error
 
 
 def latency_percentiles(latencies: list[float]) -> dict[str, float] | None:

@@ -22,6 +22,7 @@ for command in (
     offline.schemas,
     offline.scenarios,
     offline.learners,
+    offline.settings,
     processes.launch,
     processes.router,
     processes.dashboard,

@@ -1,5 +1,5 @@
 """The commands that read what runs left behind, or list what talkbots knows: `lexicon`,
-`check`, `schemas`, `scenarios`, `learners`."""
+`check`, `schemas`, `scenarios`, `learners`, `settings`."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ from typing import Any
 
 import click
 
+from deploy.cli.game_flags import game_options
 from deploy.cli.output import wide_console
 from schemas.command_line import FlagError
+from schemas.settings import GameSettings
 
 
 @click.command()
@@ -108,3 +110,21 @@ def schemas(out: Path | None) -> None:
 
     for path in export(out or SCHEMA_DIR):
         click.echo(f"wrote {path}")
+
+
+@click.command()
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    help="Write the file here instead of printing it.",
+)
+@game_options(default_iterations=100)
+def settings(settings: GameSettings, out: Path | None) -> None:
+    """Print a game's settings as JSON: the file `talkbots world --settings` reads. Takes the
+    game flags of `run`; every field left out gets the default `run --help` shows."""
+    document = settings.model_dump_json(indent=1) + "\n"
+    if out is None:
+        click.echo(document, nl=False)
+    else:
+        out.write_text(document, encoding="utf-8")

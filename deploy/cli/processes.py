@@ -19,7 +19,7 @@ from schemas.processes import DashboardOptions, LaunchOptions, RouterOptions, pr
 @click.pass_context
 def dashboard(context: click.Context, /, **flags: Any) -> None:
     """Watch a run on the bus and show it in rerun, live."""
-    from deploy.launch.children import free_port
+    from bus.transport import free_port
     from deploy.watch.viewer import dashboard_main
     from world.process import read_settings
 

@@ -1,7 +1,8 @@
 """Launching and supervising a troupe's processes: on this machine (`run`), one host's share
 of a plan (`launch --host`), every host's share (`launch --ssh`), under one supervisor."""
 
-from deploy.launch.children import Child, child_command, free_port, wait_for_listener
+from bus.transport import free_port
+from deploy.launch.children import Child, child_command, wait_for_listener
 from deploy.launch.local import TroupeRun, dashboard_url, start_troupe, supervise
 from deploy.launch.progress import LineCounter
 from deploy.launch.results import (

@@ -36,13 +36,6 @@ def child_command(options: BaseModel, *, log_level: str) -> list[str]:
     return [sys.executable, "-m", module, "--log-level", log_level, command, *to_argv(options)]
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that the OS says is free now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 def wait_for_listener(port: int, *, timeout_secs: float = 30.0) -> bool:
     """Whether something accepts TCP connections on 127.0.0.1:port within the timeout.
 

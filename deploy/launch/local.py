@@ -10,11 +10,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bus.keys import new_instance
+from bus.transport import free_port
 from deploy.launch.children import (
     Child,
     child_command,
     end_children,
-    free_port,
     restart,
     signal_children,
     start_child,

@@ -151,3 +151,51 @@ def test_lexicon_of_something_that_is_not_a_run_is_one_line(tmp_path):
     assert completed.returncode == 2
     assert completed.stderr.startswith(f"talkbots: error: {tmp_path}: not a finished run")
     assert len(completed.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.timeout(120)
+def test_a_troupe_started_by_hand_finds_its_world_by_the_endpoint_it_prints(tmp_path):
+    """`talkbots settings` writes the game, `talkbots world` says where it listens (stdout,
+    the run folder, --endpoint-file), robots started by hand connect there, the run ends."""
+    game = tmp_path / "game.json"
+    made = subprocess.run(
+        talkbots("settings", "--robots", "3", "--iterations", "25", "--out", str(game)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert made.returncode == 0, made.stderr
+    runs, endpoint_file = tmp_path / "runs", tmp_path / "endpoint"
+    world = subprocess.Popen(
+        talkbots(
+            *("world", "--run", "byhand", "--settings", str(game), "--runs-dir", str(runs)),
+            *("--endpoint-file", str(endpoint_file)),
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    robots: list[subprocess.Popen[str]] = []
+    try:
+        assert world.stdout is not None
+        printed = world.stdout.readline().split()
+        assert printed[:3] == ["world", "listening", "on"]
+        endpoint = endpoint_file.read_text().strip()
+        assert printed[3] == endpoint and endpoint.startswith("tcp/127.0.0.1:")
+        assert (runs / "byhand" / "endpoint").read_text().strip() == endpoint
+        for robot_id, role in (("leader", "leader"), ("f1", "follower"), ("f2", "follower")):
+            command = ("robot", "--id", robot_id, "--role", role, "--run", "byhand")
+            robots.append(
+                subprocess.Popen(
+                    talkbots(*command, "--connect", endpoint),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        assert world.wait(timeout=90) == 0
+        assert [robot.wait(timeout=30) for robot in robots] == [0, 0, 0]
+        summary = json.loads((runs / "byhand" / "summary.json").read_text())
+        assert summary["iterations_run"] == 25 and summary["outcome"] == "completed"
+    finally:
+        for process in (world, *robots):
+            kill_quietly(process.pid, signal.SIGKILL)
