@@ -20,6 +20,7 @@ for command in (
     offline.lexicon,
     offline.check,
     offline.schemas,
+    offline.vectors,
     offline.scenarios,
     offline.learners,
     offline.settings,

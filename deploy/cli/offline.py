@@ -1,5 +1,5 @@
 """The commands that read what runs left behind, or list what talkbots knows: `lexicon`,
-`check`, `schemas`, `scenarios`, `learners`, `settings`."""
+`check`, `schemas`, `vectors`, `scenarios`, `learners`, `settings`."""
 
 from __future__ import annotations
 
@@ -109,6 +109,21 @@ def schemas(out: Path | None) -> None:
     from schemas.export import SCHEMA_DIR, export
 
     for path in export(out or SCHEMA_DIR):
+        click.echo(f"wrote {path}")
+
+
+@click.command()
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="Folder to write to (default: the package's schemas/vectors).",
+)
+def vectors(out: Path | None) -> None:
+    """Write the protocol's test vectors: radio framing, random draws, the air's faults."""
+    from deploy.experiments.vectors import FOLDER, write_vectors
+
+    for path in write_vectors(out or FOLDER):
         click.echo(f"wrote {path}")
 
 
