@@ -61,9 +61,7 @@ def framing() -> dict[str, Any]:
         (17, [0, 2]),
     ):
         word, outcome = decode_packets(tuple(packets), words=vocabulary)
-        received.append(
-            {"words": vocabulary, "packets": packets, "word": word, "outcome": outcome}
-        )
+        received.append({"words": vocabulary, "packets": packets, "word": word, "outcome": outcome})
     utterances = []
     for vocabularies, spoken in (((3, 2), (2, 1)), ((8, 8), (0, 7)), ((70, 70), (69, 35))):
         packets = encode_utterance(spoken, vocabularies)

@@ -1,0 +1,47 @@
+"""A troupe watched with zenoh's own command line client, as docs/protocol.md says."""
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import kill_quietly, start_paced_troupe, wait_until
+
+pytestmark = pytest.mark.integration
+
+ZENOH_CLI = str(Path(sys.executable).with_name("zenoh"))
+
+
+@pytest.mark.timeout(90)
+def test_zenoh_cli_shows_a_live_troupes_messages_as_json(tmp_path):
+    runs = tmp_path / "runs"
+    launcher = start_paced_troupe(runs, "--pace", "20", "--dashboard", "none")
+    watcher = None
+    try:
+        wait_until(lambda: any(runs.glob("*/endpoint")), timeout_secs=30, what="the endpoint")
+        (endpoint_file,) = runs.glob("*/endpoint")
+        endpoint = endpoint_file.read_text().strip()
+        # No multicast scouting: the test's traffic stays on 127.0.0.1.
+        session = ["--mode", "client", "--connect", endpoint]
+        session += ["--cfg", "scouting/multicast/enabled:false"]
+        watcher = subprocess.Popen(
+            [ZENOH_CLI, *session, "subscribe", "-k", "talkbots/**", "--decoder", "json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        assert watcher.stdout is not None
+        kinds: set[str] = set()
+        while not {"turn", "radio", "action"} <= kinds:
+            message = json.loads(watcher.stdout.readline())
+            assert message["run"] == endpoint_file.parent.name
+            kinds.add(message["kind"])
+        launcher.send_signal(signal.SIGINT)
+        assert launcher.wait(timeout=60) == 130
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+        if watcher is not None:
+            kill_quietly(watcher.pid, signal.SIGKILL)
