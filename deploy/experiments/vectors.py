@@ -49,7 +49,7 @@ def framing() -> dict[str, Any]:
                 }
             )
     received = []
-    for vocabulary, packets in (
+    for vocabulary, got in (
         (16, [5]),
         (16, [5, 5]),
         (16, []),
@@ -60,17 +60,17 @@ def framing() -> dict[str, Any]:
         (120, [14, 15]),
         (17, [0, 2]),
     ):
-        word, outcome = decode_packets(tuple(packets), words=vocabulary)
-        received.append({"words": vocabulary, "packets": packets, "word": word, "outcome": outcome})
+        decoded, outcome = decode_packets(tuple(got), words=vocabulary)
+        received.append({"words": vocabulary, "packets": got, "word": decoded, "outcome": outcome})
     utterances = []
     for vocabularies, spoken in (((3, 2), (2, 1)), ((8, 8), (0, 7)), ((70, 70), (69, 35))):
-        packets = encode_utterance(spoken, vocabularies)
+        said = encode_utterance(spoken, vocabularies)
         utterances.append(
             {
                 "vocabularies": list(vocabularies),
                 "words": list(spoken),
-                "packets": list(packets),
-                "heard": [w for w, _ in decode_utterance(packets, vocabularies)],
+                "packets": list(said),
+                "heard": [w for w, _ in decode_utterance(said, vocabularies)],
             }
         )
     return {
