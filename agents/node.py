@@ -108,6 +108,9 @@ class RobotNode:
         self.stopped = threading.Event()
         #: Set once the world says it holds this robot's final messages.
         self.acknowledged = threading.Event()
+        #: Set when the world's roster names another instance for this robot's id after this
+        #: one played: it was superseded and must leave the run.
+        self.superseded = threading.Event()
         self._lock = threading.RLock()
         self._send_action = bus.sender(keys.action(run, robot_id))
         # The air is simulated by the receivers and loses packets by the seed; the bus itself
@@ -159,11 +162,17 @@ class RobotNode:
                     self.stop_requested_at = self.clock.now()
                 if self.learned_through >= self.stop_after:
                     self._stop()
-                if self.robot_id in control.acknowledged:
+                other = self.presence.other_instance(self.robot_id, self.instance, None)
+                if self.robot_id in control.acknowledged and other is None:
                     self.acknowledged.set()
 
     def _on_start(self, control: RunControl) -> None:
         assert control.settings is not None
+        other = self.presence.other_instance(self.robot_id, self.instance, control.roster)
+        if other is not None:
+            self.presence.roster = dict(control.roster or self.presence.roster)
+            self._not_accepted(other)
+            return
         if self.brain is None:
             self._start(control.settings, control.roster or {})
             if control.playing is not None and self.brain is not None:
@@ -178,6 +187,17 @@ class RobotNode:
                 self.ready_sent = False
                 self._pump()
         self._maybe_ready()
+
+    def _not_accepted(self, other: str) -> None:
+        """The world plays this id as another instance: a duplicate waits (the other may be a
+        dead one the world has not seen go yet); one that played was superseded."""
+        if self.brain is not None:
+            self.log.error("the world now plays %s as instance %s; leaving", self.robot_id, other)
+            self.superseded.set()
+            return
+        if not self.counters["not_accepted"]:
+            self.log.warning("the world plays %s as instance %s; waiting", self.robot_id, other)
+        self.counters["not_accepted"] += 1
 
     def _start(self, settings: GameSettings, roster: dict[str, str]) -> None:
         if self.index >= settings.robots:

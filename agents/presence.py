@@ -34,6 +34,15 @@ class Presence:
                 return "left"
         return None
 
+    def other_instance(
+        self, robot_id: str, instance: str, roster: dict[str, str] | None
+    ) -> str | None:
+        """The instance the world plays `robot_id` as, if it is not `instance` (by this start's
+        roster, or else the last one seen): then the world's word about that id is not meant
+        for this instance."""
+        accepted = (roster or self.roster).get(robot_id)
+        return None if accepted in (None, instance) else accepted
+
     def everyone(self) -> bool:
         """Every robot of the roster, and the world, is present."""
         return all(self.present.get(r) for r in (*self.roster, WORLD_ID))

@@ -50,6 +50,9 @@ def robot_main(options: RobotOptions) -> int:
                 node.log.info("interrupted")
                 code = EXIT_INTERRUPTED
                 break
+            if node.superseded.is_set():
+                code = EXIT_FAILED
+                break
             if node.brain is None and time.monotonic() > deadline:
                 node.log.error("no start from the world within %.0f s", options.start_timeout_secs)
                 code = EXIT_FAILED

@@ -345,3 +345,27 @@ def test_a_task_changed_mid_run_is_logged_judged_by_and_taken_up_by_a_resumed_wo
     resumed = WorldModel(settings, ["leader", "f1"], physics=False)
     resumed.restore(entries)
     assert resumed.task_override == swapped
+
+
+def test_a_second_instance_of_a_robot_waits_and_a_superseded_one_leaves():
+    """The world's roster says which instance plays an id: a duplicate never starts, takes no
+    acknowledgement as its own, and an instance that played and was replaced leaves."""
+    settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
+    network = FakeNetwork()
+    world, nodes = build(settings, network)
+    duplicate = robot(network, "f1", "f1-2")
+    duplicate.connect()
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    assert world.play().completed
+    assert duplicate.brain is None and duplicate.counters["not_accepted"] >= 1
+    assert nodes[1].acknowledged.is_set() and not duplicate.acknowledged.is_set()
+    played = nodes[1]
+    replaced = RunControl(
+        run=RUN,
+        command="start",
+        settings=settings,
+        roster={"leader": "leader-1", "f1": "f1-2"},
+        playing=6,
+    )
+    played.on_control(replaced)
+    assert played.superseded.is_set()
