@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from agents.process import robot
 from deploy.cli import experiments, offline, processes
+from deploy.cli.conformance import conformance
 from deploy.cli.run import run
 from schemas.command_line import command_group
 from world.process import world
@@ -24,6 +25,7 @@ for command in (
     offline.scenarios,
     offline.learners,
     offline.settings,
+    conformance,
     processes.launch,
     processes.router,
     processes.dashboard,

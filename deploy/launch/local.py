@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -73,10 +73,16 @@ class TroupeRun:
 
 
 def start_troupe(
-    settings: GameSettings, options: TroupeOptions, supervisor: Supervisor
+    settings: GameSettings,
+    options: TroupeOptions,
+    supervisor: Supervisor,
+    *,
+    outside: Mapping[str, Sequence[str]] | None = None,
 ) -> TroupeRun:
     """Start a troupe's processes under `supervisor`. With --secure every process talks mutual
-    TLS through a router child that enforces the folder's access control."""
+    TLS through a router child that enforces the folder's access control. `outside` runs, for
+    a robot id, a command of someone else's in place of talkbots' robot, `{run}`, `{id}` and
+    `{endpoint}` in its arguments replaced by the run, the id and where to connect."""
     run_id = options.run_id or new_run_id(settings.seed)
     folder = RunFolder(options.runs_dir / run_id)
     run_dir = supervisor.run_dir = folder.path
@@ -115,6 +121,11 @@ def start_troupe(
     if not through_router and not wait_for_listener(port):
         log.error("the world is not listening on %s after 30 s", endpoint)
     for robot_id in robot_ids(settings.robots):
+        if outside and robot_id in outside:
+            fill = {"run": run_id, "id": robot_id, "endpoint": endpoint}
+            command = [part.format(**fill) for part in outside[robot_id]]
+            troupe.spawn(robot_id, role_of(robot_id), robot_id, command)
+            continue
         robot = RobotOptions(
             robot_id=robot_id,
             role=role_of(robot_id),

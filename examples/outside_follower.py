@@ -1,0 +1,337 @@
+"""A follower robot written from docs/protocol.md alone: zenoh and the standard library, no
+talkbots import. It learns with interval estimation and simulates its link's air as the
+protocol says, so its run matches `talkbots run --in-process` (paper and context-words games).
+
+    python examples/outside_follower.py --run RUN --id f1 --connect tcp/127.0.0.1:PORT
+    talkbots conformance --role follower -- python examples/outside_follower.py \\
+        --run {run} --id {id} --connect {endpoint}
+"""
+
+import argparse
+import json
+import math
+import os
+import secrets
+import threading
+import time
+
+import zenoh
+
+MASK = (1 << 64) - 1
+CHOICE, RADIO = 2, 4
+FRAME_WAIT_SECS, ACK_WAIT_SECS = 5.0, 10.0
+
+
+def mix(value):
+    z = (value + 0x9E3779B97F4A7C15) & MASK
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
+    return z ^ (z >> 31)
+
+
+def uniform(seed, robot, iteration, purpose, slot):
+    key = mix(mix(mix(mix(robot) ^ (iteration & MASK)) ^ purpose) ^ slot)
+    return (mix(mix(seed) ^ key) >> 11) * 2.0**-53
+
+
+def decode(packets, words):
+    """(word or None, outcome): k distinct values are a word (docs: Framing)."""
+    k = next(k for k in range(1, 17) if math.comb(16, k) >= words)
+    distinct = sorted(set(packets))
+    if len(distinct) != k:
+        return None, "lost" if len(distinct) < k else "garbled"
+    word = sum(math.comb(value, i) for i, value in enumerate(distinct, start=1))
+    return (word, "heard") if word < words else (None, "garbled")
+
+
+def upper_bound(x, n, z, formula):
+    if n == 0:
+        return 1.0
+    p, z2_over_n = x / n, (z * z) / n
+    spread = (z / math.sqrt(n)) * math.sqrt(p * (1.0 - p) + z2_over_n / 4.0)
+    denominator = 1.0 + (z2_over_n if formula == "wilson" else z2_over_n / 2.0)
+    return (p + z2_over_n / 2.0 + spread) / denominator
+
+
+class Follower:
+    def __init__(self, session, run, robot_id):
+        self.session, self.run, self.id = session, run, robot_id
+        self.index, self.instance = int(robot_id[1:]), secrets.token_hex(6)
+        self.lock, self.acked = threading.RLock(), threading.Event()
+        self.settings = None
+        self.present, self.roster, self.ready_sent = {}, {}, False
+        self.turns, self.frames, self.learned_through, self.awaiting = {}, {}, 0, None
+        self.stop_after, self.finals = None, []
+        self.counters = {"decisions": 0, "updates": 0}
+        names = ("sent", "delivered", "dropped", "duplicated", "corrupted", "late")
+        self.stats = {f"packets_{name}": 0 for name in names}
+        self.stats |= {f"words_{name}": 0 for name in ("sent", "heard", "garbled", "lost")}
+        self.in_burst, self.publishers = False, {}
+
+    def key(self, tail):
+        return f"talkbots/{self.run}/{tail}"
+
+    def send(self, tail, kind, **fields):
+        if tail not in self.publishers:
+            self.publishers[tail] = self.session.declare_publisher(
+                self.key(tail),
+                encoding=zenoh.Encoding.APPLICATION_JSON,
+                priority=zenoh.Priority.DATA_HIGH,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )
+        message = {"schema_version": 3, "run": self.run, "kind": kind, **fields}
+        self.publishers[tail].put(json.dumps(message))
+        return message
+
+    def connect(self):
+        self.subscribers = []
+        for tail in (
+            "world/control",
+            "world/reinforcement",
+            "world/turn",
+            f"robot/{self.id}/turn",
+            "robot/leader/radio/tx",
+        ):
+            self.subscribers.append(self.session.declare_subscriber(self.key(tail), self.on_sample))
+        alive = self.session.liveliness()
+        # Kept: zenoh undeclares what is dropped.
+        self.declared = [
+            alive.declare_subscriber(self.key("alive/*/*"), self.on_token, history=True),
+            alive.declare_token(self.key(f"alive/{self.id}/{self.instance}")),
+        ]
+
+    def on_token(self, sample):
+        robot_id = str(sample.key_expr).split("/")[-2]
+        with self.lock:
+            self.present[robot_id] = self.present.get(robot_id, 0) + (
+                1 if sample.kind == zenoh.SampleKind.PUT else -1
+            )
+            self.say_ready()
+
+    def on_sample(self, sample):
+        try:
+            message = json.loads(sample.payload.to_bytes())
+        except ValueError:
+            return  # not JSON: dropped
+        if message.get("run") != self.run:
+            return
+        handler = getattr(self, f"on_{message.get('kind')}", None)
+        if handler is not None:
+            with self.lock:
+                handler(message)
+
+    def on_control(self, message):
+        roster = message.get("roster") or self.roster
+        if roster.get(self.id, self.instance) != self.instance:
+            self.roster = roster  # the world plays another instance of this id: wait
+            return
+        if message["command"] == "start" and self.settings is None:
+            self.settings, self.roster = message["settings"], roster
+            rows = self.contexts() * (self.settings["words"] + 1)
+            self.successes = [[0.0] * self.settings["actions"] for _ in range(rows)]
+            self.tries = [[0.0] * self.settings["actions"] for _ in range(rows)]
+            self.say_ready()
+        elif message["command"] == "stop":
+            self.stop_after = message["last_iteration"] or 0
+            if self.learned_through >= self.stop_after:
+                self.finish()
+            if self.id in message["acknowledged"]:
+                self.acked.set()
+
+    def contexts(self):
+        game = self.settings
+        return 2 if game["scenario"] == "context-words" and game["context"] else 1
+
+    def say_ready(self):
+        everyone = [*self.roster, "world"]
+        if self.settings and not self.ready_sent and all(self.present.get(r) for r in everyone):
+            self.ready_sent = True
+            self.status("ready")
+
+    def status(self, state):
+        return self.send(
+            f"robot/{self.id}/status",
+            "status",
+            robot=self.id,
+            role="follower",
+            instance=self.instance,
+            pid=os.getpid(),
+            state=state,
+            counters=self.counters,
+        )
+
+    def on_turn(self, message):
+        if message.get("robot") not in (None, self.id) or self.settings is None:
+            return
+        t, before = message["iteration"], message.get("reinforcement_before")
+        if before is not None and t - 1 > self.learned_through:
+            self.learn(t - 1, before)
+        if t > self.learned_through:
+            self.turns.setdefault(t, (time.monotonic(), message.get("sensors")))
+            self.decide()
+
+    def on_reinforcement(self, message):
+        if self.settings is not None and message["iteration"] > self.learned_through:
+            self.learn(message["iteration"], message["reinforcement"])
+            self.decide()
+
+    def on_radio(self, message):
+        leader = self.roster.get("leader")
+        if message.get("instance") == leader and message["iteration"] > self.learned_through:
+            self.frames.setdefault(message["iteration"], message["packets"])
+            self.decide()
+
+    def learn(self, t, reinforcement):
+        if self.awaiting and self.awaiting[0] == t:
+            _, row, action = self.awaiting
+            self.tries[row][action] += 1.0
+            self.successes[row][action] += reinforcement
+            self.counters["updates"] += 1
+        self.awaiting, self.learned_through = None, t
+        if self.stop_after is not None and t >= self.stop_after:
+            self.finish()
+
+    def air(self, packets, t):
+        """The link leader -> this follower, as docs/protocol.md#the-air-and-its-faults says."""
+        faults = self.settings["radio"]["links"].get(
+            f"leader->{self.id}", self.settings["radio"]["default"]
+        )
+        link = 0x10000 + self.index
+
+        def draw(slot):
+            return uniform(self.settings["seed"], link, t, RADIO, slot)
+
+        arrived, lost = [], 0
+        for position, value in enumerate(packets):
+            b = 8 * position
+            if draw(b) < (faults["burst_leave"] if self.in_burst else faults["burst_enter"]):
+                self.in_burst = not self.in_burst
+            if (self.in_burst and draw(b + 1) < faults["burst_drop"]) or draw(b + 2) < faults[
+                "drop"
+            ]:
+                lost += 1
+                continue
+            if draw(b + 3) < faults["late"]:
+                lost, self.stats["packets_late"] = lost + 1, self.stats["packets_late"] + 1
+                continue
+            if draw(b + 4) < faults["corrupt"]:
+                value ^= 1 << min(int(draw(b + 5) * 4), 3)
+                self.stats["packets_corrupted"] += 1
+            arrived.append(value)
+            if draw(b + 6) < faults["duplicate"]:
+                arrived.append(value)
+                self.stats["packets_duplicated"] += 1
+        tail = 8 * len(packets)
+        if len(arrived) > 1 and draw(tail) < faults["reorder"]:
+            keys = [draw(tail + 1 + i) for i in range(len(arrived))]
+            arrived = [v for _, v in sorted(zip(keys, arrived, strict=True))]
+        self.stats["packets_dropped"] += lost
+        self.stats["packets_delivered"] += len(packets) - lost
+        return arrived
+
+    def decide(self):
+        t, game = self.learned_through + 1, self.settings
+        if self.awaiting or t not in self.turns or t not in self.frames:
+            return
+        _, sensors = self.turns.pop(t)
+        packets, words = self.frames.pop(t), game["words"]
+        k = next(k for k in range(1, 17) if math.comb(16, k) >= words)
+        self.stats["packets_sent"] += k
+        if packets is None:  # the frame never came
+            self.stats["packets_dropped"] += k
+            word, outcome = None, "lost"
+        else:
+            word, outcome = decode(self.air(packets, t), words)
+        self.stats["words_sent"] += 1
+        self.stats[f"words_{outcome}"] += 1
+        light = (sensors or {}).get("light_level", 0.0)
+        context = int(light >= 0.5) if self.contexts() > 1 else 0
+        row = context * (words + 1) + (words if word is None else word)
+        learner = game["learner"]
+        bounds = [
+            upper_bound(x, n, learner["z"], learner["formula"])
+            for x, n in zip(self.successes[row], self.tries[row], strict=True)
+        ]
+        tied = [i for i, b in enumerate(bounds) if b >= max(bounds) - 1e-9]
+        u = uniform(game["seed"], self.index, t, CHOICE, 0)
+        action = tied[min(math.floor(u * len(tied)), len(tied) - 1)]
+        self.awaiting = (t, row, action)
+        self.counters["decisions"] += 1
+        self.send(
+            f"robot/{self.id}/action",
+            "action",
+            iteration=t,
+            robot=self.id,
+            instance=self.instance,
+            action=action,
+            heard=word,
+        )
+
+    def expire(self):
+        with self.lock:
+            leader_away = not self.present.get("leader")
+            for t, (came, _) in list(self.turns.items()):
+                if t not in self.frames and (
+                    leader_away or time.monotonic() - came > FRAME_WAIT_SECS
+                ):
+                    self.counters["transmissions_missing"] = (
+                        self.counters.get("transmissions_missing", 0) + 1
+                    )
+                    self.frames[t] = None
+            self.decide()
+
+    def finish(self):
+        if self.finals or self.settings is None:
+            return
+        common = {"iteration": self.learned_through, "robot": self.id}
+        self.finals = [
+            (
+                "table",
+                dict(
+                    common,
+                    role="follower",
+                    successes=self.successes,
+                    tries=self.tries,
+                    word_map=None,
+                    parts=[],
+                    final=True,
+                ),
+            ),
+            ("radio/stats", dict(common, sender="leader", final=True, **self.stats)),
+        ]
+        self.say_finals()
+
+    def say_finals(self):
+        for tail, fields in self.finals:
+            self.send(
+                f"robot/{self.id}/{tail}", "table" if tail == "table" else "radio_stats", **fields
+            )
+        self.status("stopping")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", required=True)
+    parser.add_argument("--id", required=True, help="f1, f2, ...")
+    parser.add_argument("--connect", required=True, help="the world's endpoint")
+    parser.add_argument("--mode", default="peer", choices=("peer", "client"))
+    args = parser.parse_args()
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(args.mode))
+    config.insert_json5("connect/endpoints", json.dumps([args.connect]))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    session = zenoh.open(config)
+    robot = Follower(session, args.run, args.id)
+    robot.connect()
+    while not robot.finals:
+        time.sleep(0.2)  # the loop that acts on silence when a frame never comes
+        robot.expire()
+    deadline = time.monotonic() + ACK_WAIT_SECS
+    while not robot.acked.wait(1.0) and time.monotonic() < deadline:
+        with robot.lock:
+            robot.say_finals()
+    os._exit(0)  # zenoh's close can hang for seconds (docs: field notes); nothing is left to say
+
+
+if __name__ == "__main__":
+    main()
