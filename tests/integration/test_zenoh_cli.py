@@ -8,11 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import kill_quietly, start_paced_troupe, wait_until
+from tests.helpers import kill_quietly, line_count, start_paced_troupe, wait_until
 
 pytestmark = pytest.mark.integration
 
 ZENOH_CLI = str(Path(sys.executable).with_name("zenoh"))
+
+
+def playing(runs: Path) -> bool:
+    return any(line_count(log) >= 2 for log in runs.glob("*/log.jsonl"))
 
 
 @pytest.mark.timeout(90)
@@ -21,7 +25,8 @@ def test_zenoh_cli_shows_a_live_troupes_messages_as_json(tmp_path):
     launcher = start_paced_troupe(runs, "--pace", "20", "--dashboard", "none")
     watcher = None
     try:
-        wait_until(lambda: any(runs.glob("*/endpoint")), timeout_secs=30, what="the endpoint")
+        # The launcher writes the endpoint before the world listens on it: wait for play.
+        wait_until(lambda: playing(runs), timeout_secs=60, what="two iterations")
         (endpoint_file,) = runs.glob("*/endpoint")
         endpoint = endpoint_file.read_text().strip()
         # No multicast scouting: the test's traffic stays on 127.0.0.1.
@@ -36,7 +41,9 @@ def test_zenoh_cli_shows_a_live_troupes_messages_as_json(tmp_path):
         assert watcher.stdout is not None
         kinds: set[str] = set()
         while not {"turn", "radio", "action"} <= kinds:
-            message = json.loads(watcher.stdout.readline())
+            line = watcher.stdout.readline()
+            assert line, f"zenoh-cli ended (exit {watcher.poll()})"
+            message = json.loads(line)
             assert message["run"] == endpoint_file.parent.name
             kinds.add(message["kind"])
         launcher.send_signal(signal.SIGINT)
