@@ -16,8 +16,8 @@ from agents.learners import Rule, TableLearner
 from agents.radio import utterance_packets
 from agents.randomness import DecisionSource, Purpose
 from agents.rules import make_rule
-from schemas.names import LEADER_ID, robot_ids
-from schemas.settings import STRUCTURED_LEARNERS, GameSettings, LearnerSettings
+from schemas.learner_settings import STRUCTURED_LEARNERS, LearnerSettings
+from schemas.settings import GameSettings
 
 LEADER_INDEX = 0
 #: The odometer leaves a choice that succeeded only after so many failures in a row that the
@@ -53,8 +53,8 @@ def radio_hold(settings: GameSettings) -> int:
     its hardware) end it less often than SPURIOUS_BREAK_CHANCE."""
     packets = utterance_packets(settings.radio_vocabularies)
     fine = 1.0
-    for follower in robot_ids(settings.robots)[1:]:
-        faults = settings.radio.faults(LEADER_ID, follower)
+    for follower in settings.robot_ids[1:]:
+        faults = settings.radio.faults(settings.leader_id, follower)
         burst = faults.burst_enter / (faults.burst_enter + faults.burst_leave or 1.0)
         lost = faults.drop + faults.late + faults.corrupt + burst * faults.burst_drop
         fine *= (1.0 - min(lost, 1.0)) ** packets

@@ -64,7 +64,8 @@ class RobotNode:
         self.bus = bus
         self.options = options
         self.run, self.robot_id, self.role = options.run, options.robot_id, options.role
-        self.index = options.index
+        #: The robot's index: by its id, or its place in the settings' roster (at the start).
+        self.index = options.index or 0
         self.instance = instance or keys.new_instance()
         self.clock = clock
         logger = logging.getLogger("talkbots.robot")
@@ -200,10 +201,13 @@ class RobotNode:
         self.counters["not_accepted"] += 1
 
     def _start(self, settings: GameSettings, roster: dict[str, str]) -> None:
-        if self.index >= settings.robots:
-            self.log.error("this run has %d robots; %s is not one", settings.robots, self.robot_id)
+        ids = settings.robot_ids
+        if self.robot_id not in ids or (ids.index(self.robot_id) == 0) != (self.role == "leader"):
+            self.log.error("%s as a %s is not in this run: %s", self.robot_id, self.role, ids)
             self.counters["not_in_roster"] += 1
             return
+        self.index = ids.index(self.robot_id)
+        self.reporter.sender = settings.leader_id
         self.settings = settings
         self.presence.roster = roster
         self._make_brain(settings, DecisionSource(settings.seed))

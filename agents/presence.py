@@ -50,8 +50,8 @@ class Presence:
     def world_present(self) -> bool:
         return bool(self.present.get(WORLD_ID))
 
-    def leader_present(self) -> bool:
-        return bool(self.present.get(LEADER_ID))
+    def leader_present(self, leader_id: str = LEADER_ID) -> bool:
+        return bool(self.present.get(leader_id))
 
     def world_gone(self, *, grace_secs: float) -> bool:
         """The world left more than grace_secs ago and has not come back."""

@@ -62,13 +62,16 @@ class FollowerNode(RobotNode):
     brain: Follower | None
 
     def _subscribe_role_inputs(self) -> None:
-        self.bus.subscribe(keys.radio_tx(self.run, LEADER_ID), RadioFrame, self.on_radio)
         self.bus.subscribe(keys.followers_turn(self.run), Turn, self.on_turn)
 
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.brain = make_follower(settings, decisions, index=self.index)
-        faults = settings.radio.faults(LEADER_ID, self.robot_id)
+        leader = settings.leader_id
+        faults = settings.radio.faults(leader, self.robot_id)
         self.link = RadioLink(faults, decisions, 0, self.index)
+        # The leader's id comes with the settings; the world plays no iteration before this
+        # robot says it is ready, after this.
+        self.bus.subscribe(keys.radio_tx(self.run, leader), RadioFrame, self.on_radio)
 
     def _take_turn(self, turn: Turn) -> bool:
         self.inputs.turn_came_at.setdefault(turn.iteration, self.clock.now())
@@ -78,7 +81,8 @@ class FollowerNode(RobotNode):
         if self._foreign(radio):
             return
         with self._lock:
-            leader_instance = self.presence.roster.get(LEADER_ID)
+            leader = LEADER_ID if self.settings is None else self.settings.leader_id
+            leader_instance = self.presence.roster.get(leader)
             if leader_instance is not None and radio.instance != leader_instance:
                 self.counters["radio_from_impostor"] += 1
                 self.log.warning("ignored radio from %s instance %s", radio.sender, radio.instance)
@@ -101,7 +105,8 @@ class FollowerNode(RobotNode):
         it acts on silence at once."""
         with self._lock:
             now = self.clock.now()
-            leader_away = self.brain is not None and not self.presence.leader_present()
+            leader = LEADER_ID if self.settings is None else self.settings.leader_id
+            leader_away = self.brain is not None and not self.presence.leader_present(leader)
             for iteration, started in sorted(self.inputs.turn_came_at.items()):
                 overdue = leader_away or now - started > timeout_secs
                 unheard = iteration not in self.inputs.transmission

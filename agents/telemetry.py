@@ -45,13 +45,13 @@ def table_snapshot(
 
 
 def link_stats(
-    link: RadioLink, *, run: str, robot_id: str, iteration: int, final: bool
+    link: RadioLink, *, run: str, robot_id: str, iteration: int, final: bool, sender: str
 ) -> RadioStats:
     fields = {
         "run": run,
         "iteration": iteration,
         "robot": robot_id,
-        "sender": LEADER_ID,
+        "sender": sender,
         "final": final,
         **link.stats.as_dict(),
     }
@@ -118,6 +118,8 @@ class Reporter:
         self.checkpoints = checkpoints
         self.log = log
         self.cost = RunCost()
+        #: The robot whose radio this one hears: the game's leader (known at the start).
+        self.sender = LEADER_ID
         self.finals: list[tuple[Sender, Message]] = []
         # Periodic snapshots go to dashboards only, and only while one listens: the world
         # takes the final ones (32 robots' periodic ones were a fifth of its messages).
@@ -139,7 +141,14 @@ class Reporter:
 
     def _link(self, link: RadioLink, iteration: int, *, final: bool) -> RadioStats:
         robot_id = self.robot_id
-        return link_stats(link, run=self.run, robot_id=robot_id, iteration=iteration, final=final)
+        return link_stats(
+            link,
+            run=self.run,
+            robot_id=robot_id,
+            iteration=iteration,
+            final=final,
+            sender=self.sender,
+        )
 
     def ready(self) -> None:
         self.cost.ready()

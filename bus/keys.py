@@ -20,7 +20,7 @@ from __future__ import annotations
 import re
 import uuid
 
-from schemas.messages import NAME_PATTERN
+from schemas.names import NAME_PATTERN
 
 ROOT = "talkbots"
 _CHUNK = re.compile(NAME_PATTERN)

@@ -56,7 +56,7 @@ def upper_bound(x, n, z, formula):
 class Follower:
     def __init__(self, session, run, robot_id):
         self.session, self.run, self.id = session, run, robot_id
-        self.index, self.instance = int(robot_id[1:]), secrets.token_hex(6)
+        self.instance, self.index, self.leader = secrets.token_hex(6), None, None
         self.lock, self.acked = threading.RLock(), threading.Event()
         self.settings = None
         self.present, self.roster, self.ready_sent = {}, {}, False
@@ -90,7 +90,6 @@ class Follower:
             "world/reinforcement",
             "world/turn",
             f"robot/{self.id}/turn",
-            "robot/leader/radio/tx",
         ):
             self.subscribers.append(self.session.declare_subscriber(self.key(tail), self.on_sample))
         alive = self.session.liveliness()
@@ -127,6 +126,11 @@ class Follower:
             return
         if message["command"] == "start" and self.settings is None:
             self.settings, self.roster = message["settings"], roster
+            game = self.settings
+            ids = game["roster"] or ["leader", *(f"f{i}" for i in range(1, game["robots"]))]
+            self.index, self.leader = ids.index(self.id), ids[0]
+            tail = f"robot/{self.leader}/radio/tx"
+            self.subscribers.append(self.session.declare_subscriber(self.key(tail), self.on_sample))
             rows = self.contexts() * (self.settings["words"] + 1)
             self.successes = [[0.0] * self.settings["actions"] for _ in range(rows)]
             self.tries = [[0.0] * self.settings["actions"] for _ in range(rows)]
@@ -176,7 +180,7 @@ class Follower:
             self.decide()
 
     def on_radio(self, message):
-        leader = self.roster.get("leader")
+        leader = self.roster.get(self.leader)
         if message.get("instance") == leader and message["iteration"] > self.learned_through:
             self.frames.setdefault(message["iteration"], message["packets"])
             self.decide()
@@ -194,7 +198,7 @@ class Follower:
     def air(self, packets, t):
         """The link leader -> this follower, as docs/protocol.md#the-air-and-its-faults says."""
         faults = self.settings["radio"]["links"].get(
-            f"leader->{self.id}", self.settings["radio"]["default"]
+            f"{self.leader}->{self.id}", self.settings["radio"]["default"]
         )
         link = 0x10000 + self.index
 
@@ -269,7 +273,7 @@ class Follower:
 
     def expire(self):
         with self.lock:
-            leader_away = not self.present.get("leader")
+            leader_away = not self.present.get(self.leader)
             for t, (came, _) in list(self.turns.items()):
                 if t not in self.frames and (
                     leader_away or time.monotonic() - came > FRAME_WAIT_SECS
@@ -297,7 +301,7 @@ class Follower:
                     final=True,
                 ),
             ),
-            ("radio/stats", dict(common, sender="leader", final=True, **self.stats)),
+            ("radio/stats", dict(common, sender=self.leader, final=True, **self.stats)),
         ]
         self.say_finals()
 

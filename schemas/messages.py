@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from schemas.names import NAME_PATTERN
 from schemas.settings import GameSettings
 from schemas.task import Task
 
@@ -14,9 +15,8 @@ from schemas.task import Task
 #: 3: readings only when the game uses them; the followers' turn without them is one message.
 SCHEMA_VERSION = 3
 
-#: A key-expression chunk: no '/', no wildcards, nothing zenoh would read as syntax.
-#: A run, robot or instance id: one chunk of a key expression.
-NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
+#: A run, robot or instance id: one chunk of a key expression (no '/', no wildcards, nothing
+#: zenoh would read as syntax).
 Name = Annotated[str, Field(pattern=NAME_PATTERN)]
 Iteration = Annotated[int, Field(ge=1)]
 Count = Annotated[int, Field(ge=0)]

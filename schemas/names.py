@@ -16,6 +16,8 @@ MANNERS: tuple[tuple[str, float], ...] = (
 MAX_VERBS = len(ACTION_NAMES)
 
 
+#: A run id, robot id or instance: what a key segment may hold.
+NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 #: The ids on the bus that are not followers: the leader (robot 0) and the world.
 LEADER_ID = "leader"
 WORLD_ID = "world"

@@ -6,8 +6,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from schemas.messages import NAME_PATTERN
-from schemas.names import robot_ids
+from schemas.names import NAME_PATTERN
 from schemas.settings import GameSettings
 from schemas.toml_files import read_toml
 
@@ -53,7 +52,7 @@ class LaunchPlan(BaseModel):
             raise ValueError("no host runs the world (set world = true on one)")
         if len(worlds) > 1:
             raise ValueError(f"hosts {', '.join(worlds)} all run a world; one troupe has one")
-        expected = robot_ids(self.game.robots)
+        expected = self.game.robot_ids
         placed: dict[str, str] = {}
         for host in self.hosts:
             for robot in host.robots:

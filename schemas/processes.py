@@ -72,7 +72,9 @@ def process_options(
 class RobotOptions(ProcessOptions):
     """`talkbots robot`: one robot process."""
 
-    robot_id: Annotated[Name, Flag("--id", help="leader, f1, f2, ...")]
+    robot_id: Annotated[
+        Name, Flag("--id", help="leader, f1, f2, ... (or an id of the settings' roster)")
+    ]
     role: Annotated[Role, Flag(help="The robot's role: the leader is robot 0.")]
     run: Annotated[Name, RUN_FLAG]
     start_timeout_secs: Annotated[
@@ -102,13 +104,19 @@ class RobotOptions(ProcessOptions):
 
     @model_validator(mode="after")
     def _role_fits_id(self) -> Self:
-        if (robot_index(self.robot_id) == 0) != (self.role == "leader"):
+        """The default ids say their index; a roster's are checked at the start."""
+        index = self.index
+        if index is not None and (index == 0) != (self.role == "leader"):
             raise ValueError(f"role: robot {self.robot_id} cannot be a {self.role}")
         return self
 
     @property
-    def index(self) -> int:
-        return robot_index(self.robot_id)
+    def index(self) -> int | None:
+        """The robot's index by its id (leader 0, f1 1, ...); None for another id."""
+        try:
+            return robot_index(self.robot_id)
+        except ValueError:
+            return None
 
 
 class WorldOptions(ProcessOptions):

@@ -8,9 +8,12 @@ from typing import Annotated, Literal, Self
 from pydantic import Field, model_validator
 
 from schemas.flags import Flag
+from schemas.learner_settings import LearnerSettings
 from schemas.names import (
     MANNERS,
     MAX_VERBS,
+    NAME_PATTERN,
+    WORLD_ID,
     action_name,
     robot_ids,
     word_name,
@@ -19,19 +22,6 @@ from schemas.radio import RadioSettings, load_radio_config
 from schemas.scenarios import SCENARIOS, ScenarioName
 from schemas.task import StrictModel, Task, load_task
 
-LearnerName = Literal[
-    "ie",
-    "ie-stay",
-    "ie-forget",
-    "ucb1",
-    "thompson",
-    "sweep",
-    "odometer",
-    "holistic",
-    "compositional",
-]
-#: The compositional scenario's learners: both interval estimation, over different tables.
-STRUCTURED_LEARNERS = ("holistic", "compositional")
 LeaderMode = Literal["pair", "bound"]
 
 
@@ -47,23 +37,6 @@ TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
 TABLE_BYTES_PER_CELL = 2 * 8 + 1
 
 
-class LearnerSettings(StrictModel):
-    name: Annotated[LearnerName, Flag("--learner", help="See `talkbots learners`.")] = "ie"
-    z: Annotated[
-        float, Field(gt=0, allow_inf_nan=False), Flag("--z", help="IE's z: how wide its bound.")
-    ] = 1.96
-    formula: Annotated[
-        Literal["wilson", "printed"],
-        Flag(help="IE bound's denominator: 1+z^2/n or the paper's 1+z^2/(2n)."),
-    ] = "wilson"
-    forgetting: Annotated[
-        float, Field(gt=0, le=1), Flag(help="ie-forget's fading factor per update.")
-    ] = 0.8
-    exploration: Annotated[
-        float, Field(gt=0, allow_inf_nan=False), Flag(help="ucb1's exploration constant.")
-    ] = 2.0
-
-
 def _task_file(path: Path) -> Task:
     return load_task(path)
 
@@ -76,6 +49,14 @@ class GameSettings(StrictModel):
     robots: Annotated[
         int, Field(ge=2, le=1024), Flag(help="Troupe size: one leader and robots-1 followers.")
     ] = 2
+    roster: Annotated[
+        tuple[Annotated[str, Field(pattern=NAME_PATTERN)], ...],
+        Flag(
+            metavar="ID",
+            help="The robots' ids, the leader's first, once per robot (default: leader, f1, "
+            "f2, ...).",
+        ),
+    ] = ()
     cues: Annotated[Count | None, Flag(help="Number of cues K (default: words).")] = None
     words: Annotated[Count | None, Flag(help="Vocabulary size V (default: cues).")] = None
     actions: Annotated[Count | None, Flag(help="Actions per robot A (default: max(2, cues)).")] = (
@@ -140,6 +121,25 @@ class GameSettings(StrictModel):
         Field(ge=0, le=MAX_VERBS),
         Flag(help="Compositional: verb x modifier combinations never cued while learning."),
     ] = 0
+
+    @property
+    def robot_ids(self) -> list[str]:
+        """The robots' ids by index: the roster's, or leader, f1, f2, ..."""
+        return list(self.roster) if self.roster else robot_ids(self.robots)
+
+    @property
+    def leader_id(self) -> str:
+        return self.robot_ids[0]
+
+    @model_validator(mode="after")
+    def _roster_fits(self) -> Self:
+        if not self.roster:
+            return self
+        if len(self.roster) != self.robots:
+            raise ValueError(f"roster: {len(self.roster)} ids for {self.robots} robots")
+        if len(set(self.roster)) != len(self.roster) or WORLD_ID in self.roster:
+            raise ValueError(f"roster: ids must be distinct and not {WORLD_ID!r}")
+        return self
 
     @model_validator(mode="after")
     def _fill_and_check(self) -> Self:
@@ -383,7 +383,7 @@ class GameSettings(StrictModel):
         else:
             leader = self.n_cues * self.leader_choices
             follower = self.follower_rows * self.n_actions
-        ids = robot_ids(self.robots)
+        ids = self.robot_ids
         return {ids[0]: leader, **dict.fromkeys(ids[1:], follower)}
 
     def table_cells(self) -> int:

@@ -54,7 +54,8 @@ class Finals:
         stats = self.radio_stats.get(robot_id)
         if table is None or not table.final or status is None or status.state != "stopping":
             return False
-        return robot_id == "leader" or (stats is not None and stats.final)
+        # The leader (robot 0, the first expected) hears no radio.
+        return robot_id == self.expected[0] or (stats is not None and stats.final)
 
     def missing_tables(self) -> list[str]:
         return [r for r in self.expected if r not in self.tables or not self.tables[r].final]
@@ -64,7 +65,7 @@ class Finals:
         links = []
         for robot_id in self.expected[1:]:
             stats = self.radio_stats.get(robot_id)
-            entry: dict[str, Any] = {"sender": "leader", "receiver": robot_id}
+            entry: dict[str, Any] = {"sender": self.expected[0], "receiver": robot_id}
             if stats is not None:
                 entry.update(stats.model_dump(exclude=ENVELOPE))
             entry["words_misheard"] = self.misheard[robot_id]
@@ -73,7 +74,7 @@ class Finals:
         return links
 
     def lexicon(self, settings: GameSettings) -> dict[str, Any] | None:
-        leader = self.tables.get("leader")
+        leader = self.tables.get(self.expected[0])
         followers = {r: self.tables.get(r) for r in self.expected[1:]}
         if leader is None or any(f is None for f in followers.values()):
             return None

@@ -139,6 +139,7 @@ class Troupe:
             return ("duplicate_action", "second action of %s", robot_id)
         if action.action >= actions:
             return ("invalid_action", "%s chose action %d of %d", robot_id, action.action, actions)
-        if robot_id == "leader" and (action.word is None or action.word >= settings.n_words):
+        leads = robot_id == settings.leader_id
+        if leads and (action.word is None or action.word >= settings.n_words):
             return ("invalid_action", "leader said word %s", action.word)
         return None

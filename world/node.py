@@ -31,7 +31,7 @@ from schemas.messages import (
     Status,
     TableSnapshot,
 )
-from schemas.names import WORLD_ID, robot_ids
+from schemas.names import WORLD_ID
 from schemas.processes import WorldOptions
 from schemas.runfiles import IterationRecord, LogEntry
 from schemas.settings import GameSettings
@@ -84,7 +84,7 @@ class WorldNode:
         #: The log of the world process this one replaces: it plays on after its last entry.
         self.resumed = resumed or []
         self.log = IterationLog(logging.getLogger("talkbots.world"), run=run, who="world")
-        self.troupe = Troupe(expected=robot_ids(settings.robots))
+        self.troupe = Troupe(expected=settings.robot_ids)
         self.finals = Finals(self.troupe.expected)
         # The world process always moves the bodies: the log and the dashboard show them.
         self.model = WorldModel(settings, self.troupe.expected, physics=True)
@@ -325,7 +325,7 @@ class WorldNode:
             self._count("missing_action", "no action from %s in %.1f s", absent, timeout)
         chosen = {r: (actions[r].action if r in actions else None) for r in expected}
         reinforcement = self.model.conclude(iteration, cue, chosen)
-        leader = actions.get("leader")
+        leader = actions.get(self.settings.leader_id)
         heard = {r: actions[r].heard if r in actions else None for r in expected[1:]}
         self.finals.count_misheard(None if leader is None else leader.word, heard)
         record = IterationRecord(

@@ -13,7 +13,6 @@ from pathlib import Path
 from deploy import launch
 from deploy.analysis.check import audit_run
 from deploy.launch.children import GRACE_SECS
-from schemas.names import LEADER_ID, robot_ids
 from schemas.processes import TroupeOptions
 from schemas.runfiles import LogEntry, RunFolder, RunSummary
 from schemas.settings import GameSettings
@@ -33,7 +32,7 @@ class Verdict:
 
 def outside_id(settings: GameSettings, role: str) -> str:
     """The robot the outside command plays: the leader, or the last follower."""
-    return LEADER_ID if role == "leader" else robot_ids(settings.robots)[-1]
+    return settings.leader_id if role == "leader" else settings.robot_ids[-1]
 
 
 def play_with_outside_robot(

@@ -11,7 +11,6 @@ import numpy as np
 import numpy.typing as npt
 
 from agents.brains import table_memory
-from schemas.names import robot_ids
 from schemas.settings import GameSettings
 from world.engines.batched import batchable, play_batched
 from world.engines.batched_compositional import compositional_batchable, play_compositional_batched
@@ -92,13 +91,13 @@ def memory_by_robot(settings: GameSettings) -> dict[str, dict[str, int]]:
     brains = [troupe.leader, *troupe.followers]
     return {
         robot_id: table_memory(brain)
-        for robot_id, brain in zip(robot_ids(settings.robots), brains, strict=True)
+        for robot_id, brain in zip(settings.robot_ids, brains, strict=True)
     }
 
 
 def generalisation_of(result: GameResult) -> float | None:
     troupe = result.troupe
-    followers = dict(zip(robot_ids(result.settings.robots)[1:], troupe.followers, strict=True))
+    followers = dict(zip(result.settings.robot_ids[1:], troupe.followers, strict=True))
     return held_out_success(
         result.settings,
         leader=brain_tables(troupe.leader),

@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Literal
 
 from bus.keys import new_instance
 from bus.transport import free_port
@@ -21,14 +22,12 @@ from deploy.launch.children import (
     wait_for_listener,
 )
 from deploy.launch.supervisor import POLL_SECS, Supervisor
-from schemas.names import robot_ids
 from schemas.processes import (
     DashboardOptions,
     RobotOptions,
     RouterOptions,
     TroupeOptions,
     WorldOptions,
-    role_of,
 )
 from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
@@ -120,15 +119,16 @@ def start_troupe(
     troupe.spawn("world", "world", None, child_command(world, log_level=level))
     if not through_router and not wait_for_listener(port):
         log.error("the world is not listening on %s after 30 s", endpoint)
-    for robot_id in robot_ids(settings.robots):
+    for index, robot_id in enumerate(settings.robot_ids):
+        role: Literal["leader", "follower"] = "leader" if index == 0 else "follower"
         if outside and robot_id in outside:
             fill = {"run": run_id, "id": robot_id, "endpoint": endpoint}
             command = [part.format(**fill) for part in outside[robot_id]]
-            troupe.spawn(robot_id, role_of(robot_id), robot_id, command)
+            troupe.spawn(robot_id, role, robot_id, command)
             continue
         robot = RobotOptions(
             robot_id=robot_id,
-            role=role_of(robot_id),
+            role=role,
             run=run_id,
             transport=robot_transport,
             start_timeout_secs=options.start_timeout_secs,

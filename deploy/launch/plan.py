@@ -20,9 +20,8 @@ from deploy.launch.children import (
     wait_for_listener,
 )
 from deploy.launch.supervisor import Supervisor
-from schemas.names import robot_ids
 from schemas.plan import HostPlan, LaunchPlan
-from schemas.processes import RobotOptions, RouterOptions, WorldOptions, role_of
+from schemas.processes import RobotOptions, Role, RouterOptions, WorldOptions
 from schemas.runfiles import RunFolder
 from schemas.transport import TransportSettings
 
@@ -109,9 +108,8 @@ def start_host(
             for endpoint in host.listen:
                 wait_for_listener(port_of(endpoint))
     for robot_id in host.robots:
-        robot = RobotOptions(
-            robot_id=robot_id, role=role_of(robot_id), run=plan.run, transport=transport
-        )
+        role: Role = "leader" if robot_id == plan.game.leader_id else "follower"
+        robot = RobotOptions(robot_id=robot_id, role=role, run=plan.run, transport=transport)
         spawn(robot_id, robot.role, robot_id, robot)
     return supervisor.children
 
@@ -133,7 +131,7 @@ def wait_for_troupe(
     session has met the others)."""
     from bus.session import BusUnavailable, ZenohBus
 
-    expected = {*robot_ids(plan.game.robots), "world"}
+    expected = {*plan.game.robot_ids, "world"}
     present: set[str] = set()
     complete = threading.Event()
     lock = threading.Lock()

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from schemas.names import robot_ids
 from schemas.processes import LaunchOptions, launch_argv
 from schemas.runfiles import RunFolder
 from schemas.settings import GameSettings
@@ -169,7 +168,7 @@ def write_plan(
 ) -> None:
     """hub: the router; stage: the world; troupe: every robot."""
     stage, troupe = network.hub_address["stage"], network.hub_address["troupe"]
-    robots = ", ".join(f'"{r}"' for r in robot_ids(game.robots))
+    robots = ", ".join(f'"{r}"' for r in game.robot_ids)
     path.write_text(
         f'run = "{PLAN_RUN}"\n'
         + ("" if pace is None else f"pace = {pace}\n")

@@ -21,7 +21,6 @@ from bus import keys
 from bus.port import BusPort
 from deploy.watch.tables import log_table
 from schemas.messages import IterationView, RadioStats, RunControl, TableSnapshot, WorldState
-from schemas.names import robot_ids
 from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
 from world.physics import (
@@ -69,7 +68,7 @@ class Dashboard:
     def __init__(self, *, run: str, settings: GameSettings, recording: rr.RecordingStream) -> None:
         self.run = run
         self.settings = settings
-        self.ids = robot_ids(settings.robots)
+        self.ids = settings.robot_ids
         self.rec = recording
         self._lock = threading.Lock()
         self.trails: dict[str, deque[tuple[float, float]]] = {

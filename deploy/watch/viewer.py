@@ -12,7 +12,6 @@ import rerun.blueprint as rrb
 
 from bus import keys
 from deploy.watch.dashboard import FINAL_TABLES_WAIT_SECS, Dashboard
-from schemas.names import robot_ids
 from schemas.settings import GameSettings
 
 
@@ -51,7 +50,7 @@ def dashboard_main(
 
     from bus.session import ZenohBus
 
-    ids = robot_ids(settings.robots)
+    ids = settings.robot_ids
     recording = rr.RecordingStream("talkbots", recording_id=run)
     layout = blueprint(ids)
     if mode == "save":

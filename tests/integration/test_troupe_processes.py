@@ -199,3 +199,18 @@ def test_a_troupe_started_by_hand_finds_its_world_by_the_endpoint_it_prints(tmp_
     finally:
         for process in (world, *robots):
             kill_quietly(process.pid, signal.SIGKILL)
+
+
+@pytest.mark.timeout(180)
+def test_a_troupe_with_ids_of_its_own_plays_the_in_process_run(tmp_path):
+    """The settings' roster names the robots (the leader first); the radio goes on the
+    leader's own key and the links carry the roster's names."""
+    roster = ("boss", "ann", "bob")
+    flags_ = [arg for robot_id in roster for arg in ("--roster", robot_id)]
+    run = run_troupe(tmp_path, "--robots", "3", *flags_, "--seed", "5", "--iterations", "40")
+    settings = GameSettings.model_validate_json(json.dumps(run.document["settings"]))
+    assert settings.robot_ids == list(roster)
+    assert run.document["records"] == [r.as_json() for r in play(settings).records]
+    links = {(link["sender"], link["receiver"]) for link in run.summary["radio"]["links"]}
+    assert links == {("boss", "ann"), ("boss", "bob")}
+    assert {path.stem for path in run.run_dir.glob("*.log")} >= {*roster, "world"}

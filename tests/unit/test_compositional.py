@@ -16,9 +16,10 @@ from agents.radio import (
 )
 from agents.randomness import DecisionSource
 from deploy.experiments.sweep import sweep
+from schemas.learner_settings import LearnerSettings
 from schemas.names import robot_ids
 from schemas.radio import RadioFaults
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.settings import GameSettings
 from world.engines.batched_compositional import play_compositional_batched
 from world.engines.scalar import Troupe, lexicon, play
 from world.model import WorldModel

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from agents.rules import RULES
+from schemas.learner_settings import LearnerSettings
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.settings import GameSettings
 from schemas.task import Task
 from world.engines.batched import play_batched
 from world.engines.scalar import play

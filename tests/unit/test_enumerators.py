@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from agents.brains import radio_hold
+from schemas.learner_settings import LearnerSettings
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.settings import GameSettings
 from schemas.task import Task
 from world.convergence import batched_relapses
 from world.engines.batched import play_batched

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.learner_settings import LearnerSettings
+from schemas.settings import GameSettings
 from world.engines.batched import play_batched
 from world.engines.floor import floor_convergence
 

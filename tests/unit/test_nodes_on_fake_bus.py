@@ -18,9 +18,10 @@ from schemas.messages import (
     Status,
     Turn,
 )
+from schemas.names import robot_ids
 from schemas.processes import RobotOptions, WorldOptions
 from schemas.settings import GameSettings
-from world.engines.scalar import play, robot_ids
+from world.engines.scalar import play
 from world.node import WorldNode
 
 RUN = "test-run"
@@ -369,3 +370,13 @@ def test_a_second_instance_of_a_robot_waits_and_a_superseded_one_leaves():
     )
     played.on_control(replaced)
     assert played.superseded.is_set()
+
+
+def test_a_robot_the_roster_does_not_name_does_not_start():
+    settings = GameSettings(robots=2, words=2, roster=("boss", "ann"))
+    stranger = robot(FakeNetwork(), "f1", "f1-1")
+    stranger._start(settings, {"boss": "b1", "ann": "a1"})
+    assert stranger.brain is None and stranger.counters["not_in_roster"] == 1
+    follower = robot(FakeNetwork(), "ann", "a1")
+    follower._start(settings, {"boss": "b1", "ann": "a1"})
+    assert follower.brain is not None and follower.index == 1

@@ -7,8 +7,8 @@ from click.testing import CliRunner
 
 from agents.rules import RULES
 from deploy.cli import main
+from schemas.learner_settings import STRUCTURED_LEARNERS, LearnerName
 from schemas.scenarios import SCENARIOS, ScenarioName
-from schemas.settings import STRUCTURED_LEARNERS, LearnerName
 
 
 def test_every_learner_name_has_a_rule_or_a_structure_and_is_listed():

@@ -2,7 +2,8 @@ import pytest
 from pydantic import ValidationError
 
 from schemas.flags import describe as describe_validation_error
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.learner_settings import LearnerSettings
+from schemas.settings import GameSettings
 from schemas.task import Task, load_task
 
 

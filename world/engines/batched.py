@@ -16,7 +16,6 @@ from agents.brains import LEADER_INDEX, rule_for_robot
 from agents.learners import TableState
 from agents.radio import DRAWS_PER_PACKET, PACKET_BITS, PACKET_VALUES, encode_word, link_robot
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
-from schemas.names import robot_ids
 from schemas.radio import RadioFaults
 from schemas.settings import GameSettings
 from schemas.task import Task
@@ -147,7 +146,7 @@ class _Air:
     """The air between the leader and each follower, for every seed at once."""
 
     def __init__(self, settings: GameSettings, decisions: BatchedDecisionSource, batch: int):
-        ids = robot_ids(settings.robots)
+        ids = settings.robot_ids
         self.settings, self.decisions = settings, decisions
         self.faults = [settings.radio.faults(ids[0], follower) for follower in ids[1:]]
         self.in_burst = np.zeros((len(self.faults), batch), dtype=bool)

@@ -17,7 +17,6 @@ import numpy.typing as npt
 from agents.brains import LEADER_INDEX, rule_for_robot
 from agents.learners import Rule, TableState
 from agents.randomness import WORLD, BatchedDecisionSource, Purpose
-from schemas.names import robot_ids
 from schemas.settings import GameSettings
 from world.convergence import batched_learning_and_relearning
 from world.engines.batched import outcome_logs, task_arrays
@@ -27,7 +26,7 @@ IntArray = npt.NDArray[np.int64]
 
 
 def compositional_batchable(settings: GameSettings) -> bool:
-    ids = robot_ids(settings.robots)
+    ids = settings.robot_ids
     faultless = all(settings.radio.faults(ids[0], r).faultless for r in ids[1:])
     return settings.scenario == "compositional" and faultless
 
@@ -201,7 +200,7 @@ def _generalisation(
     """Per seed, the share of held-out combinations its learned language solves."""
     if not settings.held_out_cues:
         return None
-    ids = robot_ids(settings.robots)
+    ids = settings.robot_ids
     generalisation = []
     for seed in range(batch):
         word_map = None if maps is None else tuple(int(w) for m in maps for w in m[seed])

@@ -22,7 +22,6 @@ from pettingzoo.utils import parallel_to_aec, wrappers
 from agents.radio import RadioLink, say
 from agents.randomness import DecisionSource
 from agents.step import listen
-from schemas.names import robot_ids
 from schemas.settings import GameSettings
 from world.model import WorldModel, needs_physics
 
@@ -34,7 +33,7 @@ class SignallingGame(ParallelEnv):  # type: ignore[misc]
 
     def __init__(self, **settings: Any) -> None:
         self.settings = GameSettings.model_validate(settings, strict=False)
-        self.possible_agents = robot_ids(self.settings.robots)
+        self.possible_agents = self.settings.robot_ids
         words, actions = self.settings.n_words, self.settings.n_actions
         self._observation_spaces = {
             agent: spaces.Discrete(self.settings.n_cues + 1 if agent == "leader" else words + 2)

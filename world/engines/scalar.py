@@ -9,7 +9,6 @@ from agents.brains import Follower, Leader, make_follower, make_leader
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
 from agents.step import listen, respond, speak
-from schemas.names import robot_ids
 from schemas.runfiles import IterationRecord
 from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
@@ -30,7 +29,7 @@ class Troupe:
     @classmethod
     def build(cls, settings: GameSettings) -> Troupe:
         decisions = DecisionSource(settings.seed)
-        ids = robot_ids(settings.robots)
+        ids = settings.robot_ids
         return cls(
             settings=settings,
             leader=make_leader(settings, decisions),
@@ -95,7 +94,7 @@ def play_iteration(troupe: Troupe, world: WorldModel, iteration: int) -> Iterati
     settings = troupe.settings
     cue, readings = world.begin(iteration)
     speech = speak(troupe.leader, settings, iteration=iteration, cue=cue)
-    ids = robot_ids(settings.robots)
+    ids = settings.robot_ids
     hearings = [
         listen(
             link, settings, speech.packets, iteration=iteration, light_level=readings[r].light_level
@@ -122,7 +121,7 @@ def play(settings: GameSettings, *, physics: bool | None = None) -> GameResult:
     """One run in this process. physics: move the bodies even where the outcome does not
     depend on them (to compare trajectories); by default only where it does."""
     troupe = Troupe.build(settings)
-    ids = robot_ids(settings.robots)
+    ids = settings.robot_ids
     world = WorldModel(
         settings, ids, physics=needs_physics(settings) if physics is None else physics
     )
@@ -142,7 +141,7 @@ def lexicon(troupe: Troupe) -> dict[str, Any]:
     """The learned language: cue -> (action, word) for the leader, word -> action per follower."""
     followers = {
         robot_id: brain_tables(f)
-        for robot_id, f in zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True)
+        for robot_id, f in zip(troupe.settings.robot_ids[1:], troupe.followers, strict=True)
     }
     return lexicon_from_tables(
         troupe.settings,
@@ -155,7 +154,7 @@ def lexicon(troupe: Troupe) -> dict[str, Any]:
 def tables(troupe: Troupe) -> dict[str, dict[str, list[list[float]]]]:
     """Each robot's table rows (its tables' rows in order, if it has several)."""
     brains: dict[str, Leader | Follower] = {"leader": troupe.leader}
-    brains.update(zip(robot_ids(troupe.settings.robots)[1:], troupe.followers, strict=True))
+    brains.update(zip(troupe.settings.robot_ids[1:], troupe.followers, strict=True))
     return {
         rid: {
             "successes": [row for t in brain.tables for row in t.successes.tolist()],

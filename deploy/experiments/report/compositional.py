@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from deploy.experiments.report.common import Experiment, Outcome, fmt, log_scale
-from schemas.settings import GameSettings, LearnerName, LearnerSettings
+from schemas.learner_settings import LearnerName, LearnerSettings
+from schemas.settings import GameSettings
 
 STRUCTURES: tuple[LearnerName, ...] = ("holistic", "compositional")
 #: verbs x modifiers, and iterations per run: about four times holistic's mean there, so

@@ -13,8 +13,9 @@ import numpy as np
 
 from deploy.experiments.report.common import Experiment, Outcome, fmt, log_scale
 from deploy.experiments.sweep import convergence_statistics
+from schemas.learner_settings import LearnerSettings
 from schemas.radio import RadioFaults, RadioSettings
-from schemas.settings import GameSettings, LearnerSettings
+from schemas.settings import GameSettings
 from schemas.task import Task
 from world.engines.floor import floor_convergence
 

@@ -9,9 +9,10 @@ from agents.learners import Formula
 from deploy.experiments.report.common import Experiment, Outcome, run_one
 from deploy.experiments.report.compositional import compositional_experiments
 from deploy.experiments.report.odometer import floor_outcomes, odometer_experiments
+from schemas.learner_settings import LearnerName, LearnerSettings
 from schemas.radio import RadioFaults, RadioSettings
 from schemas.scenarios import ScenarioName
-from schemas.settings import GameSettings, LearnerName, LearnerSettings
+from schemas.settings import GameSettings
 from schemas.task import Task
 
 RELEARNERS: tuple[LearnerName, ...] = ("ie", "ie-forget", "sweep", "odometer")
