@@ -85,12 +85,7 @@ class Follower:
 
     def connect(self):
         self.subscribers = []
-        for tail in (
-            "world/control",
-            "world/reinforcement",
-            "world/turn",
-            f"robot/{self.id}/turn",
-        ):
+        for tail in ("world/control", "world/reinforcement", "world/turn", f"robot/{self.id}/turn"):
             self.subscribers.append(self.session.declare_subscriber(self.key(tail), self.on_sample))
         alive = self.session.liveliness()
         # Kept: zenoh undeclares what is dropped.

@@ -62,9 +62,14 @@ def verdicts(run_dir: Path, robot_id: str, exit_code: int) -> list[Verdict]:
     played = [r for r in records if robot_id not in r.missing]
     found = [
         Verdict(
-            "joined: said ready to the start, and the world played",
+            "joined: held its token and said ready, so the world began",
             summary.troupe_ready_at is not None and bool(records),
             f"outcome {summary.outcome}, {len(records)} iterations",
+        ),
+        Verdict(
+            "answered every start: the world never paused for it to say ready again",
+            summary.paused_seconds == 0,
+            f"the world paused {summary.paused_seconds} s",
         ),
         Verdict(
             "acted every iteration",

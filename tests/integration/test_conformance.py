@@ -38,7 +38,7 @@ def conformance(tmp_path: Path, *flags: str) -> subprocess.CompletedProcess[str]
 def test_the_example_follower_passes_the_kit_on_a_faulty_radio(tmp_path):
     kit = conformance(tmp_path, "--robots", "3", "--words", "3", "--iterations", "50", *FAULTS)
     assert kit.returncode == 0, kit.stdout + kit.stderr
-    assert kit.stdout.splitlines()[-1] == "7 passed, 0 failed"
+    assert kit.stdout.splitlines()[-1] == "8 passed, 0 failed", kit.stdout
     assert "PASS records equal to --in-process" in kit.stdout
 
 
@@ -47,6 +47,7 @@ def test_a_robot_that_learns_otherwise_fails_the_records_rule(tmp_path):
     """The example learns with IE whatever the game says: under Thompson sampling its choices
     are not the game's, and the kit says so."""
     kit = conformance(tmp_path, "--robots", "2", "--iterations", "30", "--learner", "thompson")
-    assert kit.returncode == 1
-    assert "FAIL records equal to --in-process" in kit.stdout
-    assert kit.stdout.splitlines()[-1] == "6 passed, 1 failed"
+    said = kit.stdout + kit.stderr
+    assert kit.returncode == 1, said
+    assert "FAIL records equal to --in-process" in kit.stdout, said
+    assert kit.stdout.splitlines()[-1] == "7 passed, 1 failed", said
