@@ -22,9 +22,14 @@ def rendered_schemas() -> dict[str, str]:
 
 
 def export(directory: Path = SCHEMA_DIR) -> list[Path]:
+    return write_documents(directory, rendered_schemas())
+
+
+def write_documents(directory: Path, documents: dict[str, str]) -> list[Path]:
+    """Each document into its file in `directory`; the paths written."""
     directory.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, text in rendered_schemas().items():
+    for name, text in documents.items():
         path = directory / name
         path.write_text(text, encoding="utf-8")
         written.append(path)

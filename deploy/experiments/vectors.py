@@ -22,6 +22,7 @@ from agents.radio import (
     packets_per_word,
 )
 from agents.randomness import WORLD, DecisionSource, Purpose, decision_key, seed_hash, uniform
+from schemas.export import write_documents
 from schemas.radio import RadioFaults
 
 FOLDER = Path(__file__).resolve().parents[2] / "schemas" / "vectors"
@@ -189,10 +190,4 @@ def documents() -> dict[str, str]:
 
 
 def write_vectors(folder: Path = FOLDER) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, text in documents().items():
-        path = folder / name
-        path.write_text(text, encoding="utf-8")
-        written.append(path)
-    return written
+    return write_documents(folder, documents())
