@@ -76,13 +76,14 @@ def announce_endpoint(listen: tuple[str, ...], folder: RunFolder, extra: Path | 
     if not listen:
         return  # a client of a router: robots connect to the router
     endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")
-    print(f"world listening on {', '.join(listen)}", flush=True)
     folder.write_endpoint(endpoint)
     if extra is not None:
         try:
             extra.write_text(endpoint + "\n", encoding="utf-8")
         except OSError as error:
             raise FlagError(f"--endpoint-file {extra}: {error.strerror}") from error
+    # Printed last: whoever reads the line finds the files written.
+    print(f"world listening on {', '.join(listen)}", flush=True)
 
 
 def latency_percentiles(latencies: list[float]) -> dict[str, float] | None:
