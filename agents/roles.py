@@ -62,6 +62,11 @@ class FollowerNode(RobotNode):
     brain: Follower | None
 
     def _subscribe_role_inputs(self) -> None:
+        # Before the token, like every input: a subscription declared later may not have
+        # reached the leader when it says its first word.
+        self.bus.subscribe(
+            keys.radio_tx(self.run, self.options.leader_id), RadioFrame, self.on_radio
+        )
         self.bus.subscribe(keys.followers_turn(self.run), Turn, self.on_turn)
 
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
@@ -69,9 +74,11 @@ class FollowerNode(RobotNode):
         leader = settings.leader_id
         faults = settings.radio.faults(leader, self.robot_id)
         self.link = RadioLink(faults, decisions, 0, self.index)
-        # The leader's id comes with the settings; the world plays no iteration before this
-        # robot says it is ready, after this.
-        self.bus.subscribe(keys.radio_tx(self.run, leader), RadioFrame, self.on_radio)
+        if leader != self.options.leader_id:
+            self.log.warning(
+                "the game's leader is %s, not %s: listening late", leader, self.options.leader_id
+            )
+            self.bus.subscribe(keys.radio_tx(self.run, leader), RadioFrame, self.on_radio)
 
     def _take_turn(self, turn: Turn) -> bool:
         self.inputs.turn_came_at.setdefault(turn.iteration, self.clock.now())

@@ -65,8 +65,8 @@ def upper_bound(x, n, z, formula):
 
 
 class Follower:
-    def __init__(self, session, run, robot_id):
-        self.session, self.run, self.id = session, run, robot_id
+    def __init__(self, session, run, robot_id, leader_id):
+        self.session, self.run, self.id, self.leader_id = session, run, robot_id, leader_id
         self.who = {"robot": robot_id, "instance": secrets.token_hex(6)}
         self.lock, self.acked = threading.RLock(), threading.Event()
         self.publishers, self.declared = {}, []
@@ -88,8 +88,11 @@ class Follower:
         self.declared.append(self.session.declare_subscriber(key, self.on_sample))
 
     def connect(self):
+        # Every input before the token: a subscription declared later may not have reached the
+        # leader when it says its first word.
         for tail in ("world/control", "world/reinforcement", "world/turn", f"robot/{self.id}/turn"):
             self.listen(tail)
+        self.listen(f"robot/{self.leader_id}/radio/tx")
         alive, prefix = self.session.liveliness(), f"talkbots/{self.run}/alive"
         # Kept: zenoh undeclares what is dropped.
         self.declared.append(alive.declare_subscriber(f"{prefix}/*/*", self.on_token, history=True))
@@ -129,7 +132,8 @@ class Follower:
         self.settings, self.roster = game, roster
         ids = game["roster"] or ["leader", *(f"f{i}" for i in range(1, game["robots"]))]
         self.index, self.leader = ids.index(self.id), ids[0]
-        self.listen(f"robot/{self.leader}/radio/tx")
+        if self.leader != self.leader_id:  # told wrong: listen now, and maybe miss a word
+            self.listen(f"robot/{self.leader}/radio/tx")
         self.contexts = 2 if game["scenario"] == "context-words" and game["context"] else 1
         rows, actions = self.contexts * (game["words"] + 1), game["actions"]
         self.successes = [[0.0] * actions for _ in range(rows)]
@@ -268,13 +272,16 @@ def main():
     parser.add_argument("--run", required=True)
     parser.add_argument("--id", required=True, help="its id in the game: f1, f2, ...")
     parser.add_argument("--connect", required=True, help="the world's endpoint")
+    parser.add_argument(
+        "--leader-id", default="leader", help="the game's leader (its roster's first)"
+    )
     parser.add_argument("--mode", default="peer", choices=("peer", "client"))
     args = parser.parse_args()
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(args.mode))
     config.insert_json5("connect/endpoints", json.dumps([args.connect]))
     config.insert_json5("scouting/multicast/enabled", "false")
-    robot = Follower(zenoh.open(config), args.run, args.id)
+    robot = Follower(zenoh.open(config), args.run, args.id, args.leader_id)
     robot.connect()
     while not robot.finals:
         time.sleep(0.2)  # the loop that acts on silence when a frame never comes

@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from schemas.command_line import FlagError, from_flags
 from schemas.flags import Flag, secure_flag, to_argv
 from schemas.messages import Name
-from schemas.names import robot_index
+from schemas.names import LEADER_ID, robot_index
 from schemas.runfiles import RunFolder
 from schemas.transport import CredentialsError, TransportSettings, check_secure
 
@@ -76,6 +76,13 @@ class RobotOptions(ProcessOptions):
         Name, Flag("--id", help="leader, f1, f2, ... (or an id of the settings' roster)")
     ]
     role: Annotated[Role, Flag(help="The robot's role: the leader is robot 0.")]
+    leader_id: Annotated[
+        Name,
+        Flag(
+            "--leader-id",
+            help="A follower: the id of the leader it hears (the settings' roster's first).",
+        ),
+    ] = LEADER_ID
     run: Annotated[Name, RUN_FLAG]
     start_timeout_secs: Annotated[
         float, Field(ge=0.1), Flag("--start-timeout", help="Seconds to wait for the start.")

@@ -32,8 +32,8 @@ def conformance(
     settings: GameSettings, role: str, runs_dir: Path, command: tuple[str, ...]
 ) -> None:
     """Start a world and talkbots' other robots, run the outside robot from COMMAND (after
-    `--`; `{run}`, `{id}` and `{endpoint}` in it are replaced), then print one line per rule
-    and `N passed, M failed`; exit 0 only if every rule passed."""
+    `--`; `{run}`, `{id}`, `{endpoint}` and `{leader}` in it are replaced), then print one
+    line per rule and `N passed, M failed`; exit 0 only if every rule passed."""
     from deploy.experiments.conformance import play_with_outside_robot, verdicts
     from deploy.launch.local import new_run_id
 

@@ -123,12 +123,14 @@ def start_troupe(
         role: Literal["leader", "follower"] = "leader" if index == 0 else "follower"
         if outside and robot_id in outside:
             fill = {"run": run_id, "id": robot_id, "endpoint": endpoint}
+            fill["leader"] = settings.leader_id
             command = [part.format(**fill) for part in outside[robot_id]]
             troupe.spawn(robot_id, role, robot_id, command)
             continue
         robot = RobotOptions(
             robot_id=robot_id,
             role=role,
+            leader_id=settings.leader_id,
             run=run_id,
             transport=robot_transport,
             start_timeout_secs=options.start_timeout_secs,

@@ -109,7 +109,13 @@ def start_host(
                 wait_for_listener(port_of(endpoint))
     for robot_id in host.robots:
         role: Role = "leader" if robot_id == plan.game.leader_id else "follower"
-        robot = RobotOptions(robot_id=robot_id, role=role, run=plan.run, transport=transport)
+        robot = RobotOptions(
+            robot_id=robot_id,
+            role=role,
+            leader_id=plan.game.leader_id,
+            run=plan.run,
+            transport=transport,
+        )
         spawn(robot_id, robot.role, robot_id, robot)
     return supervisor.children
 
