@@ -180,7 +180,7 @@ class Odometer(Rule):
         held, phase = state.current[index], state.phase[index]
         scheduled = self._scheduled(held, state.strikes[index], self._values(state))
         choice = np.where(phase == RELEARNING, scheduled, held)
-        if self.leads and self.block:
+        if self.leads and self.block and np.any(phase == RELEARNING):
             recalling, recalled = self._recall(state, index)
             choice = np.where(recalling, recalled, choice)
         unstarted = np.sum(state.tries[index], axis=-1) == 0

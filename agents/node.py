@@ -43,10 +43,8 @@ from schemas.messages import (
 from schemas.processes import RobotOptions
 from schemas.settings import GameSettings
 
-#: Periodic table snapshots (for dashboards) go out every snapshot_every iterations, and at
-#: least this long apart: a person reads a table a second, not one per 10 of 400 iterations/s.
-#: Five a second were two fifths of the dashboard's CPU (3 robots: 548-934 -> 350-374 us an
-#: iteration).
+#: Periodic table snapshots (for dashboards) go out every snapshot_every iterations, at least
+#: this long apart: a person reads a table a second (five were 2/5 of the dashboard's CPU).
 SNAPSHOT_MIN_SECS = 1.0
 #: A decision waiting for its reinforcement: (iteration, table row, what was decided).
 Awaiting = tuple[int, int, int | LeaderDecision]
@@ -64,8 +62,7 @@ class RobotNode:
         self.bus = bus
         self.options = options
         self.run, self.robot_id, self.role = options.run, options.robot_id, options.role
-        #: The robot's index: by its id, or its place in the settings' roster (at the start).
-        self.index = options.index or 0
+        self.index = options.index or 0  # by its id; its place in the roster once started
         self.instance = instance or keys.new_instance()
         self.clock = clock
         logger = logging.getLogger("talkbots.robot")
@@ -109,8 +106,7 @@ class RobotNode:
         self.stopped = threading.Event()
         #: Set once the world says it holds this robot's final messages.
         self.acknowledged = threading.Event()
-        #: Set when the world's roster names another instance for this robot's id after this
-        #: one played: it was superseded and must leave the run.
+        #: Set when, after this instance played, the world's roster names another for its id.
         self.superseded = threading.Event()
         self._lock = threading.RLock()
         self._send_action = bus.sender(keys.action(run, robot_id))
@@ -163,16 +159,12 @@ class RobotNode:
                     self.stop_requested_at = self.clock.now()
                 if self.learned_through >= self.stop_after:
                     self._stop()
-                other = self.presence.other_instance(self.robot_id, self.instance, None)
-                if self.robot_id in control.acknowledged and other is None:
+                if self.robot_id in control.acknowledged and self._accepted(None):
                     self.acknowledged.set()
 
     def _on_start(self, control: RunControl) -> None:
         assert control.settings is not None
-        other = self.presence.other_instance(self.robot_id, self.instance, control.roster)
-        if other is not None:
-            self.presence.roster = dict(control.roster or self.presence.roster)
-            self._not_accepted(other)
+        if not self._accepted(control.roster):
             return
         if self.brain is None:
             self._start(control.settings, control.roster or {})
@@ -189,16 +181,21 @@ class RobotNode:
                 self._pump()
         self._maybe_ready()
 
-    def _not_accepted(self, other: str) -> None:
-        """The world plays this id as another instance: a duplicate waits (the other may be a
-        dead one the world has not seen go yet); one that played was superseded."""
+    def _accepted(self, roster: dict[str, str] | None) -> bool:
+        """Whether the world plays this id as this instance; if not, a duplicate waits (the
+        other may be dead, its token not yet expired) and one that played leaves."""
+        other = self.presence.other_instance(self.robot_id, self.instance, roster)
+        if other is None:
+            return True
+        self.presence.roster = dict(roster or self.presence.roster)
         if self.brain is not None:
             self.log.error("the world now plays %s as instance %s; leaving", self.robot_id, other)
             self.superseded.set()
-            return
+            return False
         if not self.counters["not_accepted"]:
             self.log.warning("the world plays %s as instance %s; waiting", self.robot_id, other)
         self.counters["not_accepted"] += 1
+        return False
 
     def _start(self, settings: GameSettings, roster: dict[str, str]) -> None:
         ids = settings.robot_ids

@@ -21,10 +21,6 @@ Role = Literal["leader", "follower"]
 Absent = Literal["pause", "go-on"]
 
 
-def role_of(robot_id: str) -> Role:
-    return "leader" if robot_index(robot_id) == 0 else "follower"
-
-
 ActionTimeout = Annotated[
     float,
     Field(ge=0.01),

@@ -214,3 +214,21 @@ def test_a_troupe_with_ids_of_its_own_plays_the_in_process_run(tmp_path):
     links = {(link["sender"], link["receiver"]) for link in run.summary["radio"]["links"]}
     assert links == {("boss", "ann"), ("boss", "bob")}
     assert {path.stem for path in run.run_dir.glob("*.log")} >= {*roster, "world"}
+
+
+@pytest.mark.timeout(60)
+def test_a_world_that_cannot_write_its_endpoint_file_says_so_in_one_line(tmp_path):
+    game = tmp_path / "game.json"
+    game.write_text(GameSettings(robots=2, iterations=5).model_dump_json())
+    nowhere = tmp_path / "no-such-folder" / "endpoint"
+    world = subprocess.run(
+        talkbots(
+            *("world", "--run", "r", "--settings", str(game), "--runs-dir", str(tmp_path)),
+            *("--endpoint-file", str(nowhere), "--start-timeout", "5"),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=50,
+    )
+    assert world.returncode != 0
+    assert f"--endpoint-file {nowhere}" in world.stderr and "Traceback" not in world.stderr

@@ -80,3 +80,22 @@ def test_task_file_that_is_not_toml(tmp_path):
 def test_settings_round_trip_through_json():
     settings = GameSettings(robots=3, words=4, leader="bound", seed=9)
     assert GameSettings.model_validate_json(settings.model_dump_json()) == settings
+
+
+@pytest.mark.parametrize(
+    ("roster", "says"),
+    [
+        (("boss",), "1 ids for 2 robots"),
+        (("boss", "boss"), "distinct"),
+        (("boss", "world"), "world"),
+    ],
+)
+def test_a_roster_that_does_not_fit_the_troupe_is_refused(roster, says):
+    with pytest.raises(ValidationError, match=says):
+        GameSettings(robots=2, roster=roster)
+
+
+def test_a_roster_names_the_robots_by_index():
+    settings = GameSettings(robots=3, roster=("boss", "ann", "bob"))
+    assert settings.robot_ids == ["boss", "ann", "bob"] and settings.leader_id == "boss"
+    assert GameSettings(robots=3).robot_ids == ["leader", "f1", "f2"]
