@@ -19,6 +19,7 @@ Note = Callable[..., None]
 
 @dataclass
 class Troupe:
+    #: The roster, the leader first.
     expected: list[str]
     present: dict[str, list[str]] = field(default_factory=dict)
     accepted: dict[str, str] = field(default_factory=dict)
@@ -139,7 +140,7 @@ class Troupe:
             return ("duplicate_action", "second action of %s", robot_id)
         if action.action >= actions:
             return ("invalid_action", "%s chose action %d of %d", robot_id, action.action, actions)
-        leads = robot_id == settings.leader_id
+        leads = robot_id == self.expected[0]
         if leads and (action.word is None or action.word >= settings.n_words):
             return ("invalid_action", "leader said word %s", action.word)
         return None

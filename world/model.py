@@ -76,7 +76,7 @@ class WorldModel:
             self._place_troupe(x_m=START_X_M[self.zone], heading_rad=START_HEADING_RAD[self.zone])
             cue = 0 if self.zone == "bright" else 1
         if self.arena is not None:
-            self._before = {r: self.arena.pose(r) for r in self.robot_ids}
+            self._before = self.arena.poses()
         if not readings:
             return cue, {}
         infrared = self.arena.infrared_counts() if self.arena is not None else {}
@@ -169,3 +169,7 @@ class WorldModel:
 
     def pose(self, robot_id: str) -> Pose | None:
         return None if self.arena is None else self.arena.pose(robot_id)
+
+    def poses(self) -> dict[str, Pose]:
+        """Every robot's pose (none without physics)."""
+        return {} if self.arena is None else self.arena.poses()

@@ -325,7 +325,7 @@ class WorldNode:
             self._count("missing_action", "no action from %s in %.1f s", absent, timeout)
         chosen = {r: (actions[r].action if r in actions else None) for r in expected}
         reinforcement = self.model.conclude(iteration, cue, chosen)
-        leader = actions.get(self.settings.leader_id)
+        leader = actions.get(expected[0])
         heard = {r: actions[r].heard if r in actions else None for r in expected[1:]}
         self.finals.count_misheard(None if leader is None else leader.word, heard)
         record = IterationRecord(
@@ -338,7 +338,8 @@ class WorldNode:
             heard=tuple(heard.values()),
         )
         if self.feed.watched():
-            poses = {r: self.model.pose(r) for r in expected}
+            every = self.model.poses()
+            poses = {r: every.get(r) for r in expected}
             self.feed.add(record, expected=expected, chosen=chosen, missing=missing, poses=poses)
         if self.run_log is not None:
             self.run_log.write(record, missing=missing, model=self.model, robot_ids=expected)

@@ -10,9 +10,12 @@ robots its infra-red detector sees.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 
+import numpy as np
 import pymunk
+import pymunk.batch
 
 from agents.randomness import WORLD, DecisionSource, Purpose
 from world.steering import Driven, steering
@@ -47,6 +50,9 @@ WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
     (-1.0, -1.0),  # back-up
     (0.0, 0.0),  # stop
 )
+
+#: A batch record of a body's pose: angle, x, y.
+_POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
 
 
 def wheel_command(action: int | None) -> tuple[float, float]:
@@ -134,10 +140,13 @@ class Arena:
         bookcase.friction = 0.8
         self.space.add(bookcase)
         self.bodies: dict[str, pymunk.Body] = {}
+        self._body_ids: dict[str, int] = {}
         self.controls: dict[str, pymunk.Body] = {}
         self.robot_of_shape: dict[pymunk.Shape, str] = {}
         #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
         self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
+        #: How many of those contacts press each (robot, switch): the ones above 0 are pressed.
+        self.pressing: Counter[tuple[str, str]] = Counter()
         # Contacts are read when they begin and end, not every step: callbacks per step cost
         # more than the step itself in a crowded arena.
         self.space.on_collision(
@@ -169,12 +178,27 @@ class Arena:
             gear.error_bias, gear.max_bias, gear.max_force = 0.0, 0.0, WHEEL_TORQUE_NM
             self.space.add(body, shape, control, pivot, gear)
             self.bodies[robot_id] = body
+            self._body_ids[robot_id] = body.id
             self.controls[robot_id] = control
 
     def pose(self, robot_id: str) -> Pose:
         body = self.bodies[robot_id]
         x, y = body.position
         return Pose(float(x), float(y), float(body.angle))
+
+    def poses(self) -> dict[str, Pose]:
+        """Every robot's pose, read in one batch (one body at a time was 64 pymunk property
+        reads an iteration for 32 robots)."""
+        ids, records = pymunk.batch.Buffer(), pymunk.batch.Buffer()
+        pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.BODY_ID, ids)
+        pymunk.batch.get_space_bodies(self.space, _POSE_FIELDS, records)
+        rows = {body: row for row, body in enumerate(np.frombuffer(ids.int_buf(), np.int64))}
+        values = np.frombuffer(records.float_buf(), np.float64).reshape(-1, 3).tolist()
+        poses = {}
+        for robot_id, body_id in self._body_ids.items():
+            angle, x, y = values[rows[body_id]]
+            poses[robot_id] = Pose(x, y, angle)
+        return poses
 
     def place(self, robot_id: str, pose: Pose) -> None:
         body = self.bodies[robot_id]
@@ -233,11 +257,14 @@ class Arena:
                 encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
             )
         steer = steering(self.space, driven)
+        pressed: set[tuple[str, str]] = set()
         for step in range(steps):
             steer()
             self.space.step(TIME_STEP_SECS)
             if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
-                self._record_bumps()
+                pressed.update(self.pressing)
+        for robot_id, side in pressed:
+            setattr(self.motion[robot_id], side, True)
 
     def _on_touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         """A robot's switch closes when a contact begins; it stays closed until it separates."""
@@ -249,15 +276,22 @@ class Arena:
             body = self.bodies[robot_id]
             for point in arbiter.contact_point_set.points:
                 sides.append((robot_id, bump_side(body.world_to_local(point.point_a))))
+        self._release(arbiter.shapes)
         self.touching[arbiter.shapes] = sides
+        self.pressing.update(sides)
 
     def _on_part(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        self.touching.pop(arbiter.shapes, None)
+        self._release(arbiter.shapes)
 
-    def _record_bumps(self) -> None:
-        for sides in self.touching.values():
-            for robot_id, side in sides:
-                setattr(self.motion[robot_id], side, True)
+    def _release(self, shapes: tuple[pymunk.Shape, pymunk.Shape]) -> None:
+        """A contact ends: the switches it pressed are pressed by one contact fewer (reading
+        the switches walks the pressed ones, not every contact, every sample: 32 robots in a
+        crowd had about a hundred contacts)."""
+        pressing = self.pressing
+        for pair in self.touching.pop(shapes, ()):
+            pressing[pair] -= 1
+            if not pressing[pair]:
+                del pressing[pair]
 
 
 def bump_side(local: pymunk.Vec2d) -> str:

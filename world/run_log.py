@@ -29,10 +29,10 @@ class RunLog:
         override = model.task_override
         changed = override if override is not self.logged_override else None
         self.logged_override = override
+        every = model.poses()
         poses = {}
         for robot_id in robot_ids:
-            pose = model.pose(robot_id)
-            assert pose is not None
+            pose = every[robot_id]
             poses[robot_id] = (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
         # at: epoch seconds the iteration ended.
         entry = LogEntry.of(
