@@ -81,6 +81,17 @@ def bound_word_map(
     return tuple(int(w) for w in np.argsort(draws, kind="stable")[:actions])
 
 
+def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
+    """The choice a table has learned for one row: the best success rate among tried choices,
+    more successes breaking ties; None while nothing in the row has ever succeeded."""
+    if not np.any(successes > 0):
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(tries > 0, successes / tries, -1.0)
+    best = np.flatnonzero(rate >= rate.max() - 1e-12)
+    return int(best[np.argmax(successes[best])])
+
+
 def robot_table(settings: GameSettings, index: int, *, rows: int) -> TableLearner:
     """Robot `index`'s one table: a row per input, a column per choice (the leader's pairs or
     actions, a follower's actions)."""

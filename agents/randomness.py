@@ -32,6 +32,9 @@ class Purpose(enum.IntEnum):
     RADIO = 4
     SENSOR_NOISE = 5
     PLACEMENT = 6
+    #: A population's order of play in an arena's round, and its robots' moves between rounds.
+    PAIRING = 7
+    MIGRATION = 8
 
 
 def _mix(value: int) -> int:

@@ -37,7 +37,7 @@ TABLE_MEMORY_LIMIT_BYTES = 2 * 1024**3
 TABLE_BYTES_PER_CELL = 2 * 8 + 1
 
 
-def _task_file(path: Path) -> Task:
+def task_file(path: Path) -> Task:
     return load_task(path)
 
 
@@ -70,7 +70,7 @@ class GameSettings(StrictModel):
         Task | None,
         Flag(
             metavar="FILE",
-            load=_task_file,
+            load=task_file,
             path=TASK_FILE,
             help="Task TOML: appropriate = [[leader, follower...], ...] per cue.",
         ),
@@ -79,7 +79,7 @@ class GameSettings(StrictModel):
         Annotated[int, Field(ge=1)] | None,
         Flag(help="Change to --new-task after this iteration."),
     ] = None
-    new_task: Annotated[Task | None, Flag(metavar="FILE", load=_task_file, path=TASK_FILE)] = None
+    new_task: Annotated[Task | None, Flag(metavar="FILE", load=task_file, path=TASK_FILE)] = None
     seed: Annotated[
         int, Field(ge=0, le=2**63 - 1), Flag(help="The seed of every random choice.")
     ] = 0

@@ -13,23 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from agents.brains import decode_pair
+from agents.brains import decode_pair, learned_choice
 from agents.sensing import context_name
 from schemas.messages import TableSnapshot
 from schemas.settings import GameSettings
 
 Table = tuple[np.ndarray, np.ndarray]
-
-
-def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
-    """The choice a table has learned for one row: the best success rate among tried choices,
-    more successes breaking ties; None while nothing in the row has ever succeeded."""
-    if not np.any(successes > 0):
-        return None
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.where(tries > 0, successes / tries, -1.0)
-    best = np.flatnonzero(rate >= rate.max() - 1e-12)
-    return int(best[np.argmax(successes[best])])
 
 
 def snapshot_tables(snapshot: TableSnapshot) -> list[Table]:

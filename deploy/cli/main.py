@@ -5,6 +5,7 @@ from __future__ import annotations
 from agents.process import robot
 from deploy.cli import experiments, offline, processes
 from deploy.cli.conformance import conformance
+from deploy.cli.population import population
 from deploy.cli.run import run
 from schemas.command_line import command_group
 from world.process import world
@@ -13,6 +14,7 @@ main = command_group("A troupe of robots that invents its own language (Yanco & 
 
 for command in (
     run,
+    population,
     experiments.sweep,
     experiments.report,
     experiments.bench,

@@ -1,0 +1,72 @@
+"""A population robot's learning core: one speaker table and one hearer table for its whole
+life, whichever role each game gives it. Pure: no I/O, the randomness passed in."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.brains import decode_pair, learned_choice, rule_for_robot
+from agents.learners import TableLearner
+from agents.randomness import DecisionSource, Purpose
+from schemas.settings import GameSettings
+
+#: Robot coordinates of a population's draws: its robots' decisions and moves, its arenas'
+#: cues. Apart from a troupe's (0..1023, the world's 0xFFFF, the radio links' from 0x10000).
+POPULATION_ROBOT_BASE = 0x100000
+ARENA_BASE = 0x200000
+
+
+def robot_coordinate(index: int) -> int:
+    return POPULATION_ROBOT_BASE + index
+
+
+class PopulationBrain:
+    """Speaker: cue -> (action, word), as a troupe's leader in pair mode; hearer: word ->
+    action, as a follower (a row per word and one for silence). `game` is the game of K robots;
+    the speaker's rule is the leader's, the hearer's the first follower's."""
+
+    def __init__(self, game: GameSettings, decisions: DecisionSource, *, index: int) -> None:
+        self.game = game
+        self.decisions = decisions
+        self.coordinate = robot_coordinate(index)
+        self.speaker = TableLearner(
+            rule_for_robot(game, 0), rows=game.n_cues, choices=game.leader_choices
+        )
+        self.hearer = TableLearner(
+            rule_for_robot(game, 1), rows=game.follower_rows, choices=game.n_actions
+        )
+
+    def speak(self, round_: int, cue: int) -> tuple[int, int, int]:
+        """(action, word, choice) for a cue in a round where this robot speaks."""
+        noise = self._noise(round_, self.speaker)
+        choice = self.speaker.choose(cue, noise)
+        action, word = decode_pair(choice, self.game.n_actions)
+        return action, word, choice
+
+    def hear(self, round_: int, word: int | None) -> tuple[int, int]:
+        """(row, action) for a word heard (None: silence) in a round where this robot hears."""
+        row = self.game.follower_row(word)
+        return row, self.hearer.choose(row, self._noise(round_, self.hearer))
+
+    def _noise(self, round_: int, table: TableLearner) -> np.ndarray:
+        # A robot plays one game a round: (robot, round) names its decision.
+        return self.decisions.uniforms(self.coordinate, round_, Purpose.CHOICE, table.noise_width)
+
+    def learn_spoken(self, cue: int, choice: int, reinforcement: int) -> None:
+        self.speaker.update(cue, choice, reinforcement)
+
+    def learn_heard(self, row: int, action: int, reinforcement: int) -> None:
+        self.hearer.update(row, action, reinforcement)
+
+    def says(self) -> list[tuple[int, int] | None]:
+        """Per cue, the (action, word) learned (greedy); None while none has succeeded."""
+        said: list[tuple[int, int] | None] = []
+        for cue in range(self.game.n_cues):
+            choice = learned_choice(self.speaker.successes[cue], self.speaker.tries[cue])
+            said.append(None if choice is None else decode_pair(choice, self.game.n_actions))
+        return said
+
+    def does(self) -> list[int | None]:
+        """Per word, the action learned for it (greedy); None while none has succeeded."""
+        successes, tries = self.hearer.successes, self.hearer.tries
+        return [learned_choice(successes[w], tries[w]) for w in range(self.game.n_words)]

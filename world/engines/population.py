@@ -1,0 +1,152 @@
+"""The in-process population engine: every arena's games of every round, the moves between
+rounds, and the measures after each, in one process."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from agents.population import PopulationBrain
+from agents.randomness import DecisionSource
+from schemas.population import GameRecord, PopulationSettings, PopulationSummary, RoundRecord
+from world.population import (
+    convergence_round,
+    cue_of_game,
+    dialects,
+    first_arenas,
+    games_of_round,
+    moves_after_round,
+    pair_success,
+)
+from world.task import task_reinforcement
+
+
+@dataclass
+class Population:
+    """The robots' brains and where each robot is."""
+
+    settings: PopulationSettings
+    brains: list[PopulationBrain]
+    arena_of: list[int]
+
+    @classmethod
+    def build(cls, settings: PopulationSettings) -> Population:
+        decisions = DecisionSource(settings.seed)
+        game = settings.game
+        brains = [PopulationBrain(game, decisions, index=i) for i in range(settings.robots)]
+        return cls(settings, brains, first_arenas(settings.robots, settings.arenas))
+
+    def members(self, arena: int) -> list[int]:
+        return [robot for robot, here in enumerate(self.arena_of) if here == arena]
+
+
+@dataclass
+class PopulationResult:
+    settings: PopulationSettings
+    population: Population
+    records: list[RoundRecord] = field(default_factory=list)
+    wall_seconds: float = 0.0
+
+    def summary(self) -> PopulationSummary:
+        settings, records = self.settings, self.records
+        games = sum(len(record.games) for record in records)
+        last = records[-1]
+        says = [brain.says() for brain in self.population.brains]
+        spoken, _ = dialects(says, range(settings.robots))
+        by_arena = [
+            convergence_round([r.success_by_arena[a] for r in records])
+            for a in range(settings.arenas)
+        ]
+        return PopulationSummary(
+            settings=settings,
+            rounds=len(records),
+            games=games,
+            game_iterations_per_second=games / self.wall_seconds if self.wall_seconds else 0.0,
+            communicative_success=last.success,
+            communicative_success_by_arena=last.success_by_arena,
+            dialects=last.dialects,
+            convergence_round=convergence_round([r.success for r in records]),
+            convergence_round_by_arena=tuple(by_arena),
+            lexicons=tuple(spoken.most_common()),
+            outcome="completed",
+        )
+
+
+def play_round(population: Population, decisions: DecisionSource, round_: int) -> RoundRecord:
+    settings = population.settings
+    game = settings.game
+    task = game.first_task
+    brains = population.brains
+    played = []
+    for arena in range(settings.arenas):
+        groups = games_of_round(decisions, round_, population.members(arena), settings.game_size)
+        for index, (speaker, *hearers) in enumerate(groups):
+            cue = cue_of_game(decisions, round_, arena, index, game.n_cues)
+            action, word, choice = brains[speaker].speak(round_, cue)
+            heard = [brains[h].hear(round_, word) for h in hearers]
+            reinforcement = task_reinforcement(task, cue, [action, *(a for _, a in heard)])
+            brains[speaker].learn_spoken(cue, choice, reinforcement)
+            for hearer, (row, done) in zip(hearers, heard, strict=True):
+                brains[hearer].learn_heard(row, done, reinforcement)
+            played.append(
+                GameRecord(
+                    arena=arena,
+                    speaker=speaker,
+                    hearers=tuple(hearers),
+                    cue=cue,
+                    action=action,
+                    word=word,
+                    hearer_actions=tuple(a for _, a in heard),
+                    reinforcement=reinforcement,
+                )
+            )
+    moves = moves_after_round(
+        decisions, round_, population.arena_of, settings.arenas, settings.migration
+    )
+    for robot, _, to in moves:
+        population.arena_of[robot] = to
+    return measured(population, round_, tuple(played), tuple(moves))
+
+
+def measured(
+    population: Population,
+    round_: int,
+    games: tuple[GameRecord, ...],
+    moves: tuple[tuple[int, int, int], ...],
+) -> RoundRecord:
+    """A round's record with the measures of the tables it left, robots where they now are."""
+    settings = population.settings
+    task = settings.game.first_task
+    says = [brain.says() for brain in population.brains]
+    does = [brain.does() for brain in population.brains]
+    everyone = range(settings.robots)
+    arenas = [population.members(a) for a in range(settings.arenas)]
+    spoken, unsettled = dialects(says, everyone)
+    return RoundRecord(
+        round=round_,
+        games=games,
+        migrations=moves,
+        success=pair_success(task, says, does, everyone),
+        success_by_arena=tuple(pair_success(task, says, does, m) for m in arenas),
+        dialects=len(spoken),
+        unsettled=unsettled,
+        dialects_by_arena=tuple(len(dialects(says, m)[0]) for m in arenas),
+    )
+
+
+def play_population(
+    settings: PopulationSettings, *, on_round: Callable[[RoundRecord], None] | None = None
+) -> PopulationResult:
+    """Play every round of a population, rounds numbered from 1."""
+    population = Population.build(settings)
+    decisions = DecisionSource(settings.seed)
+    result = PopulationResult(settings, population)
+    started = time.perf_counter()
+    for round_ in range(1, settings.rounds + 1):
+        record = play_round(population, decisions, round_)
+        result.records.append(record)
+        if on_round is not None:
+            on_round(record)
+    result.wall_seconds = time.perf_counter() - started
+    return result

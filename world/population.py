@@ -1,0 +1,122 @@
+"""A population's rules and measures, shared by every engine that plays one.
+
+Each round, every arena splits the robots it holds into games of K (in an order drawn anew each
+round; the first of each game speaks, the rest hear, the K-1 left over sit out), draws each
+game's cue, and plays them; then each robot moves to another arena with probability P. Every
+draw is counter-based: the same seed gives the same population, in any engine.
+
+Communicative success, all pairs: for every ordered pair (speaker s, hearer h) of distinct
+robots and every cue c, s's learned (action, word) for c and h's learned action for that word,
+both appropriate (the task's speaker position and its first hearer position); the fraction of
+such (s, h, c) that succeed, over the whole population or the robots of one arena.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+
+from agents.population import ARENA_BASE, robot_coordinate
+from agents.randomness import DecisionSource, Purpose
+from schemas.task import Task
+
+#: A robot's learned language: per cue, (action, word) or None; per word, an action or None.
+Says = Sequence[tuple[int, int] | None]
+Does = Sequence[int | None]
+
+
+def first_arenas(robots: int, arenas: int) -> list[int]:
+    """Where each robot starts: dealt round the arenas, so each holds N/A give or take one."""
+    return [index % arenas for index in range(robots)]
+
+
+def games_of_round(
+    decisions: DecisionSource, round_: int, members: Sequence[int], game_size: int
+) -> list[tuple[int, ...]]:
+    """An arena's games in a round: its robots (indices) in an order drawn for the round, cut
+    into groups of game_size; the first of a group speaks."""
+    keys = {
+        robot: decisions.uniform(robot_coordinate(robot), round_, Purpose.PAIRING)
+        for robot in members
+    }
+    order = sorted(members, key=lambda robot: (keys[robot], robot))
+    games = len(order) // game_size
+    return [tuple(order[g * game_size : (g + 1) * game_size]) for g in range(games)]
+
+
+def cue_of_game(decisions: DecisionSource, round_: int, arena: int, game: int, cues: int) -> int:
+    draw = decisions.uniform(ARENA_BASE + arena, round_, Purpose.CUE, game)
+    return min(int(draw * cues), cues - 1)
+
+
+def moves_after_round(
+    decisions: DecisionSource, round_: int, arena_of: Sequence[int], arenas: int, chance: float
+) -> list[tuple[int, int, int]]:
+    """(robot, from, to) for each robot that migrates after a round: with probability `chance`,
+    to one of the other arenas, each as likely."""
+    if arenas < 2 or chance <= 0.0:
+        return []
+    moves = []
+    for robot, here in enumerate(arena_of):
+        coordinate = robot_coordinate(robot)
+        if decisions.uniform(coordinate, round_, Purpose.MIGRATION, 0) >= chance:
+            continue
+        pick = decisions.uniform(coordinate, round_, Purpose.MIGRATION, 1)
+        other = min(int(pick * (arenas - 1)), arenas - 2)
+        moves.append((robot, here, other if other < here else other + 1))
+    return moves
+
+
+def pair_success(
+    task: Task, says: Sequence[Says], does: Sequence[Does], robots: Sequence[int]
+) -> float:
+    """All-pairs communicative success among `robots` (1.0 for fewer than two)."""
+    if len(robots) < 2:
+        return 1.0
+    cues = len(task.appropriate)
+    hits = 0
+    for cue in range(cues):
+        speaker_wants, hearer_wants = task.appropriate[cue][0], task.appropriate[cue][1]
+        # How many of the robots do the right thing for each word: a speaker's success is the
+        # count for its word, less itself.
+        right_for_word: Counter[int] = Counter()
+        for robot in robots:
+            for word, action in enumerate(does[robot]):
+                if action == hearer_wants:
+                    right_for_word[word] += 1
+        for speaker in robots:
+            said = says[speaker][cue]
+            if said is None or said[0] != speaker_wants:
+                continue
+            word = said[1]
+            hits += right_for_word[word] - (does[speaker][word] == hearer_wants)
+    pairs = len(robots) * (len(robots) - 1)
+    return hits / (pairs * cues)
+
+
+def lexicon_of(says: Says) -> tuple[int, ...] | None:
+    """A robot's cue -> word map, None until it has learned a word for every cue."""
+    words = [None if said is None else said[1] for said in says]
+    return None if None in words else tuple(w for w in words if w is not None)
+
+
+def dialects(says: Sequence[Says], robots: Sequence[int]) -> tuple[Counter[tuple[int, ...]], int]:
+    """The complete cue -> word maps spoken among `robots`, each with its speakers, and how
+    many robots have no complete map yet."""
+    spoken: Counter[tuple[int, ...]] = Counter()
+    unsettled = 0
+    for robot in robots:
+        lexicon = lexicon_of(says[robot])
+        if lexicon is None:
+            unsettled += 1
+        else:
+            spoken[lexicon] += 1
+    return spoken, unsettled
+
+
+def convergence_round(successes: Sequence[float]) -> int | None:
+    """The first round (numbered from 1) from which success stays 1; None if the last is not."""
+    first = None
+    for round_, success in enumerate(successes, start=1):
+        first = (first or round_) if success >= 1.0 else None
+    return first
