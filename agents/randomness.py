@@ -106,6 +106,23 @@ class BatchedDecisionSource:
         bits = _mix_array(self._seed_hashes ^ key)
         return (bits >> np.uint64(11)).astype(np.float64) * _TO_UNIT
 
+    def uniform_grid(
+        self,
+        seed_rows: npt.NDArray[np.intp],
+        robots: npt.NDArray[np.int64],
+        iteration: int,
+        purpose: Purpose,
+        slots: npt.NDArray[np.int64],
+    ) -> npt.NDArray[np.float64]:
+        """The uniforms of many decisions at once: for each element, that of seed row
+        seed_rows[i], robot robots[i], slot slots[i] (the three broadcast together)."""
+        key = _mix_array(robots.astype(np.uint64))
+        key = _mix_array(key ^ np.uint64(iteration & _MASK64))
+        key = _mix_array(key ^ np.uint64(int(purpose)))
+        key = _mix_array(key ^ slots.astype(np.uint64))
+        bits = _mix_array(self._seed_hashes[seed_rows] ^ key)
+        return (bits >> np.uint64(11)).astype(np.float64) * _TO_UNIT
+
     def uniforms(
         self, robot: int, iteration: int, purpose: Purpose, count: int
     ) -> npt.NDArray[np.float64]:

@@ -1,0 +1,85 @@
+"""The batched population engine makes the in-process engine's choices, seed by seed."""
+
+import json
+
+import numpy as np
+import pytest
+
+from deploy.experiments.population_sweep import convergence_rounds
+from schemas.population import PopulationSettings
+from tests.helpers import invoke
+from world.engines.batched_population import play_population_batched
+from world.engines.population import play_population
+from world.population import convergence_round
+
+SEEDS = np.arange(3, 8)
+
+
+def per_robot(settings, record):
+    """An in-process round as the batched engine records it: per robot, the action it took,
+    the word it said and its reinforcement (-1: sat out, did not speak)."""
+    took, said, reinforced = (np.full(settings.robots, -1) for _ in range(3))
+    for game in record.games:
+        took[game.speaker], said[game.speaker] = game.action, game.word
+        reinforced[game.speaker] = game.reinforcement
+        for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
+            took[hearer], reinforced[hearer] = action, game.reinforcement
+    return took, said, reinforced
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        {"robots": 8, "rounds": 60},
+        {"robots": 9, "arenas": 3, "migration": 0.2, "rounds": 60},
+        {"robots": 10, "arenas": 2, "game_size": 3, "migration": 0.1, "rounds": 50, "words": 3},
+        {
+            "robots": 7,
+            "arenas": 2,
+            "migration": 0.3,
+            "rounds": 50,
+            "cues": 4,
+            "words": 4,
+            "learner": {"name": "ie-stay"},
+        },
+        {"robots": 6, "rounds": 50, "learner": {"name": "odometer"}},
+        {"robots": 6, "rounds": 40, "learner": {"name": "thompson"}},
+    ],
+)
+def test_batched_population_equals_the_in_process_one_seed_by_seed(flags):
+    settings = PopulationSettings(**flags)
+    batched = play_population_batched(settings, SEEDS, record=True)
+    for i, seed in enumerate(SEEDS):
+        played = play_population(settings.model_copy(update={"seed": int(seed)}))
+        for record, arrays in zip(played.records, batched.recorded, strict=True):
+            took, said, reinforced = per_robot(settings, record)
+            assert took.tolist() == arrays.action[i].tolist()
+            assert said.tolist() == arrays.word[i].tolist()
+            assert reinforced.tolist() == arrays.reinforcement[i].tolist()
+            assert record.success == pytest.approx(arrays.success[i], abs=1e-12)
+            assert record.success_by_arena == pytest.approx(tuple(arrays.success_by_arena[i]))
+        summary = played.summary()
+        assert summary.dialects == batched.dialects[i]
+        success = batched.success[:, i]
+        expected = summary.convergence_round
+        assert convergence_rounds(success[:, None])[0] == (-1 if expected is None else expected)
+        assert convergence_round(success.tolist()) == expected
+
+
+def test_the_population_sweep_prints_convergence_and_dialects(tmp_path):
+    path = tmp_path / "sweep.json"
+    result = invoke(
+        "sweep", "--population", "8", "--seeds", "20", "--iterations", "100", "--json", str(path)
+    )
+    assert result.exit_code == 0, result.output
+    assert "population of 8 in 1 arenas" in result.output
+    document = json.loads(path.read_text())
+    assert len(document["per_seed"]) == 20
+    assert document["convergence"]["seeds"] == 20
+    assert sum(document["dialects"].values()) == 20
+
+
+def test_population_flags_of_the_sweep_need_a_population():
+    result = invoke("sweep", "--arenas", "2", "--seeds", "2")
+    assert result.exit_code == 2
+    assert "go with --population" in result.output
