@@ -16,6 +16,7 @@ def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
         "## Changed task",
         "## Sensitivity to z",
         "## Compositional utterances",
+        "## Populations",
     ):
         assert heading in text
     for plot in (
@@ -24,6 +25,7 @@ def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
         "relearning_vs_learning.png",
         "sensitivity_to_z.png",
         "compositional_vs_holistic.png",
+        "population.png",
     ):
         assert (out / plot).stat().st_size > 10_000
         assert f"]({plot})" in text

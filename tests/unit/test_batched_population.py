@@ -83,3 +83,31 @@ def test_population_flags_of_the_sweep_need_a_population():
     result = invoke("sweep", "--arenas", "2", "--seeds", "2")
     assert result.exit_code == 2
     assert "go with --population" in result.output
+
+
+def test_the_fitted_exponent_finds_a_power_law_and_brackets_it():
+    from deploy.experiments.report.population import fitted_exponent
+
+    generator = np.random.default_rng(1)
+    by_size = {
+        n: np.round(3 * n**1.5 * generator.uniform(0.8, 1.25, size=200)).astype(np.int64)
+        for n in (4, 8, 16, 32, 64)
+    }
+    by_size[64][:5] = -1  # seeds that never converged are left out
+    slope, low, high = fitted_exponent(by_size, resamples=200)
+    assert low <= slope <= high
+    assert abs(slope - 1.5) < 0.05 and high - low < 0.1
+    assert fitted_exponent({4: np.array([-1, -1]), 8: np.array([10])}) is None
+
+
+def test_mutually_intelligible_robots_form_one_language_whatever_their_synonyms():
+    from world.engines.batched_population import _dialects, _languages
+
+    appropriate = np.array([[0, 0], [1, 1]])
+    # Robots 0 and 1 say different words for cue 0 but each understands both; robot 2 hears
+    # word 0 wrongly: it understands neither, and nobody understands it.
+    said_action = np.array([[[0, 1], [0, 1], [0, 1]]])
+    said_word = np.array([[[0, 1], [2, 1], [0, 1]]])
+    does = np.array([[[0, 1, 0], [0, 1, 0], [1, 1, 1]]])
+    assert _languages(appropriate, said_action, said_word, does).tolist() == [2]
+    assert _dialects(said_word)[0].tolist() == [2]

@@ -56,7 +56,12 @@ class BatchedPopulationResult:
     dialects: IntArray
     unsettled: IntArray
     games: int
+    #: Per seed, after the last round: classes of mutually intelligible robots.
+    languages: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     recorded: list[RoundArrays] = field(default_factory=list)
+    #: With migrants: rounds each migrant took to be understood, and those censored.
+    migrant_rounds: list[int] = field(default_factory=list)
+    migrants_censored: int = 0
 
 
 class _Tables:
@@ -109,10 +114,78 @@ def _dialects(said_word: IntArray) -> tuple[IntArray, IntArray]:
     return fresh.sum(axis=1), (~complete).sum(axis=1)
 
 
+def _understood(
+    appropriate: IntArray, said_action: IntArray, said_word: IntArray, does: IntArray
+) -> npt.NDArray[np.bool_]:
+    """(seeds, speakers, hearers): whether the hearer understands the speaker on every cue."""
+    seeds, robots, cues = said_action.shape
+    understood = np.ones((seeds, robots, robots), dtype=bool)
+    for cue in range(cues):
+        speaks = said_action[:, :, cue] == appropriate[cue, 0]
+        right = np.swapaxes(does == appropriate[cue, 1], 1, 2)  # (seeds, words, hearers)
+        word = np.maximum(said_word[:, :, cue], 0)
+        understood &= speaks[:, :, None] & np.take_along_axis(right, word[:, :, None], axis=1)
+    return understood
+
+
+class _Migrants:
+    """Rounds from a robot's arrival in an arena until every robot there understands it (a
+    migrant that leaves first, or is not understood by the end, is censored)."""
+
+    def __init__(self, n_seeds: int, robots: int) -> None:
+        self.arrived = np.full((n_seeds, robots), -1, dtype=np.int64)
+        self.rounds: list[int] = []
+        self.censored = 0
+
+    def after(
+        self,
+        round_: int,
+        before: IntArray,
+        arena_of: IntArray,
+        understood: npt.NDArray[np.bool_],
+        *,
+        timed: bool,
+    ) -> None:
+        moved = arena_of != before
+        self.arrived[moved & ~timed] = -1
+        moved &= timed
+        self.censored += int(np.sum(moved & (self.arrived >= 0)))
+        self.arrived[moved] = round_
+        together = arena_of[:, :, None] == arena_of[:, None, :]
+        by_all = np.all(understood | ~together, axis=2)
+        done = (self.arrived >= 0) & by_all
+        self.rounds += (round_ - self.arrived[done]).tolist()
+        self.arrived[done] = -1
+
+    def finish(self) -> None:
+        self.censored += int(np.sum(self.arrived >= 0))
+
+
+def _languages(
+    appropriate: IntArray, said_action: IntArray, said_word: IntArray, does: IntArray
+) -> IntArray:
+    """Per seed, the classes of mutually intelligible robots: r and r' are in one when each
+    understands the other on every cue, and classes join through shared members (synonyms
+    keep robots of one language apart in the dialect count, not in this one)."""
+    robots = said_action.shape[1]
+    understood = _understood(appropriate, said_action, said_word, does)
+    joined = (understood & np.swapaxes(understood, 1, 2)) | np.eye(robots, dtype=bool)
+    for _ in range(max(1, int(np.ceil(np.log2(robots))))):
+        joined = np.matmul(joined.astype(np.int32), joined.astype(np.int32)) > 0
+    first = np.argmax(joined, axis=2)
+    classes: IntArray = (first == np.arange(robots)).sum(axis=1)
+    return classes
+
+
 def play_population_batched(
-    settings: PopulationSettings, seeds: IntArray, *, record: bool = False
+    settings: PopulationSettings,
+    seeds: IntArray,
+    *,
+    record: bool = False,
+    migrants_from: int | None = None,
 ) -> BatchedPopulationResult:
-    """Play `settings` once per seed (settings.seed is ignored)."""
+    """Play `settings` once per seed (settings.seed is ignored); `migrants_from`: time how
+    long each robot arriving in an arena from this round on takes to be understood there."""
     seeds = np.asarray(seeds, dtype=np.int64)
     game = settings.game
     n_seeds, robots, size, arenas = len(seeds), settings.robots, settings.game_size, settings.arenas
@@ -134,6 +207,7 @@ def play_population_batched(
     success = np.zeros((settings.rounds, n_seeds))
     success_by_arena = np.zeros((settings.rounds, n_seeds, arenas))
     result = BatchedPopulationResult(seeds, success, success_by_arena, zero, zero, 0)
+    arrivals = _Migrants(n_seeds, robots)
 
     for round_ in range(1, settings.rounds + 1):
         pairing = decisions.uniform_grid(
@@ -167,6 +241,7 @@ def play_population_batched(
             hearers.rule.update(hearers.state, (seed * robots + hearer, word), done, reward)
         result.games += len(seed)
 
+        before = arena_of
         if arenas > 1 and settings.migration > 0.0:
             moving = (
                 decisions.uniform_grid(
@@ -190,6 +265,9 @@ def play_population_batched(
             success_by_arena[round_ - 1, :, arena] = _pair_success(
                 appropriate, said_action, said_word, does, arena_of == arena
             )
+        if migrants_from is not None:
+            understood = _understood(appropriate, said_action, said_word, does)
+            arrivals.after(round_, before, arena_of, understood, timed=round_ >= migrants_from)
         if record:
             result.recorded.append(
                 _round_arrays(
@@ -206,8 +284,13 @@ def play_population_batched(
                     success_by_arena[round_ - 1],
                 )
             )
-    _, said_word, _ = _learned(speakers, hearers, n_seeds, robots, game.n_words, actions_n)
+    said_action, said_word, does = _learned(
+        speakers, hearers, n_seeds, robots, game.n_words, actions_n
+    )
     result.dialects, result.unsettled = _dialects(said_word)
+    result.languages = _languages(appropriate, said_action, said_word, does)
+    arrivals.finish()
+    result.migrant_rounds, result.migrants_censored = arrivals.rounds, arrivals.censored
     return result
 
 

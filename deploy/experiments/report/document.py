@@ -30,6 +30,11 @@ from deploy.experiments.report.paper import (
     present_sizes,
     run_all,
 )
+from deploy.experiments.report.population import (
+    population_section,
+    run_population,
+    write_population_plot,
+)
 from deploy.experiments.sweep import convergence_statistics
 from schemas.radio import RadioFaults
 
@@ -271,13 +276,16 @@ def build_report(
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     outcomes = run_all(seeds, workers=workers, max_words=max_words, on_done=on_done)
+    populations = run_population(seeds)
     plots = [
         *write_plots(outcomes, out),
         write_compositional_plot(outcomes, out, max_words=max_words),
         write_odometer_plot(outcomes, out, present_sizes(outcomes)),
+        write_population_plot(populations, out),
     ]
     seconds = time.perf_counter() - started
     document = markdown(outcomes, plots, seconds, max_words=max_words)
+    document += "\n".join(population_section(populations)) + "\n"
     (out / "report.md").write_text(document, encoding="utf-8")
     results = {
         key: {
@@ -294,6 +302,14 @@ def build_report(
             ),
         }
         for key, o in sorted(outcomes.items())
+    }
+    results["population"] = {
+        "games_to_convergence": {
+            learner: {str(n): games.tolist() for n, games in by_size.items()}
+            for learner, by_size in populations.games.items()
+        },
+        "dialects": {str(m): found for m, found in populations.dialects.items()},
+        "wall_seconds": populations.seconds,
     }
     (out / "results.json").write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     return out / "report.md"
