@@ -13,6 +13,15 @@ talkbots/{run}/robot/{id}/radio/stats      RadioStats     robot id -> world, das
 talkbots/{run}/robot/{id}/radio/stats/live RadioStats     robot id -> dashboards: periodic
 talkbots/{run}/robot/{id}/status           Status         robot id -> world
 talkbots/{run}/alive/{id}                  liveliness token of robot id (or "world")
+
+A population's (docs/populations.md); robots by index, arenas by number:
+talkbots/{run}/arena/{a}/action/{robot}    PopulationAction robot -> arena a
+talkbots/{run}/arena/{a}/moves             ArenaMoves       arena a -> arenas
+talkbots/{run}/arena/{a}/end               PopulationEnd    arena a -> everyone
+talkbots/{run}/member/{robot}/turn         PopulationTurn   arena -> robot
+talkbots/{run}/member/{robot}/radio        PopulationRadio  speaker -> hearer
+talkbots/{run}/member/{robot}/reinforcement PopulationReinforcement arena -> robot
+talkbots/{run}/member/{robot}/table        PopulationTable  robot -> arena 0: final
 """
 
 from __future__ import annotations
@@ -93,6 +102,14 @@ def status(run: str, robot_id: str) -> str:
 
 def alive(run: str, robot_id: str) -> str:
     return f"{ROOT}/{_chunk(run, 'run id')}/alive/{_chunk(robot_id, 'robot id')}"
+
+
+def arena(run: str, number: int | str, topic: str) -> str:
+    return f"{ROOT}/{_chunk(run, 'run id')}/arena/{number}/{topic}"
+
+
+def member(run: str, robot: int | str, topic: str) -> str:
+    return f"{ROOT}/{_chunk(run, 'run id')}/member/{robot}/{topic}"
 
 
 def last_chunk(key: str) -> str:

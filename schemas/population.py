@@ -127,3 +127,5 @@ class PopulationSummary(StrictModel):
     #: Each dialect's cue -> word map and how many robots speak it, the most spoken first.
     lexicons: tuple[tuple[tuple[int, ...], int], ...]
     outcome: str
+    #: A distributed run's processes: name, pid, role, robot or arena id, exit code.
+    processes: tuple[dict[str, str | int | None], ...] = ()

@@ -54,10 +54,25 @@ def moves_after_round(
 ) -> list[tuple[int, int, int]]:
     """(robot, from, to) for each robot that migrates after a round: with probability `chance`,
     to one of the other arenas, each as likely."""
+    moves = []
+    for robot, here in enumerate(arena_of):
+        moves += moves_from(decisions, round_, [robot], here, arenas, chance)
+    return moves
+
+
+def moves_from(
+    decisions: DecisionSource,
+    round_: int,
+    robots: Sequence[int],
+    here: int,
+    arenas: int,
+    chance: float,
+) -> list[tuple[int, int, int]]:
+    """The moves of the robots of one arena (what an arena decides for its own robots)."""
     if arenas < 2 or chance <= 0.0:
         return []
     moves = []
-    for robot, here in enumerate(arena_of):
+    for robot in robots:
         coordinate = robot_coordinate(robot)
         if decisions.uniform(coordinate, round_, Purpose.MIGRATION, 0) >= chance:
             continue

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from agents.population_process import population_robot
 from agents.process import robot
 from deploy.cli import experiments, offline, processes
 from deploy.cli.conformance import conformance
 from deploy.cli.population import population
 from deploy.cli.run import run
 from schemas.command_line import command_group
+from world.arena_process import arena
 from world.process import world
 
 main = command_group("A troupe of robots that invents its own language (Yanco & Stein).")
@@ -34,5 +36,7 @@ for command in (
     processes.secure,
     robot,
     world,
+    arena,
+    population_robot,
 ):
     main.add_command(command)

@@ -67,9 +67,10 @@ def check(run_dir: Path) -> None:
     """Audit a finished run (runs/<id>): every iteration once, reinforcement as the task says,
     table counts equal to updates, radio packets and words accounted for. Exit 1 on a finding."""
     from deploy.analysis.check import audit_run
+    from deploy.analysis.population_check import audit_population, is_population_run
 
     try:
-        audit = audit_run(run_dir)
+        audit = audit_population(run_dir) if is_population_run(run_dir) else audit_run(run_dir)
     except (ValueError, KeyError) as error:
         raise FlagError(f"{run_dir}: cannot audit it ({error})") from error
     report_audit(run_dir, audit)

@@ -10,10 +10,12 @@ import click
 from deploy.cli.output import wide_console, write_json
 from schemas.command_line import FlagError, from_flags, model_options
 from schemas.population import PopulationSettings, PopulationSummary
+from schemas.processes import TroupeOptions
 
 
 @click.command()
 @model_options(PopulationSettings, ranges=False)
+@model_options(TroupeOptions, ranges=False)
 @click.option(
     "--in-process",
     is_flag=True,
@@ -25,19 +27,34 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
     from rich.console import Console
     from rich.progress import Progress
 
+    from deploy.launch.population import play_population_distributed
     from world.engines.population import play_population
 
     settings = from_flags(PopulationSettings, flags)
-    if not in_process:
-        raise FlagError(
-            "population: only --in-process is built so far (arenas as world processes come next)"
-        )
+    options = from_flags(TroupeOptions, flags)
+    if options.dashboard_mode != "none" or options.secure is not None or options.pace_hz:
+        raise FlagError("population: --dashboard, --secure and --pace do not serve populations yet")
     with Progress(console=Console(stderr=True), transient=True) as progress:
         bar = progress.add_task("rounds", total=settings.rounds)
-        result = play_population(
-            settings, on_round=lambda record: progress.update(bar, completed=record.round)
-        )
-    summary = result.summary()
+        if in_process:
+            result = play_population(
+                settings, on_round=lambda record: progress.update(bar, completed=record.round)
+            )
+            summary = result.summary()
+        else:
+            played = play_population_distributed(
+                settings, options, on_progress=lambda done: progress.update(bar, completed=done)
+            )
+            if played.result is None or played.summary is None:
+                raise click.ClickException(
+                    f"run {played.troupe.run_id}: no round was played "
+                    f"(logs in {played.troupe.run_dir})"
+                )
+            result, summary = played.result, played.summary
+            click.echo(f"run {played.troupe.run_id}: logs in {played.troupe.run_dir}", err=True)
+    show(summary, result.records[-1].dialects_by_arena)
+    if summary.outcome != "completed":
+        raise click.ClickException(f"the run ended {summary.outcome}: see its logs")
     show(summary, result.records[-1].dialects_by_arena)
     if json_path is not None:
         write_json(

@@ -16,6 +16,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from schemas.flags import to_argv
+from schemas.population_processes import ArenaOptions, PopulationRobotOptions
 from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
 from schemas.runfiles import RunFolder
 
@@ -27,6 +28,8 @@ ENTRIES: dict[type[BaseModel], tuple[str, str]] = {
     WorldOptions: ("world", "world"),
     DashboardOptions: ("deploy.cli", "dashboard"),
     RouterOptions: ("deploy.cli", "router"),
+    ArenaOptions: ("world", "arena"),
+    PopulationRobotOptions: ("agents", "population-robot"),
 }
 
 

@@ -3,9 +3,12 @@ rounds, and the measures after each, in one process."""
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 from agents.population import PopulationBrain
 from agents.randomness import DecisionSource
@@ -133,6 +136,50 @@ def measured(
         unsettled=unsettled,
         dialects_by_arena=tuple(len(dialects(says, m)[0]) for m in arenas),
     )
+
+
+def arena_rounds(run_dir: Path, settings: PopulationSettings) -> list[list[dict[str, Any]]]:
+    """Per round, each arena's log line (rounds every arena logged)."""
+    logs = [
+        [json.loads(line) for line in (run_dir / f"arena-{a}.jsonl").read_text().splitlines()]
+        for a in range(settings.arenas)
+    ]
+    played = min(len(lines) for lines in logs)
+    return [[lines[r] for lines in logs] for r in range(played)]
+
+
+def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -> PopulationResult:
+    """The records of a population played elsewhere (a distributed run: per round, each
+    arena's log line), measured by learning its games again: learning is a function of the
+    choices made and the reinforcement, so the tables after each round are the players'."""
+    population = Population.build(settings)
+    result = PopulationResult(settings, population)
+    actions = settings.game.n_actions
+    for round_, lines in enumerate(rounds, start=1):
+        lines = sorted(lines, key=lambda line: int(line["arena"]))
+        games = tuple(
+            GameRecord.model_validate(game, strict=False)
+            for line in lines
+            for game in line["games"]
+        )
+        for game in games:
+            brains = population.brains
+            if game.action >= 0 and game.word >= 0:
+                choice = game.word * actions + game.action
+                brains[game.speaker].learn_spoken(game.cue, choice, game.reinforcement)
+            for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
+                if action >= 0 and game.word >= 0:
+                    row = settings.game.follower_row(game.word)
+                    brains[hearer].learn_heard(row, action, game.reinforcement)
+        moves = sorted(
+            (int(robot), int(here), int(to))
+            for line in lines
+            for robot, here, to in line["migrations"]
+        )
+        for robot, _, to in moves:
+            population.arena_of[robot] = to
+        result.records.append(measured(population, round_, games, tuple(moves)))
+    return result
 
 
 def play_population(

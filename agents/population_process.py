@@ -1,0 +1,61 @@
+"""A population robot's process: its main and its command, run by
+`python -m agents population-robot` and `talkbots population-robot`."""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import click
+
+from bus import keys
+from bus.keys import new_instance
+from bus.lifecycle import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, exit_now_if_stuck, on_signals
+from bus.session import ZenohBus
+from schemas.command_line import model_options
+from schemas.population import PopulationSettings
+from schemas.population_processes import PopulationRobotOptions
+from schemas.processes import process_options
+
+#: After its last game a robot stays until arena 0, which collects the final tables, leaves.
+LINGER_SECS = 20.0
+
+
+def population_robot_main(options: PopulationRobotOptions) -> int:
+    from agents.population_node import PopulationRobotNode
+
+    settings = PopulationSettings.model_validate_json(options.settings_path.read_bytes())
+    interrupted = threading.Event()
+    arena_left = threading.Event()
+    with ZenohBus(options.transport) as bus:
+        node = PopulationRobotNode(
+            bus, settings, run=options.run, index=options.index, instance=new_instance()
+        )
+
+        def stop() -> None:
+            interrupted.set()
+            node.stopped.set()
+
+        on_signals(stop)
+
+        def on_presence(key: str, alive: bool) -> None:
+            if not alive:
+                arena_left.set()
+
+        bus.watch_presence(keys.alive(options.run, "arena-0"), on_presence)
+        node.connect()
+        if not node.stopped.wait(options.start_timeout_secs + settings.rounds * 10.0):
+            return exit_now_if_stuck(bus, EXIT_FAILED)
+        if interrupted.is_set():
+            return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
+        arena_left.wait(LINGER_SECS)
+    return exit_now_if_stuck(bus, EXIT_OK)
+
+
+@click.command("population-robot")
+@model_options(PopulationRobotOptions)
+@click.pass_context
+def population_robot(context: click.Context, /, **flags: Any) -> None:
+    """A robot of a population: a speaker and a hearer table for life."""
+    options = process_options(PopulationRobotOptions, flags, identity=lambda o: f"r{o.index}")
+    context.exit(population_robot_main(options))

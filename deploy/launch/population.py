@@ -1,0 +1,155 @@
+"""`talkbots population`: A arena processes and N robot processes on this machine, through a
+router child or as peers of arena 0, supervised to the end; the run's records from the arenas'
+logs, measured as the in-process engine measures them."""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from bus.transport import free_port
+from deploy.launch.children import child_command, signal_children, wait_for_listener
+from deploy.launch.local import TroupeRun, new_run_id
+from deploy.launch.supervisor import POLL_SECS, Supervisor
+from schemas.population import PopulationSettings, PopulationSummary
+from schemas.population_processes import ArenaOptions, PopulationRobotOptions
+from schemas.processes import RouterOptions, TroupeOptions
+from schemas.transport import TransportSettings
+from world.engines.population import PopulationResult, arena_rounds, replayed
+
+log = logging.getLogger("talkbots.launch")
+
+
+@dataclass
+class PopulationRun:
+    troupe: TroupeRun
+    result: PopulationResult | None
+    summary: PopulationSummary | None
+
+
+def start_population(
+    settings: PopulationSettings, options: TroupeOptions, supervisor: Supervisor
+) -> TroupeRun:
+    run_id = options.run_id or new_run_id(settings.seed)
+    run_dir = supervisor.run_dir = options.runs_dir / run_id
+    run_dir.mkdir(parents=True, exist_ok=True)
+    settings_path = run_dir / "population.json"
+    settings_path.write_text(settings.model_dump_json(indent=1), encoding="utf-8")
+    troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
+    level = options.log_level
+    client = TransportSettings(mode="client", connect=(endpoint,))
+    if options.through_router(settings.robots + settings.arenas):
+        router = RouterOptions(transport=TransportSettings(listen=(endpoint,)))
+        troupe.spawn("router", "router", None, child_command(router, log_level=level))
+        if not wait_for_listener(port):
+            log.error("the router is not listening on %s after 30 s", endpoint)
+        first = others = client
+    else:
+        first, others = (
+            TransportSettings(listen=(endpoint,)),
+            TransportSettings(connect=(endpoint,)),
+        )
+    for arena in range(settings.arenas):
+        arena_options = ArenaOptions(
+            run=run_id,
+            arena=arena,
+            settings_path=settings_path,
+            runs_dir=options.runs_dir,
+            transport=first if arena == 0 else others,
+            action_timeout_secs=options.action_timeout_secs,
+            start_timeout_secs=options.start_timeout_secs,
+        )
+        troupe.spawn(f"arena-{arena}", "arena", None, child_command(arena_options, log_level=level))
+        if arena == 0 and first.listen and not wait_for_listener(port):
+            log.error("arena 0 is not listening on %s after 30 s", endpoint)
+    for index in range(settings.robots):
+        robot = PopulationRobotOptions(
+            run=run_id,
+            index=index,
+            settings_path=settings_path,
+            transport=others,
+            start_timeout_secs=options.start_timeout_secs,
+        )
+        troupe.spawn(f"r{index}", "robot", f"r{index}", child_command(robot, log_level=level))
+    return troupe
+
+
+def supervise_population(
+    troupe: TroupeRun, on_progress: Callable[[int], None] | None = None
+) -> None:
+    """Until every arena has ended; a process that fails, or a signal, ends them all."""
+    supervisor = troupe.supervisor
+    arenas = [c for c in troupe.children if c.role == "arena"]
+    first_log = troupe.run_dir / "arena-0.jsonl"
+    while any(a.running() for a in arenas):
+        if supervisor.interrupted.is_set():
+            signal_children(troupe.children, signal.SIGTERM)
+            break
+        for child in troupe.children:
+            code = child.process.poll()
+            if code not in (None, 0) and supervisor.failure is None:
+                supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")
+                signal_children(troupe.children, signal.SIGTERM)
+        if on_progress is not None and first_log.exists():
+            on_progress(sum(1 for _ in first_log.open(encoding="utf-8")))
+        supervisor.wait_on(arenas, POLL_SECS)
+
+
+def play_population_distributed(
+    settings: PopulationSettings,
+    options: TroupeOptions,
+    *,
+    on_progress: Callable[[int], None] | None = None,
+) -> PopulationRun:
+    with Supervisor(options.runs_dir, who="population") as supervisor:
+        started = time.perf_counter()
+        troupe = start_population(settings, options, supervisor)
+        supervise_population(troupe, on_progress)
+        wall = time.perf_counter() - started
+        if supervisor.failure is None and not supervisor.interrupted.is_set():
+            # The robots leave once arena 0 has their tables: wait for them, by PID.
+            for child in troupe.children:
+                if child.role == "robot":
+                    child.process.wait(timeout=30)
+    rounds = arena_rounds(troupe.run_dir, settings)
+    if not rounds:
+        return PopulationRun(troupe, None, None)
+    result = replayed(settings, rounds)
+    result.wall_seconds = play_seconds(troupe.run_dir, settings) or wall
+    summary = result.summary().model_copy(
+        update={
+            "outcome": supervisor.how() if len(rounds) == settings.rounds else "failed",
+            "processes": tuple(
+                {
+                    "name": c.name,
+                    "pid": c.pid,
+                    "role": c.role,
+                    "id": c.robot_id or c.name,
+                    "exit_code": c.process.returncode,
+                }
+                for c in troupe.children
+            ),
+        }
+    )
+    (troupe.run_dir / "summary.json").write_text(
+        summary.model_dump_json(indent=1), encoding="utf-8"
+    )
+    return PopulationRun(troupe, result, summary)
+
+
+def play_seconds(run_dir: Path, settings: PopulationSettings) -> float | None:
+    """The longest an arena took from its first round to its last (start-up left out)."""
+    spent = []
+    for arena in range(settings.arenas):
+        path = run_dir / f"arena-{arena}-counters.json"
+        if path.exists():
+            spent.append(float(json.loads(path.read_text()).get("play_seconds", 0.0)))
+    return max(spent) if spent else None

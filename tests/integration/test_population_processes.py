@@ -1,0 +1,61 @@
+"""A population as processes: arenas and robots over zenoh, equal to the in-process run."""
+
+import json
+import subprocess
+
+import pytest
+
+from schemas.population import PopulationSettings
+from tests.helpers import talkbots
+from world.engines.population import play_population
+
+pytestmark = pytest.mark.integration
+
+
+def population_run(tmp_path, *flags, timeout_secs=240):
+    runs = tmp_path / "runs"
+    path = tmp_path / "population.json"
+    argv = talkbots("population", *flags, "--runs-dir", str(runs), "--json", str(path))
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_secs)
+    assert done.returncode == 0, done.stderr[-2000:]
+    (run_dir,) = runs.iterdir()
+    return json.loads(path.read_text()), run_dir
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ("--robots", "8", "--arenas", "2", "--migration", "0.2", "--rounds", "40", "--seed", "3"),
+        (
+            "--robots",
+            "9",
+            "--arenas",
+            "3",
+            "--game-size",
+            "3",
+            "--migration",
+            "0.1",
+            "--rounds",
+            "30",
+            "--words",
+            "3",
+            "--topology",
+            "router",
+        ),
+    ],
+)
+def test_a_distributed_population_plays_the_in_process_one(tmp_path, flags):
+    document, run_dir = population_run(tmp_path, *flags)
+    settings = PopulationSettings.model_validate(document["summary"]["settings"])
+    expected = play_population(settings)
+    assert document["rounds"] == [r.model_dump(mode="json") for r in expected.records]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["outcome"] == "completed"
+    assert summary["rounds"] == settings.rounds and summary["games"] > 0
+    roles = sorted(p["role"] for p in summary["processes"] if p["role"] != "router")
+    assert roles == ["arena"] * settings.arenas + ["robot"] * settings.robots
+    assert all(p["exit_code"] == 0 for p in summary["processes"])
+    audit = subprocess.run(talkbots("check", str(run_dir)), capture_output=True, text=True)
+    assert audit.returncode == 0, audit.stdout
+    assert "FAILED" not in audit.stdout and "final tables" in audit.stdout
