@@ -216,6 +216,22 @@ def bench(**flags: Any) -> None:
             f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f} "
             f"({bare['world_cpu_us_per_iteration']:,.0f}, {bare_robot_cpu:,.0f})"
         )
+        populations = [
+            measure.population_rate(
+                robots=robots,
+                arenas=options.population_arenas,
+                rounds=iterations,
+                runs_dir=Path(folder),
+                repeats=repeats,
+            )
+            for robots in options.populations
+        ]
+    for row in populations:
+        click.echo(
+            f"population of {row['robots']} in {row['arenas']} arenas, pair games: "
+            f"{row['best']:,.0f} game-iterations/s (runs "
+            f"{', '.join(f'{r:,.0f}' for r in row['runs'])})"
+        )
     engines = measure.engines(seeds=10_000, iterations=200)
     click.echo(
         f"engines: batched {engines['batched_game_iterations_per_second']:,.0f} "
@@ -231,7 +247,7 @@ def bench(**flags: Any) -> None:
         f"pairs {', '.join(f'{r:.2f}' for r in cost['pair_ratios'])} "
         f"(worst {cost['worst_pair_ratio']:.2f})"
     )
-    figures = {"chains": rows, "engines": engines, "dashboard": cost}
+    figures = {"chains": rows, "populations": populations, "engines": engines, "dashboard": cost}
     if options.json_path is not None:
         measure.write(options.json_path, figures)
     if options.plot_path is not None:

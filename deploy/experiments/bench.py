@@ -40,6 +40,11 @@ class BenchOptions(BaseModel):
         Field(ge=1),
         Flag(help="Runs of each chain per troupe size (best taken, alternated)."),
     ] = 3
+    populations: Annotated[
+        tuple[Annotated[int, Field(ge=2)], ...],
+        Flag("--population", help="Population sizes (repeatable), in --population-arenas."),
+    ] = (32, 64)
+    population_arenas: Annotated[int, Field(ge=1), Flag(help="Arenas of each population.")] = 4
     json_path: Annotated[Path | None, Flag("--json", help="Write every figure here.")] = None
     plot_path: Annotated[
         Path | None, Flag("--plot", help="Plot iterations/s against troupe size here.")
@@ -175,6 +180,25 @@ def talkbots_chain(
         if robot_cpu
         else None,
     }
+
+
+def population_rate(
+    *, robots: int, arenas: int, rounds: int, runs_dir: Path, repeats: int = 1
+) -> dict[str, Any]:
+    """Game-iterations per second of a distributed population of pair games (a
+    game-iteration: one speaker and one hearer acting), the best of `repeats` runs."""
+    from deploy.launch.population import play_population_distributed
+    from schemas.population import PopulationSettings
+
+    settings = PopulationSettings(robots=robots, arenas=arenas, migration=0.01, rounds=rounds)
+    options = TroupeOptions(runs_dir=runs_dir, log_level="WARNING")
+    rates = []
+    for _ in range(repeats):
+        played = play_population_distributed(settings, options)
+        if played.summary is None or played.summary.outcome != "completed":
+            raise RuntimeError(f"benchmark population {played.troupe.run_id} failed")
+        rates.append(played.summary.game_iterations_per_second)
+    return {"robots": robots, "arenas": arenas, "rounds": rounds, "runs": rates, "best": max(rates)}
 
 
 def engines(*, seeds: int, iterations: int) -> dict[str, float]:
