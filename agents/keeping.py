@@ -5,12 +5,19 @@ from __future__ import annotations
 
 from collections import Counter
 from pathlib import Path
+from typing import Protocol
 
 from agents.brains import Follower, Leader
 from agents.checkpoint import CheckpointWriter, checkpoint_path, load_checkpoint, restore_into
 from agents.clock import Clock
+from agents.learners import TableLearner
 from agents.radio import RadioLink
 from agents.throttle import Throttle
+
+
+class Tabled(Protocol):
+    @property
+    def tables(self) -> tuple[TableLearner, ...]: ...
 
 
 class RobotCheckpoints:
@@ -60,6 +67,25 @@ class RobotCheckpoints:
             saved.update({f"link_{k}": v for k, v in link.stats.as_dict().items()})
         states = tuple(t.state for t in brain.tables)
         self._writer.submit(self.path, learned_through=iteration, states=states, counters=saved)
+
+    def take_up_tables(self, brain: Tabled) -> int | None:
+        """A population robot's tables from its checkpoint: the round they learned through,
+        None if there is none; ValueError if it does not fit."""
+        saved = None if self.path is None else load_checkpoint(self.path)
+        if saved is None:
+            return None
+        tables = brain.tables
+        if [s.successes.shape for s in saved.states] != [t.successes.shape for t in tables]:
+            raise ValueError(f"checkpoint {self.path} does not fit this population")
+        for table, state in zip(tables, saved.states, strict=True):
+            table.state = state
+        return saved.learned_through
+
+    def save_tables_if_due(self, round_: int, brain: Tabled, *, now: bool = False) -> None:
+        if self.path is None or not (now or self.throttle.due(round_)):
+            return
+        states = tuple(t.state for t in brain.tables)
+        self._writer.submit(self.path, learned_through=round_, states=states, counters={})
 
     def flush(self, timeout_secs: float) -> bool:
         """Wait until the checkpoints submitted so far are on disk."""

@@ -36,6 +36,10 @@ class PopulationBrain:
             rule_for_robot(game, 1), rows=game.follower_rows, choices=game.n_actions
         )
 
+    @property
+    def tables(self) -> tuple[TableLearner, ...]:
+        return (self.speaker, self.hearer)
+
     def speak(self, round_: int, cue: int) -> tuple[int, int, int]:
         """(action, word, choice) for a cue in a round where this robot speaks."""
         noise = self._noise(round_, self.speaker)

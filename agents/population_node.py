@@ -5,6 +5,11 @@ speaker's word), and learns from its game's reinforcement before it plays again.
 Its turns for later rounds may come (from another arena, after a migration) before the
 reinforcement of its last game: it keeps them until it has learned, so it learns and decides
 in the order of the in-process engine.
+
+Before its first game it asks every arena for the games it played since its checkpoint (none,
+on a first start): a robot restarted after a kill learns them again, so its tables are those
+it would have had. A turn for the game it awaits the reinforcement of (its arena restarted)
+is answered with the same action again.
 """
 
 from __future__ import annotations
@@ -12,6 +17,8 @@ from __future__ import annotations
 import logging
 import threading
 
+from agents.clock import WALL_CLOCK, Clock
+from agents.keeping import RobotCheckpoints
 from agents.population import PopulationBrain
 from agents.randomness import DecisionSource
 from bus import keys
@@ -20,7 +27,9 @@ from schemas.population import PopulationSettings
 from schemas.population_messages import (
     PopulationAction,
     PopulationEnd,
+    PopulationHistory,
     PopulationRadio,
+    PopulationRecover,
     PopulationReinforcement,
     PopulationTable,
     PopulationTurn,
@@ -31,7 +40,15 @@ log = logging.getLogger("talkbots.population")
 
 class PopulationRobotNode:
     def __init__(
-        self, bus: BusPort, settings: PopulationSettings, *, run: str, index: int, instance: str
+        self,
+        bus: BusPort,
+        settings: PopulationSettings,
+        *,
+        run: str,
+        index: int,
+        instance: str,
+        checkpoints: RobotCheckpoints | None = None,
+        clock: Clock = WALL_CLOCK,
     ) -> None:
         self.bus, self.settings, self.run, self.index = bus, settings, run, index
         self.instance = instance
@@ -42,8 +59,21 @@ class PopulationRobotNode:
         self.awaiting: tuple[int, bool, int, int] | None = None
         self.ended: set[int] = set()
         self.learned = 0
+        #: The last round it learned from; until `recovered`, its games since are asked for.
+        self.learned_round = 0
+        self.recovered = False
+        self.histories: dict[int, PopulationHistory] = {}
+        self.asked_before: int | None = None
+        self.sent: list[tuple[str, object]] = []
+        self.checkpoints = checkpoints
+        self.clock = clock
+        if checkpoints is not None:
+            saved = checkpoints.take_up_tables(self.brain)
+            if saved is not None:
+                self.learned_round = saved
         self.stopped = threading.Event()
-        self._lock = threading.Lock()
+        # Re-entrant: on the in-memory bus an answer arrives inside the call that asked.
+        self._lock = threading.RLock()
         self._senders: dict[str, Sender] = {}
 
     def connect(self) -> None:
@@ -54,6 +84,8 @@ class PopulationRobotNode:
             keys.member(run, me, "reinforcement"), PopulationReinforcement, self.on_reinforcement
         )
         self.bus.subscribe(keys.arena(run, keys.ANY, "end"), PopulationEnd, self.on_end)
+        self.bus.subscribe(keys.member(run, me, "history"), PopulationHistory, self.on_history)
+        self._recover = self.bus.sender(keys.member(run, me, "recover"))
         self._table = self.bus.sender(keys.member(run, me, "table"))
         self.bus.declare_presence(keys.alive(run, f"r{me}"))
 
@@ -67,8 +99,64 @@ class PopulationRobotNode:
         with self._lock:
             if turn.run != self.run or turn.robot != self.index:
                 return
+            if self.awaiting is not None and turn.round == self.awaiting[0]:
+                for key, message in self.sent:  # its arena asks again: the same answer
+                    self._send(key, message)
+                return
+            if turn.round <= self.learned_round:
+                return
             self.turns[turn.round] = turn
+            if turn.word is not None:
+                self.words.setdefault(turn.round, turn.word)
             self._pump()
+
+    def on_history(self, history: PopulationHistory) -> None:
+        with self._lock:
+            if history.run != self.run or history.before != self.asked_before:
+                return
+            self.histories[history.arena] = history
+            if len(self.histories) < self.settings.arenas:
+                return
+            played = sorted((r, g) for h in self.histories.values() for r, g in h.games)
+            for round_, game in played:
+                self._learn_again(round_, game)
+            self.recovered = True
+            self._pump()
+
+    def ask_again(self) -> None:
+        """Ask once more for the games it missed (an arena may have been away), or, waiting
+        with nothing to do, for a turn an arena may have sent while it was away."""
+        with self._lock:
+            if not self.recovered and self.asked_before is not None:
+                self._ask(self.asked_before)
+            elif not self.turns and self.awaiting is None and not self.stopped.is_set():
+                self.say_here()
+
+    def say_here(self) -> None:
+        self._recover(PopulationRecover(run=self.run, robot=self.index))
+
+    def _ask(self, before: int) -> None:
+        self.asked_before = before
+        ask = PopulationRecover(
+            run=self.run, robot=self.index, after=self.learned_round, before=before
+        )
+        self._recover(ask)
+
+    def _learn_again(self, round_: int, game: object) -> None:
+        from schemas.population import GameRecord
+
+        assert isinstance(game, GameRecord)
+        if round_ <= self.learned_round or game.word < 0:
+            return
+        if game.speaker == self.index and game.action >= 0:
+            choice = game.word * self.settings.game.n_actions + game.action
+            self.brain.learn_spoken(game.cue, choice, game.reinforcement)
+        for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
+            if hearer == self.index and action >= 0:
+                row = self.settings.game.follower_row(game.word)
+                self.brain.learn_heard(row, action, game.reinforcement)
+        self.learned_round = round_
+        self.learned += 1
 
     def on_radio(self, radio: PopulationRadio) -> None:
         with self._lock:
@@ -88,6 +176,9 @@ class PopulationRobotNode:
                 self.brain.learn_heard(row, choice, message.reinforcement)
             self.awaiting = None
             self.learned += 1
+            self.learned_round = message.round
+            if self.checkpoints is not None:
+                self.checkpoints.save_tables_if_due(message.round, self.brain)
             self._pump()
 
     def on_end(self, end: PopulationEnd) -> None:
@@ -99,6 +190,10 @@ class PopulationRobotNode:
     def _pump(self) -> None:
         """Play the earliest turn kept, once the last game is learned from (and, a hearer,
         once the word has come); stop when every arena has ended and nothing is left."""
+        if self.turns and not self.recovered:
+            if self.asked_before is None:
+                self._ask(min(self.turns))
+            return
         while self.awaiting is None and self.turns:
             round_ = min(self.turns)
             turn = self.turns[round_]
@@ -115,14 +210,17 @@ class PopulationRobotNode:
     def _speak(self, turn: PopulationTurn) -> None:
         assert turn.cue is not None
         action, word, choice = self.brain.speak(turn.round, turn.cue)
+        self.sent = []
         for hearer in turn.hearers:
             radio = PopulationRadio(run=self.run, round=turn.round, speaker=self.index, word=word)
+            self.sent.append((keys.member(self.run, hearer, "radio"), radio))
             self._send(keys.member(self.run, hearer, "radio"), radio)
         self._act(turn, action, word)
         self.awaiting = (turn.round, True, turn.cue, choice)
 
     def _hear(self, turn: PopulationTurn, word: int) -> None:
         row, action = self.brain.hear(turn.round, word)
+        self.sent = []
         self._act(turn, action, None)
         self.awaiting = (turn.round, False, row, action)
 
@@ -135,11 +233,16 @@ class PopulationRobotNode:
             action=action,
             word=word,
         )
-        self._send(keys.arena(self.run, turn.arena, f"action/{self.index}"), message)
+        key = keys.arena(self.run, turn.arena, f"action/{self.index}")
+        self.sent.append((key, message))
+        self._send(key, message)
 
     def _finish(self) -> None:
         if self.stopped.is_set():
             return
+        if self.checkpoints is not None:
+            self.checkpoints.save_tables_if_due(self.learned_round, self.brain, now=True)
+            self.checkpoints.flush(5.0)
         speaker, hearer = self.brain.speaker, self.brain.hearer
         self._table(
             PopulationTable(

@@ -4,10 +4,14 @@
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any
 
 import click
 
+from agents.checkpoint import remove_orphans
+from agents.clock import WALL_CLOCK
+from agents.keeping import RobotCheckpoints
 from bus import keys
 from bus.keys import new_instance
 from bus.lifecycle import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, exit_now_if_stuck, on_signals
@@ -19,6 +23,10 @@ from schemas.processes import process_options
 
 #: After its last game a robot stays until arena 0, which collects the final tables, leaves.
 LINGER_SECS = 20.0
+#: A robot missing an arena's answer about its past games asks again this often.
+ASK_AGAIN_SECS = 2.0
+#: Checkpoints after a game, at most this often.
+CHECKPOINT_MIN_SECS = 0.5
 
 
 def population_robot_main(options: PopulationRobotOptions) -> int:
@@ -28,8 +36,25 @@ def population_robot_main(options: PopulationRobotOptions) -> int:
     interrupted = threading.Event()
     arena_left = threading.Event()
     with ZenohBus(options.transport) as bus:
+        checkpoints = None
+        if options.checkpoint_dir is not None:
+            options.checkpoint_dir.mkdir(parents=True, exist_ok=True)
+            remove_orphans(options.checkpoint_dir)
+            checkpoints = RobotCheckpoints(
+                options.checkpoint_dir,
+                f"r{options.index}",
+                every=1,
+                min_secs=CHECKPOINT_MIN_SECS,
+                clock=WALL_CLOCK,
+                where=f"run {options.run} robot r{options.index}",
+            )
         node = PopulationRobotNode(
-            bus, settings, run=options.run, index=options.index, instance=new_instance()
+            bus,
+            settings,
+            run=options.run,
+            index=options.index,
+            instance=new_instance(),
+            checkpoints=checkpoints,
         )
 
         def stop() -> None:
@@ -44,8 +69,12 @@ def population_robot_main(options: PopulationRobotOptions) -> int:
 
         bus.watch_presence(keys.alive(options.run, "arena-0"), on_presence)
         node.connect()
-        if not node.stopped.wait(options.start_timeout_secs + settings.rounds * 10.0):
-            return exit_now_if_stuck(bus, EXIT_FAILED)
+        node.say_here()  # a restarted robot: the turn it missed, if an arena awaits it
+        deadline = time.monotonic() + options.start_timeout_secs + settings.rounds * 10.0
+        while not node.stopped.wait(ASK_AGAIN_SECS):
+            if time.monotonic() > deadline:
+                return exit_now_if_stuck(bus, EXIT_FAILED)
+            node.ask_again()
         if interrupted.is_set():
             return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
         arena_left.wait(LINGER_SECS)

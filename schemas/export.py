@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from schemas.messages import ALL_MESSAGES
+from schemas.population_messages import POPULATION_MESSAGES
 
 SCHEMA_DIR = Path(__file__).parent / "json"
 
@@ -13,7 +14,7 @@ SCHEMA_DIR = Path(__file__).parent / "json"
 def rendered_schemas() -> dict[str, str]:
     """File name -> schema text, for every message kind."""
     rendered = {}
-    for model in ALL_MESSAGES:
+    for model in (*ALL_MESSAGES, *POPULATION_MESSAGES):
         kind = model.model_fields["kind"].default
         schema = model.model_json_schema()
         schema["$id"] = f"talkbots/{kind}.schema.json"

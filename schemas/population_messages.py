@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from schemas.messages import Count, Message, Name, Reward
+from schemas.population import GameRecord
 
 Round = Annotated[int, Field(ge=1)]
 Index = Annotated[int, Field(ge=0)]
@@ -24,6 +25,9 @@ class PopulationTurn(Message):
     cue: Count | None = None
     hearers: tuple[Index, ...] = ()
     speaker: Index | None = None
+    #: A hearer's turn sent again (the hearer came back mid-round): the speaker's word, when
+    #: the arena has it, for its radio will not come again.
+    word: Count | None = None
 
 
 class PopulationRadio(Message):
@@ -84,6 +88,37 @@ class PopulationTable(Message):
     hearer_tries: tuple[tuple[float, ...], ...]
 
 
+class PopulationRecover(Message):
+    """Robot -> every arena. With `before`, before its first game after a start: the games it
+    played after round `after` and before round `before` (a restarted robot's checkpoint is
+    older). Without, when it starts and while it waits: send me my turn again if you await me
+    (a turn sent while it was away is gone)."""
+
+    kind: Literal["population_recover"] = "population_recover"
+    robot: Index
+    after: Count = 0
+    before: Round | None = None
+
+
+class ArenaAsk(Message):
+    """Arena -> every arena, while it waits for the moves of a round (it came back): say them
+    again."""
+
+    kind: Literal["arena_ask"] = "arena_ask"
+    arena: Index
+    round: Round
+
+
+class PopulationHistory(Message):
+    """Arena -> a recovering robot: its games of those rounds played in this arena."""
+
+    kind: Literal["population_history"] = "population_history"
+    robot: Index
+    arena: Index
+    before: Round
+    games: tuple[tuple[Round, GameRecord], ...]
+
+
 POPULATION_MESSAGES: tuple[type[Message], ...] = (
     PopulationTurn,
     PopulationRadio,
@@ -92,4 +127,7 @@ POPULATION_MESSAGES: tuple[type[Message], ...] = (
     ArenaMoves,
     PopulationEnd,
     PopulationTable,
+    PopulationRecover,
+    PopulationHistory,
+    ArenaAsk,
 )

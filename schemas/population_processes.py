@@ -35,6 +35,12 @@ class ArenaOptions(ProcessOptions):
         Flag("--action-timeout", help="Seconds the arena waits for a round's actions."),
     ] = 10.0
     start_timeout_secs: StartTimeout = 60.0
+    pace_hz: Annotated[
+        float | None, Field(gt=0), Flag("--pace", help="Cap the rounds per second.")
+    ] = None
+    resume: Annotated[
+        bool, Flag(help="Take the run up after the last round in this arena's log (restarted).")
+    ] = False
 
     @property
     def run_dir(self) -> Path:
@@ -48,3 +54,7 @@ class PopulationRobotOptions(ProcessOptions):
     index: Annotated[int, Field(ge=0, le=4095), Flag(help="The robot's index: robot r{index}.")]
     settings_path: Annotated[Path, SETTINGS_FLAG]
     start_timeout_secs: StartTimeout = 60.0
+    checkpoint_dir: Annotated[
+        Path | None,
+        Flag(path={"file_okay": False}, help="Checkpoint the tables here; take them up at start."),
+    ] = None

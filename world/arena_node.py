@@ -7,6 +7,14 @@ itself; every player sends the arena its action. The arena judges each game, log
 reinforces the players, and tells every arena which of its robots leave for where. It starts
 the next round once every arena has said so for this one: its robots for that round are then
 known. The same functions as the in-process engine decide the games, cues and moves.
+
+Faults: a robot that says it is there (restarted, or waiting long) gets its turn again if the
+arena awaits it; a robot that asks for its past games (its checkpoint is older than its last
+game) gets them from the log; an arena waiting for another's moves asks for them, and the
+others say their last ones again; an arena restarted takes the run up after the last round in
+its log (`resume`), sending that round's reinforcement and moves again. Asking, not presence,
+starts each of these: a subscription declared just before a presence token may not have
+reached the others when they see the token.
 """
 
 from __future__ import annotations
@@ -16,16 +24,21 @@ import logging
 import threading
 import time
 from collections import Counter
-from typing import IO
+from collections.abc import Callable
+from typing import IO, Any
 
 from agents.randomness import DecisionSource
 from bus import keys
 from bus.port import BusPort, Sender
+from schemas.messages import Message
 from schemas.population import GameRecord, PopulationSettings
 from schemas.population_messages import (
+    ArenaAsk,
     ArenaMoves,
     PopulationAction,
     PopulationEnd,
+    PopulationHistory,
+    PopulationRecover,
     PopulationReinforcement,
     PopulationTable,
     PopulationTurn,
@@ -34,6 +47,10 @@ from world.population import cue_of_game, first_arenas, games_of_round, moves_fr
 from world.task import task_reinforcement
 
 log = logging.getLogger("talkbots.arena")
+#: Own moves kept to say again to an arena that comes back: it may be a round behind.
+MOVES_KEPT = 2
+#: An arena waiting this long for another's moves asks for them.
+ASK_SECS = 1.0
 
 
 def arena_id(number: int) -> str:
@@ -50,56 +67,77 @@ class ArenaNode:
         arena: int,
         log_file: IO[str] | None = None,
         action_timeout_secs: float = 10.0,
+        logged: list[dict[str, Any]] | None = None,
     ) -> None:
         self.bus, self.settings, self.run, self.arena = bus, settings, run, arena
         self.log_file = log_file
         self.action_timeout_secs = action_timeout_secs
         self.decisions = DecisionSource(settings.seed)
         self.task = settings.game.first_task
-        self.members = [
-            r for r, a in enumerate(first_arenas(settings.robots, settings.arenas)) if a == arena
-        ]
+        dealt = first_arenas(settings.robots, settings.arenas)
+        self.members = [robot for robot, here in enumerate(dealt) if here == arena]
         self.counters: Counter[str] = Counter()
         self.present: set[str] = set()
         self.tables: dict[int, PopulationTable] = {}
+        #: Every round logged here: (round, games), for robots recovering their past.
+        self.history: list[tuple[int, list[GameRecord]]] = []
+        self.logged = logged or []
         self._changed = threading.Condition()
         self._round = 0
         self._awaited: set[int] = set()
         self._actions: dict[int, PopulationAction] = {}
+        self._turns: dict[int, PopulationTurn] = {}
         self._moves: dict[tuple[int, int], ArenaMoves] = {}
+        self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
 
     def connect(self) -> None:
         run = self.run
-        self.bus.subscribe(
-            keys.arena(run, self.arena, "action/*"), PopulationAction, self.on_action
-        )
-        self.bus.subscribe(keys.arena(run, keys.ANY, "moves"), ArenaMoves, self.on_moves)
+        subscribe = self.bus.subscribe
+        subscribe(keys.arena(run, self.arena, "action/*"), PopulationAction, self.on_action)
+        subscribe(keys.arena(run, keys.ANY, "moves"), ArenaMoves, self.on_moves)
+        subscribe(keys.member(run, keys.ANY, "recover"), PopulationRecover, self.on_recover)
+        subscribe(keys.arena(run, keys.ANY, "ask"), ArenaAsk, self.on_ask)
         if self.arena == 0:
-            self.bus.subscribe(keys.member(run, keys.ANY, "table"), PopulationTable, self.on_table)
+            subscribe(keys.member(run, keys.ANY, "table"), PopulationTable, self.on_table)
         self.bus.watch_presence(keys.alive(run, keys.ANY), self.on_presence)
-        self._moves_sender = self.bus.sender(keys.arena(run, self.arena, "moves"))
-        self._end_sender = self.bus.sender(keys.arena(run, self.arena, "end"))
         self.bus.declare_presence(keys.alive(run, arena_id(self.arena)))
 
-    def _send(self, key: str, message: object) -> None:
+    def _send(self, key: str, message: Message) -> None:
         sender = self._senders.get(key)
         if sender is None:
             sender = self._senders[key] = self.bus.sender(key)
-        sender(message)  # type: ignore[arg-type]
+        sender(message)
 
     # -- what comes in ---------------------------------------------------------------------------
     def on_presence(self, key: str, alive: bool) -> None:
+        who = keys.last_chunk(key)
         with self._changed:
-            (self.present.add if alive else self.present.discard)(keys.last_chunk(key))
+            (self.present.add if alive else self.present.discard)(who)
             self._changed.notify_all()
+
+    def on_ask(self, ask: ArenaAsk) -> None:
+        with self._changed:
+            mine = self._own_moves.get(ask.round)
+        if mine is not None and ask.arena != self.arena:
+            self.counters["moves_sent_again"] += 1
+            self._send(keys.arena(self.run, self.arena, "moves"), mine)
+
+    def _turn_again(self, robot: int) -> PopulationTurn:
+        turn = self._turns[robot]
+        speaker = self._actions.get(turn.speaker) if turn.speaker is not None else None
+        if speaker is None or speaker.word is None:
+            return turn
+        return turn.model_copy(update={"word": speaker.word})
 
     def on_action(self, action: PopulationAction) -> None:
         with self._changed:
             if action.run != self.run or action.arena != self.arena:
                 self.counters["foreign_action"] += 1
-            elif action.round != self._round or action.robot not in self._awaited:
+            elif action.round != self._round or action.robot not in self._turns:
                 self.counters["unexpected_action"] += 1
+            elif action.robot not in self._awaited:
+                self.counters["duplicate_action"] += 1
             else:
                 self._awaited.discard(action.robot)
                 self._actions[action.robot] = action
@@ -116,6 +154,29 @@ class ArenaNode:
             self.tables[table.robot] = table
             self._changed.notify_all()
 
+    def on_recover(self, ask: PopulationRecover) -> None:
+        if ask.before is None:
+            with self._changed:
+                again = ask.robot in self._awaited
+                turn = self._turn_again(ask.robot) if again else None
+            if turn is not None:
+                self.counters["turns_sent_again"] += 1
+                self._send(keys.member(self.run, ask.robot, "turn"), turn)
+            return
+        before = ask.before
+        with self._changed:
+            games = tuple(
+                (round_, game)
+                for round_, played in self.history
+                if ask.after < round_ < before
+                for game in played
+                if ask.robot in (game.speaker, *game.hearers)
+            )
+        history = PopulationHistory(
+            run=self.run, robot=ask.robot, arena=self.arena, before=before, games=games
+        )
+        self._send(keys.member(self.run, ask.robot, "history"), history)
+
     # -- the run ----------------------------------------------------------------------------------
     def wait_for_everyone(self, timeout_secs: float) -> bool:
         """Every robot and every arena present: any robot may come here later."""
@@ -123,72 +184,99 @@ class ArenaNode:
         wanted |= {arena_id(a) for a in range(self.settings.arenas)}
         return self._wait(lambda: wanted <= self.present, timeout_secs)
 
-    def _wait(self, done: object, timeout_secs: float) -> bool:
+    def _wait(self, done: Callable[[], bool], timeout_secs: float) -> bool:
         deadline = time.monotonic() + timeout_secs
         with self._changed:
-            while not done():  # type: ignore[operator]
+            while not done():
                 left = deadline - time.monotonic()
                 if left <= 0:
                     return False
                 self._changed.wait(left)
             return True
 
-    def play(self) -> None:
-        for round_ in range(1, self.settings.rounds + 1):
+    def play(self, *, pace_hz: float | None = None, stop: threading.Event | None = None) -> None:
+        first = self._take_up() + 1
+        period = 1.0 / pace_hz if pace_hz else 0.0
+        for round_ in range(first, self.settings.rounds + 1):
+            if stop is not None and stop.is_set():
+                log.warning(
+                    "[run %s arena %d] stopped before round %d", self.run, self.arena, round_
+                )
+                return
+            begun = time.monotonic()
             self.play_round(round_)
-        end = PopulationEnd(run=self.run, arena=self.arena, rounds=self.settings.rounds)
-        self._end_sender(end)
+            if period and stop is not None:
+                stop.wait(max(0.0, period - (time.monotonic() - begun)))
+        self._send(
+            keys.arena(self.run, self.arena, "end"),
+            PopulationEnd(run=self.run, arena=self.arena, rounds=self.settings.rounds),
+        )
+
+    def _take_up(self) -> int:
+        """A resumed arena: its history and robots from its log, the last round's
+        reinforcement and moves said again; the last round logged (0: none)."""
+        if not self.logged:
+            return 0
+        for line in self.logged:
+            games = [GameRecord.model_validate(g, strict=False) for g in line["games"]]
+            self.history.append((int(line["round"]), games))
+        last = self.logged[-1]
+        round_, games = self.history[-1]
+        log.warning("[run %s arena %d] resuming after round %d", self.run, self.arena, round_)
+        self.members = [int(robot) for robot in last["members"]]
+        moves = [(int(r), int(h), int(t)) for r, h, t in last["migrations"]]
+        with self._changed:
+            self._round = round_
+        self._reinforce(round_, games)
+        self._trade(round_, moves)
+        return round_
 
     def play_round(self, round_: int) -> None:
         settings = self.settings
-        games = games_of_round(self.decisions, round_, sorted(self.members), settings.game_size)
+        held = sorted(self.members)
+        games = games_of_round(self.decisions, round_, held, settings.game_size)
         cues = [
             cue_of_game(self.decisions, round_, self.arena, g, settings.game.n_cues)
             for g in range(len(games))
         ]
-        with self._changed:
-            self._round = round_
-            self._actions = {}
-            self._awaited = {robot for game in games for robot in game}
+        turns = {}
         for (speaker, *hearers), cue in zip(games, cues, strict=True):
-            self._turn(round_, speaker, cue=cue, hearers=tuple(hearers))
+            turns[speaker] = self._turn(round_, speaker, cue=cue, hearers=tuple(hearers))
             for hearer in hearers:
-                self._turn(round_, hearer, speaker=speaker)
+                turns[hearer] = self._turn(round_, hearer, speaker=speaker)
+        with self._changed:
+            self._round, self._turns, self._actions = round_, turns, {}
+            self._awaited = set(turns)
+        for robot, turn in turns.items():
+            self._send(keys.member(self.run, robot, "turn"), turn)
         if not self._wait(lambda: not self._awaited, self.action_timeout_secs):
             self.counters["missing_action"] += len(self._awaited)
             log.warning(
-                "[arena %d round %d] no action from %s", self.arena, round_, sorted(self._awaited)
+                "[run %s arena %d round %d] no action from %s",
+                self.run,
+                self.arena,
+                round_,
+                sorted(self._awaited),
             )
-        played = [self._judge(game, cue, round_) for game, cue in zip(games, cues, strict=True)]
+        with self._changed:
+            actions = dict(self._actions)
+        played = [self._judge(g, cue, actions) for g, cue in zip(games, cues, strict=True)]
         moves = moves_from(
-            self.decisions,
-            round_,
-            sorted(self.members),
-            self.arena,
-            settings.arenas,
-            settings.migration,
+            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
         )
-        self._log(round_, played, moves)
-        for game in played:
-            for robot in (game.speaker, *game.hearers):
-                reinforcement = PopulationReinforcement(
-                    run=self.run, round=round_, robot=robot, reinforcement=game.reinforcement
-                )
-                self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)
-        departures = tuple((robot, to) for robot, _, to in moves)
-        self._moves_sender(
-            ArenaMoves(run=self.run, round=round_, arena=self.arena, departures=departures)
-        )
-        self._take_moves(round_)
+        self._log(round_, held, played, moves)
+        self._reinforce(round_, played)
+        self._trade(round_, moves)
 
-    def _turn(self, round_: int, robot: int, **part: object) -> None:
-        turn = PopulationTurn(run=self.run, round=round_, arena=self.arena, robot=robot, **part)  # type: ignore[arg-type]
-        self._send(keys.member(self.run, robot, "turn"), turn)
+    def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
+        return PopulationTurn(run=self.run, round=round_, arena=self.arena, robot=robot, **part)
 
-    def _judge(self, game: tuple[int, ...], cue: int, round_: int) -> GameRecord:
+    def _judge(
+        self, game: tuple[int, ...], cue: int, actions: dict[int, PopulationAction]
+    ) -> GameRecord:
         speaker, *hearers = game
-        said = self._actions.get(speaker)
-        done = [self._actions.get(h) for h in hearers]
+        said = actions.get(speaker)
+        done = [actions.get(h) for h in hearers]
         chosen = [None if a is None else a.action for a in (said, *done)]
         return GameRecord(
             arena=self.arena,
@@ -201,25 +289,55 @@ class ArenaNode:
             reinforcement=task_reinforcement(self.task, cue, chosen),
         )
 
-    def _log(self, round_: int, games: list[GameRecord], moves: list[tuple[int, int, int]]) -> None:
+    def _log(
+        self,
+        round_: int,
+        held: list[int],
+        games: list[GameRecord],
+        moves: list[tuple[int, int, int]],
+    ) -> None:
+        """Logged before anyone is reinforced: a robot never learns from a round unlogged."""
+        with self._changed:
+            self.history.append((round_, games))
         if self.log_file is None:
             return
         line = {
             "round": round_,
             "arena": self.arena,
+            "members": held,
             "games": [game.model_dump(mode="json") for game in games],
             "migrations": [list(move) for move in moves],
         }
         self.log_file.write(json.dumps(line) + "\n")
         self.log_file.flush()
 
-    def _take_moves(self, round_: int) -> None:
-        """Wait for every arena's moves of the round, then hold the robots of the next."""
+    def _reinforce(self, round_: int, games: list[GameRecord]) -> None:
+        for game in games:
+            for robot in (game.speaker, *game.hearers):
+                reinforcement = PopulationReinforcement(
+                    run=self.run, round=round_, robot=robot, reinforcement=game.reinforcement
+                )
+                self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)
+
+    def _trade(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
+        """Tell every arena who leaves; wait for theirs; hold the robots of the next round."""
+        departures = tuple((robot, to) for robot, _, to in moves)
+        mine = ArenaMoves(run=self.run, round=round_, arena=self.arena, departures=departures)
+        with self._changed:
+            self._own_moves[round_] = mine
+            for old in [r for r in self._own_moves if r <= round_ - MOVES_KEPT]:
+                del self._own_moves[old]
+        self._send(keys.arena(self.run, self.arena, "moves"), mine)
         arenas = range(self.settings.arenas)
-        if not self._wait(
-            lambda: all((round_, a) in self._moves for a in arenas), self.action_timeout_secs * 3
-        ):
-            raise TimeoutError(f"arena {self.arena}: not every arena's moves of round {round_}")
+        deadline = time.monotonic() + self.action_timeout_secs * 3
+        while not self._wait(lambda: all((round_, a) in self._moves for a in arenas), ASK_SECS):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"arena {self.arena}: not every arena's moves of round {round_}")
+            # Sent while this arena was away, or before another came back: ask for them.
+            self._send(
+                keys.arena(self.run, self.arena, "ask"),
+                ArenaAsk(run=self.run, arena=self.arena, round=round_),
+            )
         with self._changed:
             found = [self._moves.pop((round_, a)) for a in arenas]
         leaving = {robot for robot, _ in found[self.arena].departures}

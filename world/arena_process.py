@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import logging
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,7 @@ from typing import Any
 import click
 from pydantic import ValidationError
 
-from bus.lifecycle import EXIT_FAILED, EXIT_OK, exit_now_if_stuck
+from bus.lifecycle import EXIT_FAILED, EXIT_OK, exit_now_if_stuck, on_signals
 from bus.session import ZenohBus
 from schemas.command_line import FlagError, model_options
 from schemas.flags import describe
@@ -42,7 +43,19 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
 
     options.run_dir.mkdir(parents=True, exist_ok=True)
     log_path = options.run_dir / f"arena-{options.arena}.jsonl"
-    with ZenohBus(options.transport) as bus, log_path.open("w", encoding="utf-8") as log_file:
+    logged = []
+    if options.resume and log_path.exists():
+        # A line torn by the kill is not a round played: it is played again.
+        for line in log_path.read_text(encoding="utf-8").splitlines():
+            try:
+                logged.append(json.loads(line))
+            except json.JSONDecodeError:
+                break
+        log_path.write_text("".join(json.dumps(entry) + "\n" for entry in logged))
+    mode = "a" if options.resume else "w"
+    stop = threading.Event()
+    on_signals(stop.set)
+    with ZenohBus(options.transport) as bus, log_path.open(mode, encoding="utf-8") as log_file:
         node = ArenaNode(
             bus,
             settings,
@@ -50,6 +63,7 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
             arena=options.arena,
             log_file=log_file,
             action_timeout_secs=options.action_timeout_secs,
+            logged=logged,
         )
         node.connect()
         if not node.wait_for_everyone(options.start_timeout_secs):
@@ -62,7 +76,7 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
             return exit_now_if_stuck(bus, EXIT_FAILED)
         began = time.perf_counter()
         try:
-            node.play()
+            node.play(pace_hz=options.pace_hz, stop=stop)
         except TimeoutError as error:
             log.error("[run %s arena %d] %s", options.run, options.arena, error)
             return exit_now_if_stuck(bus, EXIT_FAILED)

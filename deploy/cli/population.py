@@ -32,8 +32,8 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
 
     settings = from_flags(PopulationSettings, flags)
     options = from_flags(TroupeOptions, flags)
-    if options.dashboard_mode != "none" or options.secure is not None or options.pace_hz:
-        raise FlagError("population: --dashboard, --secure and --pace do not serve populations yet")
+    if options.dashboard_mode != "none" or options.secure is not None:
+        raise FlagError("population: --dashboard and --secure do not serve populations yet")
     with Progress(console=Console(stderr=True), transient=True) as progress:
         bar = progress.add_task("rounds", total=settings.rounds)
         if in_process:

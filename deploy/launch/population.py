@@ -13,7 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bus.transport import free_port
-from deploy.launch.children import child_command, signal_children, wait_for_listener
+from deploy.launch.children import (
+    Child,
+    child_command,
+    restart,
+    signal_children,
+    wait_for_listener,
+)
 from deploy.launch.local import TroupeRun, new_run_id
 from deploy.launch.supervisor import POLL_SECS, Supervisor
 from schemas.population import PopulationSettings, PopulationSummary
@@ -66,6 +72,7 @@ def start_population(
             transport=first if arena == 0 else others,
             action_timeout_secs=options.action_timeout_secs,
             start_timeout_secs=options.start_timeout_secs,
+            pace_hz=options.pace_hz,
         )
         troupe.spawn(f"arena-{arena}", "arena", None, child_command(arena_options, log_level=level))
         if arena == 0 and first.listen and not wait_for_listener(port):
@@ -77,30 +84,61 @@ def start_population(
             settings_path=settings_path,
             transport=others,
             start_timeout_secs=options.start_timeout_secs,
+            checkpoint_dir=run_dir / "checkpoints",
         )
         troupe.spawn(f"r{index}", "robot", f"r{index}", child_command(robot, log_level=level))
     return troupe
 
 
 def supervise_population(
-    troupe: TroupeRun, on_progress: Callable[[int], None] | None = None
+    troupe: TroupeRun,
+    on_progress: Callable[[int], None] | None = None,
+    *,
+    restart_policy: str = "never",
+    max_restarts: int = 3,
 ) -> None:
-    """Until every arena has ended; a process that fails, or a signal, ends them all."""
+    """Until every arena has ended. A process that dies is restarted (restart_policy
+    "on-failure", up to max_restarts times each: an arena takes the run up from its log, a
+    robot from its checkpoint) or ends them all ("never"), as a signal does."""
     supervisor = troupe.supervisor
     arenas = [c for c in troupe.children if c.role == "arena"]
     first_log = troupe.run_dir / "arena-0.jsonl"
-    while any(a.running() for a in arenas):
+    while any(a.running() for a in arenas) or _restarted(
+        troupe, arenas, restart_policy, max_restarts
+    ):
         if supervisor.interrupted.is_set():
             signal_children(troupe.children, signal.SIGTERM)
             break
-        for child in troupe.children:
-            code = child.process.poll()
-            if code not in (None, 0) and supervisor.failure is None:
-                supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")
-                signal_children(troupe.children, signal.SIGTERM)
+        _restarted(troupe, troupe.children, restart_policy, max_restarts)
         if on_progress is not None and first_log.exists():
             on_progress(sum(1 for _ in first_log.open(encoding="utf-8")))
         supervisor.wait_on(arenas, POLL_SECS)
+
+
+def _restarted(troupe: TroupeRun, children: list[Child], policy: str, max_restarts: int) -> bool:
+    """Restart those of `children` that died (or fail the run for them); True if any was."""
+    supervisor, any_restarted = troupe.supervisor, False
+    for child in children:
+        code = child.process.poll()
+        if code in (None, 0) or supervisor.interrupted.is_set():
+            continue
+        if policy != "never" and len(child.restarts) < max_restarts:
+            log.warning(
+                "%s (pid %d) exited with %s; restarting it (%d of %d)",
+                child.name,
+                child.pid,
+                code,
+                len(child.restarts) + 1,
+                max_restarts,
+            )
+            if child.role == "arena" and "--resume" not in child.command:
+                child.command = [*child.command, "--resume"]
+            restart(child)
+            any_restarted = True
+        elif supervisor.failure is None:
+            supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")
+            signal_children(troupe.children, signal.SIGTERM)
+    return any_restarted
 
 
 def play_population_distributed(
@@ -112,7 +150,11 @@ def play_population_distributed(
     with Supervisor(options.runs_dir, who="population") as supervisor:
         started = time.perf_counter()
         troupe = start_population(settings, options, supervisor)
-        supervise_population(troupe, on_progress)
+        supervise_population(
+            troupe,
+            on_progress,
+            restart_policy=options.restart_policy,
+        )
         wall = time.perf_counter() - started
         if supervisor.failure is None and not supervisor.interrupted.is_set():
             # The robots leave once arena 0 has their tables: wait for them, by PID.
