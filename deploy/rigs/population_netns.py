@@ -10,8 +10,10 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from deploy.launch.children import child_command
+from pydantic import BaseModel
+
 from deploy.rigs.netns import ROUTER_PORT, Network
+from schemas.flags import to_argv
 from schemas.population import PopulationSettings
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
 from schemas.processes import RouterOptions
@@ -19,6 +21,21 @@ from schemas.transport import TransportSettings
 from world.population import first_arenas
 
 RUN = "population-netns"
+#: Run in the hub: exits 0 once the router accepts connections (a retry pause between tries).
+LISTENING = f"""
+import socket, sys, time
+for _ in range(300):
+    with socket.socket() as probe:
+        if probe.connect_ex(("127.0.0.1", {ROUTER_PORT})) == 0:
+            sys.exit(0)
+    time.sleep(0.1)
+sys.exit(1)
+"""
+
+
+def entry(module: str, command: str, options: BaseModel) -> list[str]:
+    """The argv of a process of ours (as deploy.launch starts them)."""
+    return [sys.executable, "-m", module, "--log-level", "INFO", command, *to_argv(options)]
 
 
 @dataclass
@@ -69,9 +86,10 @@ def start_population_over(
             )
 
     router = RouterOptions(transport=TransportSettings(listen=(f"tcp/0.0.0.0:{ROUTER_PORT}",)))
-    spawn("hub", "router", child_command(router, log_level="INFO"))
-    probe = f"from deploy.launch.children import wait_for_listener as w; exit(not w({ROUTER_PORT}))"
-    subprocess.run(network.command("hub", [sys.executable, "-c", probe]), check=True, timeout=60)
+    spawn("hub", "router", entry("deploy.cli", "router", router))
+    subprocess.run(
+        network.command("hub", [sys.executable, "-c", LISTENING]), check=True, timeout=60
+    )
     for host, arenas in hosts.items():
         client = TransportSettings(
             mode="client", connect=(f"tcp/{network.hub_address[host]}:{ROUTER_PORT}",)
@@ -84,10 +102,10 @@ def start_population_over(
                 runs_dir=runs_dir,
                 transport=client,
             )
-            spawn(host, f"arena-{arena}", child_command(options, log_level="INFO"))
+            spawn(host, f"arena-{arena}", entry("world", "arena", options))
             for robot in (r for r, a in enumerate(dealt) if a == arena):
                 robot_options = PopulationRobotOptions(
                     run=RUN, index=robot, settings_path=settings_path, transport=client
                 )
-                spawn(host, f"r{robot}", child_command(robot_options, log_level="INFO"))
+                spawn(host, f"r{robot}", entry("agents", "population-robot", robot_options))
     return started
