@@ -99,6 +99,8 @@ class PopulationRobotNode:
         with self._lock:
             if turn.run != self.run or turn.robot != self.index:
                 return
+            if turn.reinforced_round is not None and turn.reinforcement_before is not None:
+                self._learn(turn.reinforced_round, turn.reinforcement_before)
             if self.awaiting is not None and turn.round == self.awaiting[0]:
                 for key, message in self.sent:  # its arena asks again: the same answer
                     self._send(key, message)
@@ -149,11 +151,11 @@ class PopulationRobotNode:
         if round_ <= self.learned_round or game.word < 0:
             return
         if game.speaker == self.index and game.action >= 0:
-            choice = game.word * self.settings.game.n_actions + game.action
+            choice = game.word * self.brain.game.n_actions + game.action
             self.brain.learn_spoken(game.cue, choice, game.reinforcement)
         for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
             if hearer == self.index and action >= 0:
-                row = self.settings.game.follower_row(game.word)
+                row = self.brain.game.follower_row(game.word)
                 self.brain.learn_heard(row, action, game.reinforcement)
         self.learned_round = round_
         self.learned += 1
@@ -166,20 +168,25 @@ class PopulationRobotNode:
 
     def on_reinforcement(self, message: PopulationReinforcement) -> None:
         with self._lock:
-            awaiting = self.awaiting
-            if awaiting is None or message.round != awaiting[0] or message.robot != self.index:
-                return
-            _, spoke, row, choice = awaiting
-            if spoke:
-                self.brain.learn_spoken(row, choice, message.reinforcement)
-            else:
-                self.brain.learn_heard(row, choice, message.reinforcement)
-            self.awaiting = None
-            self.learned += 1
-            self.learned_round = message.round
-            if self.checkpoints is not None:
-                self.checkpoints.save_tables_if_due(message.round, self.brain)
-            self._pump()
+            if message.robot == self.index and self._learn(message.round, message.reinforcement):
+                self._pump()
+
+    def _learn(self, round_: int, reinforcement: int) -> bool:
+        """Learn from the awaited game's reinforcement; False if it is not the awaited one."""
+        awaiting = self.awaiting
+        if awaiting is None or round_ != awaiting[0]:
+            return False
+        _, spoke, row, choice = awaiting
+        if spoke:
+            self.brain.learn_spoken(row, choice, reinforcement)
+        else:
+            self.brain.learn_heard(row, choice, reinforcement)
+        self.awaiting = None
+        self.learned += 1
+        self.learned_round = round_
+        if self.checkpoints is not None:
+            self.checkpoints.save_tables_if_due(round_, self.brain)
+        return True
 
     def on_end(self, end: PopulationEnd) -> None:
         with self._lock:
@@ -212,7 +219,9 @@ class PopulationRobotNode:
         action, word, choice = self.brain.speak(turn.round, turn.cue)
         self.sent = []
         for hearer in turn.hearers:
-            radio = PopulationRadio(run=self.run, round=turn.round, speaker=self.index, word=word)
+            radio = PopulationRadio.model_construct(
+                run=self.run, round=turn.round, speaker=self.index, word=word
+            )
             self.sent.append((keys.member(self.run, hearer, "radio"), radio))
             self._send(keys.member(self.run, hearer, "radio"), radio)
         self._act(turn, action, word)
@@ -225,7 +234,7 @@ class PopulationRobotNode:
         self.awaiting = (turn.round, False, row, action)
 
     def _act(self, turn: PopulationTurn, action: int, word: int | None) -> None:
-        message = PopulationAction(
+        message = PopulationAction.model_construct(
             run=self.run,
             round=turn.round,
             arena=turn.arena,

@@ -28,6 +28,10 @@ class PopulationTurn(Message):
     #: A hearer's turn sent again (the hearer came back mid-round): the speaker's word, when
     #: the arena has it, for its radio will not come again.
     word: Count | None = None
+    #: The reinforcement of the robot's game of the round before, when it played that game in
+    #: this arena (otherwise it came on its own, as it does after the last round).
+    reinforced_round: Round | None = None
+    reinforcement_before: Reward | None = None
 
 
 class PopulationRadio(Message):

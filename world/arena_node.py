@@ -73,7 +73,9 @@ class ArenaNode:
         self.log_file = log_file
         self.action_timeout_secs = action_timeout_secs
         self.decisions = DecisionSource(settings.seed)
-        self.task = settings.game.first_task
+        # Built once: settings.game validates a GameSettings each time it is read.
+        self.game = settings.game
+        self.task = self.game.first_task
         dealt = first_arenas(settings.robots, settings.arenas)
         self.members = [robot for robot, here in enumerate(dealt) if here == arena]
         self.counters: Counter[str] = Counter()
@@ -87,6 +89,8 @@ class ArenaNode:
         self._awaited: set[int] = set()
         self._actions: dict[int, PopulationAction] = {}
         self._turns: dict[int, PopulationTurn] = {}
+        #: Reinforcements that go with a robot's next turn: robot -> (round, reinforcement).
+        self._carried: dict[int, tuple[int, int]] = {}
         self._moves: dict[tuple[int, int], ArenaMoves] = {}
         self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
@@ -236,7 +240,7 @@ class ArenaNode:
         held = sorted(self.members)
         games = games_of_round(self.decisions, round_, held, settings.game_size)
         cues = [
-            cue_of_game(self.decisions, round_, self.arena, g, settings.game.n_cues)
+            cue_of_game(self.decisions, round_, self.arena, g, self.game.n_cues)
             for g in range(len(games))
         ]
         turns = {}
@@ -265,11 +269,17 @@ class ArenaNode:
             self.decisions, round_, held, self.arena, settings.arenas, settings.migration
         )
         self._log(round_, held, played, moves)
-        self._reinforce(round_, played)
         self._trade(round_, moves)
+        self._reinforce(round_, played, carry=round_ < settings.rounds)
 
     def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
-        return PopulationTurn(run=self.run, round=round_, arena=self.arena, robot=robot, **part)
+        carried = self._carried.pop(robot, None)
+        if carried is not None:
+            part["reinforced_round"], part["reinforcement_before"] = carried
+        # Built here from the arena's own values: no validation (a turn per player a round).
+        return PopulationTurn.model_construct(
+            run=self.run, round=round_, arena=self.arena, robot=robot, **part
+        )
 
     def _judge(
         self, game: tuple[int, ...], cue: int, actions: dict[int, PopulationAction]
@@ -311,10 +321,22 @@ class ArenaNode:
         self.log_file.write(json.dumps(line) + "\n")
         self.log_file.flush()
 
-    def _reinforce(self, round_: int, games: list[GameRecord]) -> None:
+    def _reinforce(self, round_: int, games: list[GameRecord], *, carry: bool = False) -> None:
+        """Each player's reinforcement: carried by its next turn when it plays here next
+        round too (carry; the robots held for it are known once the moves are traded), on its
+        own otherwise. Two messages fewer a game, most rounds."""
+        playing_next: set[int] = set()
+        if carry:
+            next_games = games_of_round(
+                self.decisions, round_ + 1, sorted(self.members), self.settings.game_size
+            )
+            playing_next = {robot for game in next_games for robot in game}
         for game in games:
             for robot in (game.speaker, *game.hearers):
-                reinforcement = PopulationReinforcement(
+                if robot in playing_next:
+                    self._carried[robot] = (round_, game.reinforcement)
+                    continue
+                reinforcement = PopulationReinforcement.model_construct(
                     run=self.run, round=round_, robot=robot, reinforcement=game.reinforcement
                 )
                 self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)

@@ -13,6 +13,7 @@ from typing import Any
 from agents.population import PopulationBrain
 from agents.randomness import DecisionSource
 from schemas.population import GameRecord, PopulationSettings, PopulationSummary, RoundRecord
+from schemas.settings import GameSettings
 from world.population import (
     convergence_round,
     cue_of_game,
@@ -32,6 +33,11 @@ class Population:
     settings: PopulationSettings
     brains: list[PopulationBrain]
     arena_of: list[int]
+
+    @property
+    def game(self) -> GameSettings:
+        """The game of K robots (built once, with the brains)."""
+        return self.brains[0].game
 
     @classmethod
     def build(cls, settings: PopulationSettings) -> Population:
@@ -78,7 +84,7 @@ class PopulationResult:
 
 def play_round(population: Population, decisions: DecisionSource, round_: int) -> RoundRecord:
     settings = population.settings
-    game = settings.game
+    game = population.game
     task = game.first_task
     brains = population.brains
     played = []
@@ -120,7 +126,7 @@ def measured(
 ) -> RoundRecord:
     """A round's record with the measures of the tables it left, robots where they now are."""
     settings = population.settings
-    task = settings.game.first_task
+    task = population.game.first_task
     says = [brain.says() for brain in population.brains]
     does = [brain.does() for brain in population.brains]
     everyone = range(settings.robots)
@@ -154,7 +160,8 @@ def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -
     choices made and the reinforcement, so the tables after each round are the players'."""
     population = Population.build(settings)
     result = PopulationResult(settings, population)
-    actions = settings.game.n_actions
+    game_settings = settings.game
+    actions = game_settings.n_actions
     for round_, lines in enumerate(rounds, start=1):
         lines = sorted(lines, key=lambda line: int(line["arena"]))
         games = tuple(
@@ -169,7 +176,7 @@ def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -
                 brains[game.speaker].learn_spoken(game.cue, choice, game.reinforcement)
             for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
                 if action >= 0 and game.word >= 0:
-                    row = settings.game.follower_row(game.word)
+                    row = game_settings.follower_row(game.word)
                     brains[hearer].learn_heard(row, action, game.reinforcement)
         moves = sorted(
             (int(robot), int(here), int(to))
