@@ -54,7 +54,8 @@ class PopulationRobotNode:
         self.instance = instance
         self.brain = PopulationBrain(settings.game, DecisionSource(settings.seed), index=index)
         self.turns: dict[int, PopulationTurn] = {}
-        self.words: dict[int, int] = {}
+        #: Words heard, by round and speaker: a hearer takes only its speaker's.
+        self.words: dict[int, dict[int, int]] = {}
         #: The game played and not yet reinforced: (round, speaker?, row or cue, choice).
         self.awaiting: tuple[int, bool, int, int] | None = None
         self.ended: set[int] = set()
@@ -108,8 +109,8 @@ class PopulationRobotNode:
             if turn.round <= self.learned_round:
                 return
             self.turns[turn.round] = turn
-            if turn.word is not None:
-                self.words.setdefault(turn.round, turn.word)
+            if turn.word is not None and turn.speaker is not None:
+                self.words.setdefault(turn.round, {}).setdefault(turn.speaker, turn.word)
             self._pump()
 
     def on_history(self, history: PopulationHistory) -> None:
@@ -163,7 +164,7 @@ class PopulationRobotNode:
     def on_radio(self, radio: PopulationRadio) -> None:
         with self._lock:
             if radio.run == self.run:
-                self.words[radio.round] = radio.word
+                self.words.setdefault(radio.round, {})[radio.speaker] = radio.word
                 self._pump()
 
     def on_reinforcement(self, message: PopulationReinforcement) -> None:
@@ -184,6 +185,8 @@ class PopulationRobotNode:
         self.awaiting = None
         self.learned += 1
         self.learned_round = round_
+        for stale in [r for r in self.words if r <= round_]:
+            del self.words[stale]
         if self.checkpoints is not None:
             self.checkpoints.save_tables_if_due(round_, self.brain)
         return True
@@ -206,8 +209,8 @@ class PopulationRobotNode:
             turn = self.turns[round_]
             if turn.cue is not None:
                 self._speak(turn)
-            elif round_ in self.words:
-                self._hear(turn, self.words.pop(round_))
+            elif turn.speaker in self.words.get(round_, {}):
+                self._hear(turn, self.words.pop(round_)[turn.speaker])
             else:
                 return
             del self.turns[round_]

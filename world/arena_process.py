@@ -102,5 +102,5 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
 @click.pass_context
 def arena(context: click.Context, /, **flags: Any) -> None:
     """An arena of a population: its games, reinforcement and migrants."""
-    options = process_options(ArenaOptions, flags, identity="world")
+    options = process_options(ArenaOptions, flags, identity=lambda o: f"arena-{o.arena}")
     context.exit(arena_main(options, read_population(options.settings_path)))

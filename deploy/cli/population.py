@@ -32,8 +32,10 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
 
     settings = from_flags(PopulationSettings, flags)
     options = from_flags(TroupeOptions, flags)
-    if options.dashboard_mode != "none" or options.secure is not None:
-        raise FlagError("population: --dashboard and --secure do not serve populations yet")
+    if options.dashboard_mode != "none":
+        raise FlagError("population: the dashboard does not show populations yet")
+    if options.secure is not None and in_process:
+        raise FlagError("population: --secure is for processes, not --in-process")
     with Progress(console=Console(stderr=True), transient=True) as progress:
         bar = progress.add_task("rounds", total=settings.rounds)
         if in_process:

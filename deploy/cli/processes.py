@@ -124,7 +124,7 @@ def secure() -> None:
 
 @secure.command("init")
 @click.argument("directory", type=click.Path(path_type=Path, file_okay=False))
-@click.option("--robots", type=click.IntRange(2, 1024), default=3, show_default=True)
+@click.option("--robots", type=click.IntRange(2, 4096), default=3, show_default=True)
 @click.option(
     "--router-host",
     "router_hosts",
@@ -133,13 +133,28 @@ def secure() -> None:
     help="A name or address clients reach the router at (repeatable; localhost and "
     "127.0.0.1 always).",
 )
-def secure_init(directory: Path, robots: int, router_hosts: tuple[str, ...]) -> None:
+@click.option(
+    "--arenas",
+    type=click.IntRange(1, 256),
+    default=None,
+    help="For a population of --robots robots in this many arenas (talkbots population).",
+)
+def secure_init(
+    directory: Path, robots: int, router_hosts: tuple[str, ...], arenas: int | None
+) -> None:
     """Make a CA, a certificate per process (common name = its id) and an access control
-    config in which only the world publishes world keys and each robot only its own."""
+    config in which only the world publishes world keys and each robot only its own (a
+    population's: each arena its own keys, each robot its own)."""
+    from deploy.rigs.population_secure import init_population_credentials
     from deploy.rigs.secure import init_credentials
 
     try:
-        ids = init_credentials(directory, robots=robots, router_hosts=router_hosts)
+        if arenas is None:
+            ids = init_credentials(directory, robots=robots, router_hosts=router_hosts)
+        else:
+            ids = init_population_credentials(
+                directory, robots=robots, arenas=arenas, router_hosts=router_hosts
+            )
     except (ValueError, OSError) as error:
         raise FlagError(str(error)) from error
     click.echo(f"wrote a CA and certificates for {', '.join(ids)} to {directory}")

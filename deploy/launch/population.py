@@ -48,12 +48,15 @@ def start_population(
     settings_path.write_text(settings.model_dump_json(indent=1), encoding="utf-8")
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
     port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    secure = None if options.secure is None else options.secure.resolve()
+    endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
     (run_dir / "endpoint").write_text(endpoint + "\n", encoding="utf-8")
     level = options.log_level
-    client = TransportSettings(mode="client", connect=(endpoint,))
+    # Secure: every process presents its own certificate (arena-<a>, r<i>) to a router that
+    # enforces the folder's access control.
+    client = TransportSettings(mode="client", connect=(endpoint,), credentials=secure)
     if options.through_router(settings.robots + settings.arenas):
-        router = RouterOptions(transport=TransportSettings(listen=(endpoint,)))
+        router = RouterOptions(transport=TransportSettings(listen=(endpoint,), credentials=secure))
         troupe.spawn("router", "router", None, child_command(router, log_level=level))
         if not wait_for_listener(port):
             log.error("the router is not listening on %s after 30 s", endpoint)

@@ -245,6 +245,22 @@ def init_credentials(
 ) -> list[str]:
     """Write ca.pem/ca.key, <id>.pem/<id>.key per process, acl.json5 and manifest.json; returns
     the ids. Refuses to overwrite an existing CA (it would orphan the certificates out there)."""
+    robot_names = robot_ids(robots)
+    ids = [ROUTER_ID, WORLD_ID, DASHBOARD_ID, LAUNCHER_ID, *robot_names]
+    manifest = {"robots": robots}
+    write_credentials(directory, ids, access_control(robot_names), router_hosts, manifest)
+    return ids
+
+
+def write_credentials(
+    directory: Path,
+    ids: list[str],
+    acl: dict[str, Any],
+    router_hosts: tuple[str, ...],
+    manifest: dict[str, Any],
+) -> None:
+    """A CA, a certificate per id (the router's valid for its hosts), the access control and
+    the manifest."""
     directory.mkdir(parents=True, exist_ok=True)
     if (directory / "ca.pem").exists():
         raise ValueError(f"{directory}: already holds a CA (ca.pem); use a new folder")
@@ -252,8 +268,6 @@ def init_credentials(
     ca = _certificate("talkbots CA", ca_key)
     _write_key(directory / "ca.key", ca_key)
     _write_certificate(directory / "ca.pem", ca)
-    robot_names = robot_ids(robots)
-    ids = [ROUTER_ID, WORLD_ID, DASHBOARD_ID, LAUNCHER_ID, *robot_names]
     hosts = ("localhost", "127.0.0.1", *router_hosts)
     for identity in ids:
         key = _key()
@@ -266,9 +280,6 @@ def init_credentials(
         )
         _write_key(directory / f"{identity}.key", key)
         _write_certificate(directory / f"{identity}.pem", leaf)
-    (directory / ACL_FILE).write_text(
-        json.dumps(access_control(robot_names), indent=1) + "\n", encoding="utf-8"
-    )
-    manifest = {"ids": ids, "robots": robots, "router_hosts": list(hosts)}
+    (directory / ACL_FILE).write_text(json.dumps(acl, indent=1) + "\n", encoding="utf-8")
+    manifest = {"ids": ids, **manifest, "router_hosts": list(hosts)}
     (directory / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
-    return ids

@@ -59,3 +59,26 @@ def test_a_distributed_population_plays_the_in_process_one(tmp_path, flags):
     audit = subprocess.run(talkbots("check", str(run_dir)), capture_output=True, text=True)
     assert audit.returncode == 0, audit.stdout
     assert "FAILED" not in audit.stdout and "final tables" in audit.stdout
+
+
+@pytest.mark.timeout(300)
+def test_a_secure_population_plays_the_in_process_one(tmp_path):
+    credentials = tmp_path / "credentials"
+    made = subprocess.run(
+        talkbots("secure", "init", str(credentials), "--robots", "6", "--arenas", "2"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert made.returncode == 0, made.stderr
+    assert (credentials / "arena-1.pem").exists() and (credentials / "r5.key").exists()
+    acl = json.loads((credentials / "acl.json5").read_text())
+    assert {"arena-0", "arena-1", "r0", "r5"} <= {s["id"] for s in acl["subjects"]}
+    document, _ = population_run(
+        tmp_path,
+        *("--robots", "6", "--arenas", "2", "--migration", "0.3", "--rounds", "20"),
+        *("--secure", str(credentials)),
+    )
+    settings = PopulationSettings.model_validate(document["summary"]["settings"])
+    expected = play_population(settings)
+    assert document["rounds"] == [r.model_dump(mode="json") for r in expected.records]

@@ -1,0 +1,110 @@
+"""The access control of a secure population: each arena a world identity of its own
+(`arena-<a>`), each robot one (`r<i>`), and each may publish only its own part of the
+population's key space (bus/keys.py) and read only what is meant for it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from deploy.rigs.secure import LAUNCHER_ID, ROUTER_ID, RUN, _allow, write_credentials
+
+
+def population_ids(robots: int, arenas: int) -> list[str]:
+    return [*(f"arena-{a}" for a in range(arenas)), *(f"r{i}" for i in range(robots))]
+
+
+def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
+    everything, presence = f"{RUN}/**", f"{RUN}/alive/**"
+    common = [
+        _allow(
+            "interest",
+            ["declare_subscriber", "declare_liveliness_subscriber"],
+            ["egress"],
+            [everything],
+        ),
+        _allow(
+            "see-presence",
+            ["declare_liveliness_subscriber", "liveliness_query"],
+            ["ingress"],
+            [presence],
+        ),
+        _allow("hear-presence", ["liveliness_token"], ["egress"], [presence]),
+    ]
+    watching = [rule["id"] for rule in common]
+    rules, policies = (
+        list(common),
+        [{"id": LAUNCHER_ID, "subjects": [LAUNCHER_ID], "rules": watching}],
+    )
+
+    def grant(who: str, publishes: list[str], reads: list[str]) -> None:
+        rules.extend(
+            [
+                _allow(f"{who}-publish", ["put", "delete"], ["ingress"], publishes),
+                _allow(f"{who}-present", ["liveliness_token"], ["ingress"], [f"{RUN}/alive/{who}"]),
+                _allow(f"{who}-read", ["declare_subscriber"], ["ingress"], reads),
+                _allow(f"{who}-receive", ["put"], ["egress"], reads),
+            ]
+        )
+        mine = [f"{who}-{r}" for r in ("publish", "present", "read", "receive")]
+        policies.append({"id": who, "subjects": [who], "rules": [*watching, *mine]})
+
+    for arena in range(arenas):
+        own = f"{RUN}/arena/{arena}"
+        grant(
+            f"arena-{arena}",
+            [
+                f"{own}/moves",
+                f"{own}/ask",
+                f"{own}/end",
+                f"{RUN}/member/*/turn",
+                f"{RUN}/member/*/reinforcement",
+                f"{RUN}/member/*/history",
+            ],
+            [
+                f"{own}/action/*",
+                f"{RUN}/arena/*/moves",
+                f"{RUN}/arena/*/ask",
+                f"{RUN}/member/*/recover",
+                f"{RUN}/member/*/table",
+            ],
+        )
+    for robot in range(robots):
+        own = f"{RUN}/member/{robot}"
+        grant(
+            f"r{robot}",
+            [
+                f"{RUN}/arena/*/action/{robot}",
+                f"{RUN}/member/*/radio",
+                f"{own}/recover",
+                f"{own}/table",
+            ],
+            [
+                f"{own}/turn",
+                f"{own}/radio",
+                f"{own}/reinforcement",
+                f"{own}/history",
+                f"{RUN}/arena/*/end",
+            ],
+        )
+    subjects = [
+        {"id": name, "cert_common_names": [name]}
+        for name in (LAUNCHER_ID, *population_ids(robots, arenas))
+    ]
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def init_population_credentials(
+    directory: Path, *, robots: int, arenas: int, router_hosts: tuple[str, ...] = ()
+) -> list[str]:
+    """`talkbots secure init DIR --robots N --arenas A`: a population's credentials."""
+    ids = [ROUTER_ID, LAUNCHER_ID, *population_ids(robots, arenas)]
+    acl = population_access_control(robots, arenas)
+    write_credentials(directory, ids, acl, router_hosts, {"robots": robots, "arenas": arenas})
+    return ids
