@@ -6,18 +6,15 @@ from pathlib import Path
 from typing import Any
 
 import click
-from pydantic import ValidationError
 
 from deploy.cli.game_flags import game_options
 from deploy.cli.offline import report_audit
-from deploy.cli.output import wide_console, write_json
+from deploy.cli.output import over_seeds, print_convergence, wide_console, write_json
 from deploy.experiments.bench import BenchOptions
 from deploy.experiments.soak import SoakOptions
 from schemas.command_line import FlagError, from_flags, model_options
-from schemas.flags import describe
 from schemas.processes import Topology
 from schemas.settings import GameSettings
-from schemas.task import Task
 
 
 @click.command()
@@ -35,9 +32,7 @@ from schemas.task import Task
 @game_options(default_iterations=2000)
 def sweep(settings: GameSettings, seeds: int, json_path: Path | None, **population: Any) -> None:
     """Convergence over seeds S..S+N-1 (S: --seed) on the batched engine."""
-    from rich.console import Console
-    from rich.progress import Progress
-
+    from deploy.cli.population import sweep_population
     from deploy.experiments.sweep import sweep as run_sweep
 
     if population["population"] is not None:
@@ -45,28 +40,15 @@ def sweep(settings: GameSettings, seeds: int, json_path: Path | None, **populati
         return
     if any(value is not None for value in population.values()):
         raise FlagError("sweep: --arenas, --game-size and --migration go with --population")
-    console = Console(stderr=True)
-    with Progress(console=console, transient=True) as progress:
-        bar = progress.add_task("seeds", total=seeds)
-        result = run_sweep(
-            settings, seeds, on_progress=lambda done: progress.update(bar, completed=done)
-        )
+    result = over_seeds(seeds, lambda done: run_sweep(settings, seeds, on_progress=done))
     document = result.as_json()
-    stats = document["convergence"]
     out = wide_console()
     out.print(
         f"{settings.robots} robots, {settings.n_words} words, leader {settings.leader}, "
         f"learner {settings.learner.name} ({settings.learner.formula}, z={settings.learner.z}), "
         f"{seeds} seeds x {settings.iterations} iterations"
     )
-    if stats["mean"] is None:
-        out.print(f"no seed converged ({stats['not_converged']} of {seeds})")
-    else:
-        out.print(
-            f"convergence: mean {stats['mean']:.1f}, median {stats['median']:.0f}, "
-            f"p5 {stats['p5']:.0f}, p95 {stats['p95']:.0f}, min {stats['min']}, "
-            f"max {stats['max']}, not converged {stats['not_converged']}"
-        )
+    print_convergence(out, document["convergence"], seeds, "convergence")
     if "relearning" in document and document["relearning"]["mean"] is not None:
         again = document["relearning"]
         out.print(
@@ -80,72 +62,6 @@ def sweep(settings: GameSettings, seeds: int, json_path: Path | None, **populati
     out.print(
         f"{result.game_iterations_per_second:,.0f} game-iterations/s ({result.wall_seconds:.2f} s)"
     )
-    if json_path is not None:
-        write_json(json_path, document)
-
-
-def sweep_population(
-    game: GameSettings,
-    seeds: int,
-    json_path: Path | None,
-    *,
-    population: int,
-    arenas: int | None,
-    game_size: int | None,
-    migration: float | None,
-) -> None:
-    """`talkbots sweep --population N`: the game's flags (words, cues, actions, learner, task)
-    are those of the games of K robots."""
-    from rich.console import Console
-    from rich.progress import Progress
-
-    from deploy.experiments.population_sweep import sweep_population as run_sweep
-    from schemas.population import PopulationSettings
-
-    size = game_size or 2
-    if game.robots != size and game.task != Task.uniform(cues=game.n_cues, robots=game.robots):
-        raise FlagError(f"task: lists {game.robots} robots a cue, a game has {size}")
-    fields: dict[str, Any] = {
-        "robots": population,
-        "arenas": arenas or 1,
-        "game_size": size,
-        "migration": 0.0 if migration is None else migration,
-        "rounds": game.iterations,
-        "seed": game.seed,
-        "cues": game.cues,
-        "words": game.words,
-        "actions": game.actions,
-        "learner": game.learner,
-        "task": game.task if game.robots == size else None,
-    }
-    try:
-        settings = PopulationSettings.model_validate(fields)
-    except ValidationError as error:
-        raise FlagError(describe(error)) from error
-    with Progress(console=Console(stderr=True), transient=True) as progress:
-        bar = progress.add_task("seeds", total=seeds)
-        result = run_sweep(
-            settings, seeds, on_progress=lambda done: progress.update(bar, completed=done)
-        )
-    document = result.as_json()
-    stats = document["convergence"]
-    out = wide_console()
-    out.print(
-        f"population of {settings.robots} in {settings.arenas} arenas, games of "
-        f"{settings.game_size}, migration {settings.migration}, {settings.game.n_words} words, "
-        f"learner {settings.learner.name}, {seeds} seeds x {settings.rounds} rounds"
-    )
-    if stats["mean"] is None:
-        out.print(f"no seed converged ({stats['not_converged']} of {seeds})")
-    else:
-        out.print(
-            f"convergence round: mean {stats['mean']:.1f}, median {stats['median']:.0f}, "
-            f"p5 {stats['p5']:.0f}, p95 {stats['p95']:.0f}, not converged "
-            f"{stats['not_converged']}"
-        )
-    spread = ", ".join(f"{n} dialects: {c} seeds" for n, c in document["dialects"].items())
-    out.print(f"at the end: {spread}")
-    out.print(f"{result.robot_games_per_second:,.0f} robot-games/s ({result.wall_seconds:.2f} s)")
     if json_path is not None:
         write_json(json_path, document)
 

@@ -6,11 +6,15 @@ from pathlib import Path
 from typing import Any
 
 import click
+from pydantic import ValidationError
 
-from deploy.cli.output import wide_console, write_json
+from deploy.cli.output import over_seeds, print_convergence, wide_console, write_json
 from schemas.command_line import FlagError, from_flags, model_options
+from schemas.flags import describe
 from schemas.population import PopulationSettings, PopulationSummary
 from schemas.processes import TroupeOptions
+from schemas.settings import GameSettings
+from schemas.task import Task
 
 
 @click.command()
@@ -94,3 +98,55 @@ def show(summary: PopulationSummary, dialects_by_arena: tuple[int, ...]) -> None
     for lexicon, speakers in summary.lexicons:
         words = ", ".join(f"cue {cue} -> w{word}" for cue, word in enumerate(lexicon))
         out.print(f"{speakers} robots say: {words}")
+
+
+def sweep_population(
+    game: GameSettings,
+    seeds: int,
+    json_path: Path | None,
+    *,
+    population: int,
+    arenas: int | None,
+    game_size: int | None,
+    migration: float | None,
+) -> None:
+    """`talkbots sweep --population N`: the game's flags (words, cues, actions, learner, task)
+    are those of the games of K robots."""
+    from deploy.experiments.population_sweep import sweep_population as run_sweep
+    from schemas.population import PopulationSettings
+
+    size = game_size or 2
+    if game.robots != size and game.task != Task.uniform(cues=game.n_cues, robots=game.robots):
+        raise FlagError(f"task: lists {game.robots} robots a cue, a game has {size}")
+    fields: dict[str, Any] = {
+        "robots": population,
+        "arenas": arenas or 1,
+        "game_size": size,
+        "migration": 0.0 if migration is None else migration,
+        "rounds": game.iterations,
+        "seed": game.seed,
+        "cues": game.cues,
+        "words": game.words,
+        "actions": game.actions,
+        "learner": game.learner,
+        "task": game.task if game.robots == size else None,
+    }
+    try:
+        settings = PopulationSettings.model_validate(fields)
+    except ValidationError as error:
+        raise FlagError(describe(error)) from error
+    result = over_seeds(seeds, lambda done: run_sweep(settings, seeds, on_progress=done))
+    document = result.as_json()
+    out = wide_console()
+    out.print(
+        f"population of {settings.robots} in {settings.arenas} arenas, games of "
+        f"{settings.game_size}, migration {settings.migration}, {settings.game.n_words} words, "
+        f"learner {settings.learner.name}, {seeds} seeds x {settings.rounds} rounds"
+    )
+    print_convergence(out, document["convergence"], seeds, "convergence round")
+    for what in ("languages", "dialects"):
+        spread = ", ".join(f"{n}: {c} seeds" for n, c in document[what].items())
+        out.print(f"{what} at the end: {spread}")
+    out.print(f"{result.robot_games_per_second:,.0f} robot-games/s ({result.wall_seconds:.2f} s)")
+    if json_path is not None:
+        write_json(json_path, document)

@@ -36,6 +36,7 @@ class PopulationSweep:
     success: npt.NDArray[np.float64]
     dialects: npt.NDArray[np.int64]
     unsettled: npt.NDArray[np.int64]
+    languages: npt.NDArray[np.int64]
     games: int
     wall_seconds: float
 
@@ -51,6 +52,10 @@ class PopulationSweep:
                 str(count): int(np.sum(self.dialects == count))
                 for count in np.unique(self.dialects)
             },
+            "languages": {
+                str(count): int(np.sum(self.languages == count))
+                for count in np.unique(self.languages)
+            },
             "robot_games_per_second": self.robot_games_per_second,
             "games": self.games,
             "wall_seconds": self.wall_seconds,
@@ -64,6 +69,7 @@ class PopulationSweep:
                     "communicative_success": float(self.success[i]),
                     "dialects": int(self.dialects[i]),
                     "unsettled": int(self.unsettled[i]),
+                    "languages": int(self.languages[i]),
                 }
                 for i, (seed, at) in enumerate(zip(self.seeds, self.convergence, strict=True))
             ],
@@ -78,7 +84,7 @@ def sweep_population(
 ) -> PopulationSweep:
     """Seeds settings.seed .. settings.seed + seeds - 1, CHUNK_SEEDS at a time."""
     all_seeds = np.arange(settings.seed, settings.seed + seeds, dtype=np.int64)
-    parts: dict[str, list[Any]] = {k: [] for k in ("at", "by_arena", "success", "d", "u")}
+    parts: dict[str, list[Any]] = {k: [] for k in ("at", "by_arena", "success", "d", "u", "l")}
     games = 0
     started = time.perf_counter()
     for start in range(0, seeds, CHUNK_SEEDS):
@@ -89,6 +95,7 @@ def sweep_population(
         parts["success"].append(played.success[-1])
         parts["d"].append(played.dialects)
         parts["u"].append(played.unsettled)
+        parts["l"].append(played.languages)
         games += played.games
         if on_progress is not None:
             on_progress(start + len(chunk))
@@ -100,6 +107,7 @@ def sweep_population(
         success=np.concatenate(parts["success"]),
         dialects=np.concatenate(parts["d"]),
         unsettled=np.concatenate(parts["u"]),
+        languages=np.concatenate(parts["l"]),
         games=games,
         wall_seconds=time.perf_counter() - started,
     )

@@ -7,7 +7,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from deploy.rigs.secure import LAUNCHER_ID, ROUTER_ID, RUN, _allow, write_credentials
+from deploy.rigs.secure import (
+    LAUNCHER_ID,
+    ROUTER_ID,
+    RUN,
+    _allow,
+    watching_rules,
+    write_credentials,
+)
 
 
 def population_ids(robots: int, arenas: int) -> list[str]:
@@ -15,22 +22,7 @@ def population_ids(robots: int, arenas: int) -> list[str]:
 
 
 def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
-    everything, presence = f"{RUN}/**", f"{RUN}/alive/**"
-    common = [
-        _allow(
-            "interest",
-            ["declare_subscriber", "declare_liveliness_subscriber"],
-            ["egress"],
-            [everything],
-        ),
-        _allow(
-            "see-presence",
-            ["declare_liveliness_subscriber", "liveliness_query"],
-            ["ingress"],
-            [presence],
-        ),
-        _allow("hear-presence", ["liveliness_token"], ["egress"], [presence]),
-    ]
+    common = watching_rules()
     watching = [rule["id"] for rule in common]
     rules, policies = (
         list(common),

@@ -147,14 +147,10 @@ def _allow(rule_id: str, messages: list[str], flows: list[str], keys: list[str])
     }
 
 
-def access_control(robots: list[str]) -> dict[str, Any]:
-    """The router's `access_control` block for a troupe of these robot ids.
-
-    ingress: what a process sends the router; egress: what the router sends a process.
-    """
-    everything = f"{RUN}/**"
-    presence = f"{RUN}/alive/**"
-    rules = [
+def watching_rules() -> list[dict[str, Any]]:
+    """What every process may do: learn who listens, and see who is present."""
+    everything, presence = f"{RUN}/**", f"{RUN}/alive/**"
+    return [
         # Declarations about who listens travel to everyone, or publishers would not know
         # where to send; they carry no data.
         _allow(
@@ -170,6 +166,17 @@ def access_control(robots: list[str]) -> dict[str, Any]:
             [presence],
         ),
         _allow("hear-presence", ["liveliness_token"], ["egress"], [presence]),
+    ]
+
+
+def access_control(robots: list[str]) -> dict[str, Any]:
+    """The router's `access_control` block for a troupe of these robot ids.
+
+    ingress: what a process sends the router; egress: what the router sends a process.
+    """
+    everything = f"{RUN}/**"
+    rules = [
+        *watching_rules(),
         _allow("read-all", ["declare_subscriber"], ["ingress"], [everything]),
         _allow("receive-all", ["put", "delete"], ["egress"], [everything]),
         _allow(
