@@ -4,9 +4,11 @@ logs, measured as the in-process engine measures them."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import signal
+import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,6 +31,8 @@ from schemas.transport import TransportSettings
 from world.engines.population import PopulationResult, arena_rounds, replayed
 
 log = logging.getLogger("talkbots.launch")
+#: After the last round the robots leave once arena 0 has their tables; wait this long for all.
+ROBOTS_LEAVE_SECS = 30.0
 
 
 @dataclass
@@ -161,9 +165,12 @@ def play_population_distributed(
         wall = time.perf_counter() - started
         if supervisor.failure is None and not supervisor.interrupted.is_set():
             # The robots leave once arena 0 has their tables: wait for them, by PID.
+            deadline = time.monotonic() + ROBOTS_LEAVE_SECS
             for child in troupe.children:
                 if child.role == "robot":
-                    child.process.wait(timeout=30)
+                    # Not in time: the supervisor ends it on leaving, by PID.
+                    with contextlib.suppress(subprocess.TimeoutExpired):
+                        child.process.wait(timeout=max(0.1, deadline - time.monotonic()))
     rounds = arena_rounds(troupe.run_dir, settings)
     if not rounds:
         return PopulationRun(troupe, None, None)

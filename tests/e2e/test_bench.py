@@ -15,6 +15,7 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     result = invoke(
         "bench",
         *flags(robots=2, iterations=20, dashboard_repeats=1, repeats=2, json=path, plot=plot),
+        *flags(population=4, population_arenas=2),
     )
     assert result.exit_code == 0
     assert "robots | bare it/s | talkbots it/s" in result.output
@@ -30,5 +31,7 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert row["talkbots"]["world_cpu_us_per_iteration"] > 0
     assert row["talkbots"]["robot_cpu_us_per_iteration_mean"] > 0
     assert figures["engines"]["batched_game_iterations_per_second"] > 0
+    (population,) = figures["populations"]
+    assert (population["robots"], population["arenas"]) == (4, 2) and population["best"] > 0
     assert figures["dashboard"]["ratio"] > 0
     assert (tmp_path / "plot.png").stat().st_size > 5_000
