@@ -51,6 +51,8 @@ log = logging.getLogger("talkbots.arena")
 MOVES_KEPT = 2
 #: An arena waiting this long for another's moves asks for them.
 ASK_SECS = 1.0
+#: How soon an arena told to stop notices it while it waits.
+STOP_CHECK_SECS = 0.25
 
 
 def arena_id(number: int) -> str:
@@ -94,6 +96,7 @@ class ArenaNode:
         self._moves: dict[tuple[int, int], ArenaMoves] = {}
         self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
+        self.stopping = threading.Event()
 
     def connect(self) -> None:
         run = self.run
@@ -189,27 +192,30 @@ class ArenaNode:
         return self._wait(lambda: wanted <= self.present, timeout_secs)
 
     def _wait(self, done: Callable[[], bool], timeout_secs: float) -> bool:
+        """Whether `done` came true in time; False at once when the arena is told to stop."""
         deadline = time.monotonic() + timeout_secs
         with self._changed:
             while not done():
                 left = deadline - time.monotonic()
-                if left <= 0:
+                if left <= 0 or self.stopping.is_set():
                     return False
-                self._changed.wait(left)
+                # In slices: a signal sets `stopping` without notifying (it cannot take the lock).
+                self._changed.wait(min(left, STOP_CHECK_SECS))
             return True
 
-    def play(self, *, pace_hz: float | None = None, stop: threading.Event | None = None) -> None:
+    def play(self, *, pace_hz: float | None = None) -> None:
+        stop = self.stopping
         first = self._take_up() + 1
         period = 1.0 / pace_hz if pace_hz else 0.0
         for round_ in range(first, self.settings.rounds + 1):
-            if stop is not None and stop.is_set():
+            if stop.is_set():
                 log.warning(
                     "[run %s arena %d] stopped before round %d", self.run, self.arena, round_
                 )
                 return
             begun = time.monotonic()
             self.play_round(round_)
-            if period and stop is not None:
+            if period:
                 stop.wait(max(0.0, period - (time.monotonic() - begun)))
         self._send(
             keys.arena(self.run, self.arena, "end"),
@@ -353,7 +359,7 @@ class ArenaNode:
         arenas = range(self.settings.arenas)
         deadline = time.monotonic() + self.action_timeout_secs * 3
         while not self._wait(lambda: all((round_, a) in self._moves for a in arenas), ASK_SECS):
-            if time.monotonic() > deadline:
+            if time.monotonic() > deadline or self.stopping.is_set():
                 raise TimeoutError(f"arena {self.arena}: not every arena's moves of round {round_}")
             # Sent while this arena was away, or before another came back: ask for them.
             self._send(

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import logging
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,13 @@ from typing import Any
 import click
 from pydantic import ValidationError
 
-from bus.lifecycle import EXIT_FAILED, EXIT_OK, exit_now_if_stuck, on_signals
+from bus.lifecycle import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    exit_now_if_stuck,
+    on_signals,
+)
 from bus.session import ZenohBus
 from schemas.command_line import FlagError, model_options
 from schemas.flags import describe
@@ -53,8 +58,6 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
                 break
         log_path.write_text("".join(json.dumps(entry) + "\n" for entry in logged))
     mode = "a" if options.resume else "w"
-    stop = threading.Event()
-    on_signals(stop.set)
     with ZenohBus(options.transport) as bus, log_path.open(mode, encoding="utf-8") as log_file:
         node = ArenaNode(
             bus,
@@ -65,6 +68,7 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
             action_timeout_secs=options.action_timeout_secs,
             logged=logged,
         )
+        on_signals(node.stopping.set)
         node.connect()
         if not node.wait_for_everyone(options.start_timeout_secs):
             log.error(
@@ -76,10 +80,14 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
             return exit_now_if_stuck(bus, EXIT_FAILED)
         began = time.perf_counter()
         try:
-            node.play(pace_hz=options.pace_hz, stop=stop)
+            node.play(pace_hz=options.pace_hz)
         except TimeoutError as error:
+            if node.stopping.is_set():
+                return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
             log.error("[run %s arena %d] %s", options.run, options.arena, error)
             return exit_now_if_stuck(bus, EXIT_FAILED)
+        if node.stopping.is_set():
+            return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
         played_for = time.perf_counter() - began
         if options.arena == 0:
             tables = node.collect_tables(TABLES_SECS)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,11 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
             result, summary = played.result, played.summary
             click.echo(f"run {played.troupe.run_id}: logs in {played.troupe.run_dir}", err=True)
     show(summary, result.records[-1].dialects_by_arena)
+    if summary.outcome == "signal":
+        from bus.lifecycle import EXIT_INTERRUPTED
+
+        click.echo("the run was interrupted", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     if summary.outcome != "completed":
         raise click.ClickException(f"the run ended {summary.outcome}: see its logs")
     show(summary, result.records[-1].dialects_by_arena)

@@ -178,7 +178,7 @@ def play_population_distributed(
     result.wall_seconds = play_seconds(troupe.run_dir, settings) or wall
     summary = result.summary().model_copy(
         update={
-            "outcome": supervisor.how() if len(rounds) == settings.rounds else "failed",
+            "outcome": outcome(supervisor.how(), len(rounds) == settings.rounds),
             "processes": tuple(
                 {
                     "name": c.name,
@@ -205,3 +205,10 @@ def play_seconds(run_dir: Path, settings: PopulationSettings) -> float | None:
         if path.exists():
             spent.append(float(json.loads(path.read_text()).get("play_seconds", 0.0)))
     return max(spent) if spent else None
+
+
+def outcome(how: str, every_round: bool) -> str:
+    """completed (every round played, every process well), failed, or signal (interrupted)."""
+    if how == "completed" and not every_round:
+        return "failed"
+    return how

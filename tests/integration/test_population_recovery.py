@@ -71,3 +71,37 @@ def test_a_killed_population_process_is_restarted_and_the_run_is_the_in_process_
     assert audit.returncode == 0, audit.stdout
     assert "final tables" in audit.stdout
     assert victim not in [p["pid"] for p in summary["processes"]]  # its restart took over
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_ends_a_population_and_every_process_it_started(tmp_path):
+    runs = tmp_path / "runs"
+    argv = talkbots(
+        "population",
+        "--robots",
+        "6",
+        "--arenas",
+        "2",
+        "--rounds",
+        "5000",
+        "--pace",
+        "20",
+        "--run-id",
+        "stopped",
+        "--runs-dir",
+        str(runs),
+    )
+    with (tmp_path / "launcher.err").open("w") as errors:
+        launcher = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=errors)
+    try:
+        log = runs / "stopped" / "arena-0.jsonl"
+        wait_until(lambda: line_count(log) >= 5, timeout_secs=60, what="5 rounds")
+        children = children_of(launcher.pid)
+        launcher.send_signal(signal.SIGINT)
+        assert launcher.wait(timeout=60) == 130
+        assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
+    finally:
+        kill_quietly(launcher.pid, signal.SIGKILL)
+    ended = json.loads((runs / "stopped" / "ended-population.json").read_text())
+    assert ended["how"] == "signal" and set(ended["processes"].values()) == {130}
+    assert json.loads((runs / "stopped" / "summary.json").read_text())["outcome"] == "signal"
