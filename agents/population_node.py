@@ -23,7 +23,8 @@ from agents.population import PopulationBrain
 from agents.randomness import DecisionSource
 from bus import keys
 from bus.port import BusPort, Sender
-from schemas.population import PopulationSettings
+from schemas.messages import Message
+from schemas.population import GameRecord, PopulationSettings
 from schemas.population_messages import (
     PopulationAction,
     PopulationEnd,
@@ -65,7 +66,7 @@ class PopulationRobotNode:
         self.recovered = False
         self.histories: dict[int, PopulationHistory] = {}
         self.asked_before: int | None = None
-        self.sent: list[tuple[str, object]] = []
+        self.sent: list[tuple[str, Message]] = []
         self.checkpoints = checkpoints
         self.clock = clock
         if checkpoints is not None:
@@ -90,11 +91,11 @@ class PopulationRobotNode:
         self._table = self.bus.sender(keys.member(run, me, "table"))
         self.bus.declare_presence(keys.alive(run, f"r{me}"))
 
-    def _send(self, key: str, message: object) -> None:
+    def _send(self, key: str, message: Message) -> None:
         sender = self._senders.get(key)
         if sender is None:
             sender = self._senders[key] = self.bus.sender(key)
-        sender(message)  # type: ignore[arg-type]
+        sender(message)
 
     def on_turn(self, turn: PopulationTurn) -> None:
         with self._lock:
@@ -145,10 +146,8 @@ class PopulationRobotNode:
         )
         self._recover(ask)
 
-    def _learn_again(self, round_: int, game: object) -> None:
-        from schemas.population import GameRecord
-
-        assert isinstance(game, GameRecord)
+    def _learn_again(self, round_: int, game: GameRecord) -> None:
+        """One of its past games, from an arena's log, learned as it was the first time."""
         if round_ <= self.learned_round or game.word < 0:
             return
         if game.speaker == self.index and game.action >= 0:
