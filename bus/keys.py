@@ -18,6 +18,7 @@ A population's (docs/populations.md); robots by index, arenas by number:
 talkbots/{run}/arena/{a}/action/{robot}    PopulationAction robot -> arena a
 talkbots/{run}/arena/{a}/moves             ArenaMoves       arena a -> arenas
 talkbots/{run}/arena/{a}/end               PopulationEnd    arena a -> everyone
+talkbots/{run}/arena/{a}/log               ArenaLog         arena a -> arena 0: at the end
 talkbots/{run}/member/{robot}/turn         PopulationTurn   arena -> robot
 talkbots/{run}/member/{robot}/radio        PopulationRadio  speaker -> hearer
 talkbots/{run}/member/{robot}/reinforcement PopulationReinforcement arena -> robot

@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from schemas.names import NAME_PATTERN
+from schemas.population_plan import PopulationPlan, population_plan
 from schemas.settings import GameSettings
 from schemas.toml_files import read_toml
 
@@ -99,3 +100,11 @@ def load_plan(path: Path) -> LaunchPlan:
         where = ".".join(str(p) for p in first["loc"])
         message = str(first["msg"]).removeprefix("Value error, ")
         raise ValueError(f"plan {path}: {where + ': ' if where else ''}{message}") from error
+
+
+def load_any_plan(path: Path) -> LaunchPlan | PopulationPlan:
+    """A troupe's plan, or, with a [population] table, a population's."""
+    document = read_toml(path, "plan")
+    if "population" in document:
+        return population_plan(document, path)
+    return load_plan(path)

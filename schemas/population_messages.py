@@ -123,6 +123,15 @@ class PopulationHistory(Message):
     games: tuple[tuple[Round, GameRecord], ...]
 
 
+class ArenaLog(Message):
+    """Arena -> arena 0, after its last round: every line of its log (JSON), so that the host
+    of arena 0 holds the whole run's records however the arenas are spread over hosts."""
+
+    kind: Literal["arena_log"] = "arena_log"
+    arena: Index
+    lines: tuple[str, ...]
+
+
 POPULATION_MESSAGES: tuple[type[Message], ...] = (
     PopulationTurn,
     PopulationRadio,
@@ -134,4 +143,5 @@ POPULATION_MESSAGES: tuple[type[Message], ...] = (
     PopulationRecover,
     PopulationHistory,
     ArenaAsk,
+    ArenaLog,
 )

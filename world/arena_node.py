@@ -34,6 +34,7 @@ from schemas.messages import Message
 from schemas.population import GameRecord, PopulationSettings
 from schemas.population_messages import (
     ArenaAsk,
+    ArenaLog,
     ArenaMoves,
     PopulationAction,
     PopulationEnd,
@@ -97,6 +98,8 @@ class ArenaNode:
         self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
         self.stopping = threading.Event()
+        #: Arena 0: the other arenas' logs, sent at the end.
+        self.logs: dict[int, list[str]] = {}
 
     def connect(self) -> None:
         run = self.run
@@ -107,6 +110,7 @@ class ArenaNode:
         subscribe(keys.arena(run, keys.ANY, "ask"), ArenaAsk, self.on_ask)
         if self.arena == 0:
             subscribe(keys.member(run, keys.ANY, "table"), PopulationTable, self.on_table)
+            subscribe(keys.arena(run, keys.ANY, "log"), ArenaLog, self.on_log)
         self.bus.watch_presence(keys.alive(run, keys.ANY), self.on_presence)
         self.bus.declare_presence(keys.alive(run, arena_id(self.arena)))
 
@@ -155,6 +159,27 @@ class ArenaNode:
         with self._changed:
             self._moves[(moves.round, moves.arena)] = moves
             self._changed.notify_all()
+
+    def on_log(self, log_of: ArenaLog) -> None:
+        with self._changed:
+            self.logs[log_of.arena] = list(log_of.lines)
+            self._changed.notify_all()
+
+    def send_log(self, lines: list[str], *, linger_secs: float) -> None:
+        """After the last round: this arena's whole log to arena 0, staying until arena 0 has
+        left (it leaves once it has every log) so the message is not lost with the session."""
+        self._send(
+            keys.arena(self.run, self.arena, "log"),
+            ArenaLog(run=self.run, arena=self.arena, lines=tuple(lines)),
+        )
+        self._wait(lambda: arena_id(0) not in self.present, linger_secs)
+
+    def collect_logs(self, own: list[str], timeout_secs: float) -> dict[int, list[str]]:
+        """Arena 0, at the end: every arena's log lines, its own included."""
+        others = set(range(1, self.settings.arenas))
+        self._wait(lambda: others <= set(self.logs), timeout_secs)
+        with self._changed:
+            return {0: own, **self.logs}
 
     def on_table(self, table: PopulationTable) -> None:
         with self._changed:

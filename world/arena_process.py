@@ -89,6 +89,17 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
         if node.stopping.is_set():
             return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
         played_for = time.perf_counter() - began
+        log_file.flush()
+        own = log_path.read_text(encoding="utf-8").splitlines()
+        if options.arena != 0:
+            node.send_log(own, linger_secs=TABLES_SECS + 5.0)
+        else:
+            logs = node.collect_logs(own, TABLES_SECS)
+            gathered = options.run_dir / "rounds.jsonl"
+            gathered.write_text(
+                "".join(line + "\n" for arena in sorted(logs) for line in logs[arena]),
+                encoding="utf-8",
+            )
         if options.arena == 0:
             tables = node.collect_tables(TABLES_SECS)
             (options.run_dir / "tables.json").write_text(

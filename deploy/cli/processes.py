@@ -74,13 +74,27 @@ def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
         supervise_host,
         wait_for_troupe,
     )
+    from deploy.launch.population_plan import launch_population_host
     from deploy.launch.supervisor import Supervisor
-    from schemas.plan import load_plan
+    from schemas.plan import load_any_plan
+    from schemas.population_plan import PopulationPlan
 
     options = from_flags(LaunchOptions, flags)
     host_name, runs_dir, secure = options.host_name, options.runs_dir, options.secure
     try:
-        plan = load_plan(plan_path)
+        any_plan = load_any_plan(plan_path)
+        if isinstance(any_plan, PopulationPlan):
+            if options.over_ssh:
+                raise ValueError("--ssh: not for a population's plan yet; start each --host")
+            assert host_name is not None
+            population_host = any_plan.host(host_name)
+            resolved = None if secure is None else secure.resolve()
+            context.exit(
+                launch_population_host(
+                    any_plan, population_host, runs_dir=runs_dir, secure=resolved
+                )
+            )
+        plan = any_plan
         if secure is not None:
             check_secure_plan(plan)
             secure = secure.resolve()

@@ -49,6 +49,7 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
                 f"{own}/moves",
                 f"{own}/ask",
                 f"{own}/end",
+                f"{own}/log",
                 f"{RUN}/member/*/turn",
                 f"{RUN}/member/*/reinforcement",
                 f"{RUN}/member/*/history",
@@ -59,6 +60,7 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
                 f"{RUN}/arena/*/ask",
                 f"{RUN}/member/*/recover",
                 f"{RUN}/member/*/table",
+                f"{RUN}/arena/*/log",
             ],
         )
     for robot in range(robots):

@@ -98,3 +98,64 @@ def test_bad_plans_are_refused_with_a_line_naming_the_problem(tmp_path, edit, me
     assert completed.returncode == 2
     assert completed.stderr.strip().endswith(message), completed.stderr
     assert len(completed.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.timeout(180)
+def test_a_population_over_two_hosts_by_plan_equals_the_in_process_run(tmp_path):
+    from schemas.population import PopulationSettings
+    from world.engines.population import arena_rounds, play_population, replayed
+
+    text = (PLANS / "population-two-hosts.toml").read_text().replace("7457", str(free_port()))
+    plan = tmp_path / "plan.toml"
+    plan.write_text(text)
+    beta = subprocess.Popen(
+        talkbots("launch", str(plan), "--host", "beta", "--runs-dir", str(tmp_path / "beta")),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        alpha = subprocess.run(
+            talkbots("launch", str(plan), "--host", "alpha", "--runs-dir", str(tmp_path / "alpha")),
+            capture_output=True,
+            text=True,
+            timeout=150,
+        )
+        _, beta_err = beta.communicate(timeout=60)
+    finally:
+        beta.kill()
+    assert alpha.returncode == 0, alpha.stderr
+    assert beta.returncode == 0, beta_err
+    run_dir = tmp_path / "alpha" / "population-two-hosts"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["outcome"] == "completed"
+    settings = PopulationSettings.model_validate(summary["settings"])
+    assert (settings.robots, settings.arenas, settings.seed) == (8, 2, 4)
+    expected = play_population(settings)
+    gathered = [json.loads(line) for line in (run_dir / "rounds.jsonl").read_text().splitlines()]
+    assert {line["arena"] for line in gathered} == {0, 1}  # arena 1's log came from beta
+    assert not (run_dir / "arena-1.jsonl").exists()
+    played = replayed(settings, arena_rounds(run_dir, settings))
+    assert [r.as_json() for r in played.records] == [r.as_json() for r in expected.records]
+    assert summary["games"] == expected.summary().games
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda t: t.replace("robots = [1, 3, 5, 7]", "robots = [1, 3, 5, 6]"),
+            "robot 6 is on both 'alpha' and 'beta'",
+        ),
+        (lambda t: t.replace("arenas = [1]", "arenas = []"), "no host runs arena(s) 1"),
+        (lambda t: t.replace("router = true", "router = false"), "one host with router = true"),
+    ],
+)
+def test_a_bad_population_plan_gets_one_line(tmp_path, edit, message):
+    plan = tmp_path / "plan.toml"
+    plan.write_text(edit((PLANS / "population-two-hosts.toml").read_text()))
+    result = subprocess.run(
+        talkbots("launch", str(plan), "--host", "alpha"), capture_output=True, text=True, timeout=60
+    )
+    assert result.returncode == 2
+    assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1

@@ -145,11 +145,18 @@ def measured(
 
 
 def arena_rounds(run_dir: Path, settings: PopulationSettings) -> list[list[dict[str, Any]]]:
-    """Per round, each arena's log line (rounds every arena logged)."""
-    logs = [
-        [json.loads(line) for line in (run_dir / f"arena-{a}.jsonl").read_text().splitlines()]
-        for a in range(settings.arenas)
-    ]
+    """Per round, each arena's log line (rounds every arena logged): from the logs arena 0
+    gathered at the end (`rounds.jsonl`: the arenas may be on other hosts), or, before that,
+    from every arena's own."""
+    gathered = run_dir / "rounds.jsonl"
+    if gathered.exists():
+        lines = [json.loads(line) for line in gathered.read_text().splitlines()]
+        logs = [[line for line in lines if line["arena"] == a] for a in range(settings.arenas)]
+    else:
+        logs = [
+            [json.loads(line) for line in (run_dir / f"arena-{a}.jsonl").read_text().splitlines()]
+            for a in range(settings.arenas)
+        ]
     played = min(len(lines) for lines in logs)
     return [[lines[r] for lines in logs] for r in range(played)]
 

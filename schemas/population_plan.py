@@ -1,0 +1,86 @@
+"""Launch plans of a population: which host runs the router, which arenas and which robots
+(`talkbots launch PLAN --host NAME`, as for a troupe; a plan with a [population] table)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Self
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from schemas.names import NAME_PATTERN
+from schemas.population import PopulationSettings
+
+
+class PopulationHost(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(pattern=NAME_PATTERN)
+    #: Where this host's router listens.
+    listen: tuple[str, ...] = ()
+    #: Where this host's processes reach the router (a host with the router: nothing).
+    connect: tuple[str, ...] = ()
+    router: bool = False
+    arenas: tuple[int, ...] = ()
+    #: Robots by index (r0 is 0).
+    robots: tuple[int, ...] = ()
+
+
+class PopulationPlan(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    run: str = Field(pattern=NAME_PATTERN)
+    population: PopulationSettings
+    hosts: tuple[PopulationHost, ...]
+    pace: float | None = Field(default=None, gt=0)
+
+    @model_validator(mode="after")
+    def _one_population(self) -> Self:
+        routers = [h.name for h in self.hosts if h.router]
+        if len(routers) != 1:
+            raise ValueError("a population's plan has one host with router = true")
+        for what, wanted in (
+            ("arena", range(self.population.arenas)),
+            ("robot", range(self.population.robots)),
+        ):
+            placed: dict[int, str] = {}
+            for host in self.hosts:
+                for number in host.arenas if what == "arena" else host.robots:
+                    if number not in wanted:
+                        raise ValueError(
+                            f"host {host.name!r} runs {what} {number}, which is not one"
+                        )
+                    if number in placed:
+                        raise ValueError(
+                            f"{what} {number} is on both {placed[number]!r} and {host.name!r}"
+                        )
+                    placed[number] = host.name
+            missing = [n for n in wanted if n not in placed]
+            if missing:
+                raise ValueError(f"no host runs {what}(s) {', '.join(map(str, missing))}")
+        for host in self.hosts:
+            if host.router and not host.listen:
+                raise ValueError(f"host {host.name!r} runs the router: give it listen endpoints")
+            if not host.router and not host.connect:
+                raise ValueError(f"host {host.name!r} needs connect endpoints (the router's)")
+        return self
+
+    def host(self, name: str) -> PopulationHost:
+        for host in self.hosts:
+            if host.name == name:
+                return host
+        raise ValueError(
+            f"plan has no host {name!r} (hosts: {', '.join(h.name for h in self.hosts)})"
+        )
+
+
+def population_plan(document: dict[str, Any], path: Path) -> PopulationPlan:
+    """A plan document with a [population] table; ValueError in one line if it is bad."""
+    try:
+        population = PopulationSettings.model_validate(document.pop("population"), strict=False)
+        return PopulationPlan.model_validate({**document, "population": population})
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        message = str(first["msg"]).removeprefix("Value error, ")
+        raise ValueError(f"plan {path}: {where + ': ' if where else ''}{message}") from error
