@@ -69,9 +69,17 @@ class PopulationOverNamespaces:
 
 
 def start_population_over(
-    network: Network, settings: PopulationSettings, runs_dir: Path, hosts: dict[str, list[int]]
+    network: Network,
+    settings: PopulationSettings,
+    runs_dir: Path,
+    hosts: dict[str, list[int]],
+    *,
+    secure: Path | None = None,
 ) -> PopulationOverNamespaces:
-    """hosts: leaf -> the arenas it runs; each arena's first robots run beside it."""
+    """hosts: leaf -> the arenas it runs; each arena's first robots run beside it. secure: the
+    credentials folder (talkbots secure init --arenas, the hub's addresses as router hosts):
+    mutual TLS, the router enforcing the population's access control."""
+    scheme = "tls" if secure else "tcp"
     run_dir = runs_dir / RUN
     run_dir.mkdir(parents=True, exist_ok=True)
     settings_path = run_dir / "population.json"
@@ -85,14 +93,18 @@ def start_population_over(
                 network.command(host, argv), stdout=log, stderr=subprocess.STDOUT
             )
 
-    router = RouterOptions(transport=TransportSettings(listen=(f"tcp/0.0.0.0:{ROUTER_PORT}",)))
+    router = RouterOptions(
+        transport=TransportSettings(listen=(f"{scheme}/0.0.0.0:{ROUTER_PORT}",), credentials=secure)
+    )
     spawn("hub", "router", entry("deploy.cli", "router", router))
     subprocess.run(
         network.command("hub", [sys.executable, "-c", LISTENING]), check=True, timeout=60
     )
     for host, arenas in hosts.items():
         client = TransportSettings(
-            mode="client", connect=(f"tcp/{network.hub_address[host]}:{ROUTER_PORT}",)
+            mode="client",
+            connect=(f"{scheme}/{network.hub_address[host]}:{ROUTER_PORT}",),
+            credentials=secure,
         )
         for arena in arenas:
             options = ArenaOptions(
