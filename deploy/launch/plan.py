@@ -181,6 +181,12 @@ def serve_until_world_leaves(
 ) -> None:
     """A host with only a router serves the troupe until the world has come and gone (the
     run is over) or an ending signal comes."""
+    watched = keys.alive(plan.run, "world") + "/*"
+    serve_until_gone(watch_transport(plan, host, secure), watched, supervisor)
+
+
+def serve_until_gone(transport: TransportSettings, key: str, supervisor: Supervisor) -> None:
+    """Until a presence token on `key` has come and gone, or an ending signal comes."""
     from bus.session import ZenohBus
 
     seen, left = threading.Event(), threading.Event()
@@ -191,8 +197,8 @@ def serve_until_world_leaves(
         elif seen.is_set():
             left.set()
 
-    with ZenohBus(watch_transport(plan, host, secure)) as bus:
-        bus.watch_presence(keys.alive(plan.run, "world") + "/*", on_presence)
+    with ZenohBus(transport) as bus:
+        bus.watch_presence(key, on_presence)
         while not left.wait(POLL_SECS) and not supervisor.interrupted.is_set():
             pass
 

@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import json
 import logging
-import threading
 from pathlib import Path
 
 from pydantic import BaseModel
 
 from bus import keys
 from deploy.launch.children import Child, child_command, start_child, wait_for_listener
-from deploy.launch.plan import POLL_SECS, local, port_of, supervise_host
+from deploy.launch.plan import local, port_of, serve_until_gone, supervise_host
 from deploy.launch.population import outcome
 from deploy.launch.supervisor import Supervisor
 from schemas.population_plan import PopulationHost, PopulationPlan
@@ -69,32 +68,13 @@ def launch_population_host(
             )
             spawn(f"r{robot}", "robot", robot_options)
         if host.router and not host.arenas and not host.robots:
-            serve_until_arena_0_leaves(plan, client, supervisor)
+            # Arena 0 is the last to leave: it waits for every arena's log.
+            watcher = client.model_copy(update={"identity": "launcher"})
+            serve_until_gone(watcher, keys.alive(plan.run, "arena-0"), supervisor)
         code = supervise_host(supervisor)
     if 0 in host.arenas:
         write_summary(plan, run_dir, supervisor)
     return code
-
-
-def serve_until_arena_0_leaves(
-    plan: PopulationPlan, transport: TransportSettings, supervisor: Supervisor
-) -> None:
-    """A host with only the router serves until arena 0, the last to leave, has come and gone."""
-    from bus.session import ZenohBus
-
-    seen, left = threading.Event(), threading.Event()
-
-    def on_presence(key: str, alive: bool) -> None:
-        if alive:
-            seen.set()
-        elif seen.is_set():
-            left.set()
-
-    watcher = transport.model_copy(update={"identity": "launcher"})
-    with ZenohBus(watcher) as bus:
-        bus.watch_presence(keys.alive(plan.run, "arena-0"), on_presence)
-        while not left.wait(POLL_SECS) and not supervisor.interrupted.is_set():
-            pass
 
 
 def write_summary(plan: PopulationPlan, run_dir: Path, supervisor: Supervisor) -> None:

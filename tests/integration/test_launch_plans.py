@@ -22,9 +22,9 @@ def plan_on_a_free_port(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.mark.timeout(180)
-def test_two_hosts_run_one_troupe_that_equals_the_in_process_run(tmp_path):
-    plan = plan_on_a_free_port(tmp_path)
+def launch_alpha_and_beta(tmp_path: Path, plan: Path):
+    """Each host's `talkbots launch` of the plan, beta in the background: (alpha's completed
+    process, beta's, beta's stderr)."""
     beta = subprocess.Popen(
         talkbots("launch", str(plan), "--host", "beta", "--runs-dir", str(tmp_path / "beta")),
         stdout=subprocess.DEVNULL,
@@ -41,6 +41,13 @@ def test_two_hosts_run_one_troupe_that_equals_the_in_process_run(tmp_path):
         _, beta_err = beta.communicate(timeout=60)
     finally:
         beta.kill()
+    return alpha, beta, beta_err
+
+
+@pytest.mark.timeout(180)
+def test_two_hosts_run_one_troupe_that_equals_the_in_process_run(tmp_path):
+    plan = plan_on_a_free_port(tmp_path)
+    alpha, beta, beta_err = launch_alpha_and_beta(tmp_path, plan)
     assert alpha.returncode == 0, alpha.stderr
     assert beta.returncode == 0, beta_err
     assert (
@@ -108,22 +115,7 @@ def test_a_population_over_two_hosts_by_plan_equals_the_in_process_run(tmp_path)
     text = (PLANS / "population-two-hosts.toml").read_text().replace("7457", str(free_port()))
     plan = tmp_path / "plan.toml"
     plan.write_text(text)
-    beta = subprocess.Popen(
-        talkbots("launch", str(plan), "--host", "beta", "--runs-dir", str(tmp_path / "beta")),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        alpha = subprocess.run(
-            talkbots("launch", str(plan), "--host", "alpha", "--runs-dir", str(tmp_path / "alpha")),
-            capture_output=True,
-            text=True,
-            timeout=150,
-        )
-        _, beta_err = beta.communicate(timeout=60)
-    finally:
-        beta.kill()
+    alpha, beta, beta_err = launch_alpha_and_beta(tmp_path, plan)
     assert alpha.returncode == 0, alpha.stderr
     assert beta.returncode == 0, beta_err
     run_dir = tmp_path / "alpha" / "population-two-hosts"
