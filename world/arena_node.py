@@ -44,8 +44,7 @@ from schemas.population_messages import (
     PopulationTable,
     PopulationTurn,
 )
-from world.population import cue_of_game, first_arenas, games_of_round, moves_from
-from world.task import task_reinforcement
+from world.population import cue_of_game, first_arenas, games_of_round, judged, moves_from
 
 log = logging.getLogger("talkbots.arena")
 #: Own moves kept to say again to an arena that comes back: it may be a round behind.
@@ -295,7 +294,11 @@ class ArenaNode:
             )
         with self._changed:
             actions = dict(self._actions)
-        played = [self._judge(g, cue, actions) for g, cue in zip(games, cues, strict=True)]
+        said = {robot: (a.action, a.word) for robot, a in actions.items()}
+        played = [
+            judged(self.task, self.arena, game, cue, said)
+            for game, cue in zip(games, cues, strict=True)
+        ]
         moves = moves_from(
             self.decisions, round_, held, self.arena, settings.arenas, settings.migration
         )
@@ -310,24 +313,6 @@ class ArenaNode:
         # Built here from the arena's own values: no validation (a turn per player a round).
         return PopulationTurn.model_construct(
             run=self.run, round=round_, arena=self.arena, robot=robot, **part
-        )
-
-    def _judge(
-        self, game: tuple[int, ...], cue: int, actions: dict[int, PopulationAction]
-    ) -> GameRecord:
-        speaker, *hearers = game
-        said = actions.get(speaker)
-        done = [actions.get(h) for h in hearers]
-        chosen = [None if a is None else a.action for a in (said, *done)]
-        return GameRecord(
-            arena=self.arena,
-            speaker=speaker,
-            hearers=tuple(hearers),
-            cue=cue,
-            action=-1 if said is None else said.action,
-            word=-1 if said is None or said.word is None else said.word,
-            hearer_actions=tuple(-1 if a is None else a.action for a in done),
-            reinforcement=task_reinforcement(self.task, cue, chosen),
         )
 
     def _log(

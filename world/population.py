@@ -18,7 +18,9 @@ from collections.abc import Sequence
 
 from agents.population import ARENA_BASE, robot_coordinate
 from agents.randomness import DecisionSource, Purpose
+from schemas.population import GameRecord
 from schemas.task import Task
+from world.task import task_reinforcement
 
 #: A robot's learned language: per cue, (action, word) or None; per word, an action or None.
 Says = Sequence[tuple[int, int] | None]
@@ -80,6 +82,30 @@ def moves_from(
         other = min(int(pick * (arenas - 1)), arenas - 2)
         moves.append((robot, here, other if other < here else other + 1))
     return moves
+
+
+def judged(
+    task: Task,
+    arena: int,
+    game: tuple[int, ...],
+    cue: int,
+    said: dict[int, tuple[int, int | None]],
+) -> GameRecord:
+    """A game's record from what its players did (robot -> (action, word)), a missing one
+    acting wrongly: the reinforcement the task says."""
+    speaker, *hearers = game
+    action, word = said.get(speaker, (None, None))
+    done = [said[h][0] if h in said else None for h in hearers]
+    return GameRecord(
+        arena=arena,
+        speaker=speaker,
+        hearers=tuple(hearers),
+        cue=cue,
+        action=-1 if action is None else action,
+        word=-1 if word is None else word,
+        hearer_actions=tuple(-1 if a is None else a for a in done),
+        reinforcement=task_reinforcement(task, cue, [action, *done]),
+    )
 
 
 def pair_success(
