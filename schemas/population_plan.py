@@ -20,6 +20,10 @@ class PopulationHost(BaseModel):
     listen: tuple[str, ...] = ()
     #: Where this host's processes reach the router (a host with the router: nothing).
     connect: tuple[str, ...] = ()
+    #: `talkbots launch PLAN --ssh` reaches this host as `ssh SSH` and runs `COMMAND` there,
+    #: as for a troupe's plan.
+    ssh: str | None = None
+    command: str = "talkbots"
     router: bool = False
     arenas: tuple[int, ...] = ()
     #: Robots by index (r0 is 0).

@@ -85,7 +85,13 @@ def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
         any_plan = load_any_plan(plan_path)
         if isinstance(any_plan, PopulationPlan):
             if options.over_ssh:
-                raise ValueError("--ssh: not for a population's plan yet; start each --host")
+                from deploy.launch.ssh import launch_everywhere
+
+                context.exit(
+                    launch_everywhere(
+                        any_plan, plan_path, options.model_copy(update={"secure": secure})
+                    )
+                )
             assert host_name is not None
             population_host = any_plan.host(host_name)
             resolved = None if secure is None else secure.resolve()

@@ -11,17 +11,21 @@ from __future__ import annotations
 import shlex
 import signal
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from deploy.launch.children import end_children, signal_children, start_child
 from deploy.launch.supervisor import Supervisor
 from schemas.plan import HostPlan, LaunchPlan
+from schemas.population_plan import PopulationHost, PopulationPlan
 from schemas.processes import LaunchOptions, launch_argv
 
 POLL_SECS = 0.2
 
 
-def share_command(plan_path: Path, host: HostPlan, options: LaunchOptions) -> list[str]:
+def share_command(
+    plan_path: Path, host: HostPlan | PopulationHost, options: LaunchOptions
+) -> list[str]:
     """The argv that starts one host's share: over ssh, or here."""
     share = LaunchOptions(
         host_name=host.name, runs_dir=options.runs_dir.resolve(), secure=options.secure
@@ -35,13 +39,16 @@ def share_command(plan_path: Path, host: HostPlan, options: LaunchOptions) -> li
     return ["ssh", "-o", "BatchMode=yes", *ssh_options, host.ssh, remote]
 
 
-def launch_everywhere(plan: LaunchPlan, plan_path: Path, options: LaunchOptions) -> int:
+def launch_everywhere(
+    plan: LaunchPlan | PopulationPlan, plan_path: Path, options: LaunchOptions
+) -> int:
     """Start every host's share and wait for all; 0 if every share ended well. An ending
     signal is passed on to every share as SIGINT (each then stops its own processes)."""
     logs = options.runs_dir / plan.run
     logs.mkdir(parents=True, exist_ok=True)
+    hosts: Sequence[HostPlan | PopulationHost] = plan.hosts
     with Supervisor(logs, who="launch-ssh") as supervisor:
-        for host in plan.hosts:
+        for host in hosts:
             argv = share_command(plan_path, host, options)
             share = start_child(logs, f"launch-{host.name}", "share", None, argv)
             supervisor.children.append(share)
@@ -53,7 +60,7 @@ def launch_everywhere(plan: LaunchPlan, plan_path: Path, options: LaunchOptions)
         if supervisor.interrupted.is_set():
             signal_children(shares, signal.SIGINT)
             end_children(shares)
-    for host, share in zip(plan.hosts, shares, strict=True):
+    for host, share in zip(hosts, shares, strict=True):
         code = share.process.returncode
         outcome = "ended well" if code == 0 else f"failed (exit code {code})"
         print(f"{host.name}: {outcome}; log {share.log_path}", file=sys.stderr)

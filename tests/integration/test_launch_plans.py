@@ -132,6 +132,25 @@ def test_a_population_over_two_hosts_by_plan_equals_the_in_process_run(tmp_path)
     assert summary["games"] == expected.summary().games
 
 
+@pytest.mark.timeout(180)
+def test_launch_ssh_starts_every_share_of_a_population_plan(tmp_path):
+    # No host names an ssh target: every share starts on this machine, by the same path.
+    text = (PLANS / "population-two-hosts.toml").read_text().replace("7457", str(free_port()))
+    plan = tmp_path / "plan.toml"
+    plan.write_text(text)
+    runs = tmp_path / "runs"
+    done = subprocess.run(
+        talkbots("launch", str(plan), "--ssh", "--runs-dir", str(runs)),
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "alpha: ended well" in done.stderr and "beta: ended well" in done.stderr
+    summary = json.loads((runs / "population-two-hosts" / "summary.json").read_text())
+    assert summary["outcome"] == "completed" and summary["rounds"] == 60
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
