@@ -8,6 +8,7 @@ import numpy as np
 from agents.brains import decode_pair, learned_choice, rule_for_robot
 from agents.learners import TableLearner
 from agents.randomness import DecisionSource, Purpose
+from schemas.population import GameRecord
 from schemas.settings import GameSettings
 
 #: Robot coordinates of a population's draws: its robots' decisions and moves, its arenas'
@@ -61,6 +62,18 @@ class PopulationBrain:
 
     def learn_heard(self, row: int, action: int, reinforcement: int) -> None:
         self.hearer.update(row, action, reinforcement)
+
+    def learn_from(self, game: GameRecord, robot: int) -> None:
+        """Learn this robot's part of a game played (robot: whose brain this is): what it
+        chose and the game's reinforcement, as it learned when it played it."""
+        if game.word < 0:
+            return
+        if game.speaker == robot and game.action >= 0:
+            choice = game.word * self.game.n_actions + game.action
+            self.learn_spoken(game.cue, choice, game.reinforcement)
+        for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
+            if hearer == robot and action >= 0:
+                self.learn_heard(self.game.follower_row(game.word), action, game.reinforcement)
 
     def says(self) -> list[tuple[int, int] | None]:
         """Per cue, the (action, word) learned (greedy); None while none has succeeded."""

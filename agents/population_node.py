@@ -150,13 +150,7 @@ class PopulationRobotNode:
         """One of its past games, from an arena's log, learned as it was the first time."""
         if round_ <= self.learned_round or game.word < 0:
             return
-        if game.speaker == self.index and game.action >= 0:
-            choice = game.word * self.brain.game.n_actions + game.action
-            self.brain.learn_spoken(game.cue, choice, game.reinforcement)
-        for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
-            if hearer == self.index and action >= 0:
-                row = self.brain.game.follower_row(game.word)
-                self.brain.learn_heard(row, action, game.reinforcement)
+        self.brain.learn_from(game, self.index)
         self.learned_round = round_
         self.learned += 1
 

@@ -97,6 +97,7 @@ class ArenaNode:
         self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
         self.stopping = threading.Event()
+        self._cut: tuple[int, list[int], list[tuple[int, ...]]] | None = None
         #: Arena 0: the other arenas' logs, sent at the end.
         self.logs: dict[int, list[str]] = {}
 
@@ -268,7 +269,7 @@ class ArenaNode:
     def play_round(self, round_: int) -> None:
         settings = self.settings
         held = sorted(self.members)
-        games = games_of_round(self.decisions, round_, held, settings.game_size)
+        games = self._games(round_, held)
         cues = [
             cue_of_game(self.decisions, round_, self.arena, g, self.game.n_cues)
             for g in range(len(games))
@@ -337,15 +338,21 @@ class ArenaNode:
         self.log_file.write(json.dumps(line) + "\n")
         self.log_file.flush()
 
+    def _games(self, round_: int, held: list[int]) -> list[tuple[int, ...]]:
+        """The round's games among the robots held; cut once (reinforcing a round needs the
+        next round's games, which the next round then plays)."""
+        if self._cut is None or self._cut[:2] != (round_, held):
+            games = games_of_round(self.decisions, round_, held, self.settings.game_size)
+            self._cut = (round_, held, games)
+        return self._cut[2]
+
     def _reinforce(self, round_: int, games: list[GameRecord], *, carry: bool = False) -> None:
         """Each player's reinforcement: carried by its next turn when it plays here next
         round too (carry; the robots held for it are known once the moves are traded), on its
         own otherwise. Two messages fewer a game, most rounds."""
         playing_next: set[int] = set()
         if carry:
-            next_games = games_of_round(
-                self.decisions, round_ + 1, sorted(self.members), self.settings.game_size
-            )
+            next_games = self._games(round_ + 1, sorted(self.members))
             playing_next = {robot for game in next_games for robot in game}
         for game in games:
             for robot in (game.speaker, *game.hearers):

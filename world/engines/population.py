@@ -20,10 +20,10 @@ from world.population import (
     dialects,
     first_arenas,
     games_of_round,
+    judged,
     moves_after_round,
     pair_success,
 )
-from world.task import task_reinforcement
 
 
 @dataclass
@@ -90,26 +90,17 @@ def play_round(population: Population, decisions: DecisionSource, round_: int) -
     played = []
     for arena in range(settings.arenas):
         groups = games_of_round(decisions, round_, population.members(arena), settings.game_size)
-        for index, (speaker, *hearers) in enumerate(groups):
+        for index, group in enumerate(groups):
+            speaker, *hearers = group
             cue = cue_of_game(decisions, round_, arena, index, game.n_cues)
-            action, word, choice = brains[speaker].speak(round_, cue)
-            heard = [brains[h].hear(round_, word) for h in hearers]
-            reinforcement = task_reinforcement(task, cue, [action, *(a for _, a in heard)])
-            brains[speaker].learn_spoken(cue, choice, reinforcement)
-            for hearer, (row, done) in zip(hearers, heard, strict=True):
-                brains[hearer].learn_heard(row, done, reinforcement)
-            played.append(
-                GameRecord(
-                    arena=arena,
-                    speaker=speaker,
-                    hearers=tuple(hearers),
-                    cue=cue,
-                    action=action,
-                    word=word,
-                    hearer_actions=tuple(a for _, a in heard),
-                    reinforcement=reinforcement,
-                )
-            )
+            action, word, _ = brains[speaker].speak(round_, cue)
+            said: dict[int, tuple[int, int | None]] = {speaker: (action, word)}
+            for hearer in hearers:
+                said[hearer] = (brains[hearer].hear(round_, word)[1], None)
+            record = judged(task, arena, group, cue, said)
+            for robot in group:
+                brains[robot].learn_from(record, robot)
+            played.append(record)
     moves = moves_after_round(
         decisions, round_, population.arena_of, settings.arenas, settings.migration
     )
@@ -167,8 +158,6 @@ def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -
     choices made and the reinforcement, so the tables after each round are the players'."""
     population = Population.build(settings)
     result = PopulationResult(settings, population)
-    game_settings = settings.game
-    actions = game_settings.n_actions
     for round_, lines in enumerate(rounds, start=1):
         lines = sorted(lines, key=lambda line: int(line["arena"]))
         games = tuple(
@@ -177,14 +166,8 @@ def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -
             for game in line["games"]
         )
         for game in games:
-            brains = population.brains
-            if game.action >= 0 and game.word >= 0:
-                choice = game.word * actions + game.action
-                brains[game.speaker].learn_spoken(game.cue, choice, game.reinforcement)
-            for hearer, action in zip(game.hearers, game.hearer_actions, strict=True):
-                if action >= 0 and game.word >= 0:
-                    row = game_settings.follower_row(game.word)
-                    brains[hearer].learn_heard(row, action, game.reinforcement)
+            for robot in (game.speaker, *game.hearers):
+                population.brains[robot].learn_from(game, robot)
         moves = sorted(
             (int(robot), int(here), int(to))
             for line in lines
