@@ -7,14 +7,16 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from schemas.names import NAME_PATTERN
-from schemas.population_plan import PopulationPlan, population_plan
 from schemas.settings import GameSettings
-from schemas.toml_files import read_toml
+from schemas.toml_files import read_toml, refusal
 
 Name = str
 
 
-class HostPlan(BaseModel):
+class Host(BaseModel):
+    """What every plan says of a host: its name, how it is reached, whether it runs the
+    router."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str = Field(pattern=NAME_PATTERN)
@@ -28,6 +30,9 @@ class HostPlan(BaseModel):
     #: must be at the same paths on that host).
     command: str = "talkbots"
     router: bool = False
+
+
+class HostPlan(Host):
     world: bool = False
     dashboard: bool = False
     robots: tuple[str, ...] = ()
@@ -96,15 +101,4 @@ def load_plan(path: Path) -> LaunchPlan:
             }
         )
     except ValidationError as error:
-        first = error.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        message = str(first["msg"]).removeprefix("Value error, ")
-        raise ValueError(f"plan {path}: {where + ': ' if where else ''}{message}") from error
-
-
-def load_any_plan(path: Path) -> LaunchPlan | PopulationPlan:
-    """A troupe's plan, or, with a [population] table, a population's."""
-    document = read_toml(path, "plan")
-    if "population" in document:
-        return population_plan(document, path)
-    return load_plan(path)
+        raise refusal(error, "plan", path) from error

@@ -9,22 +9,15 @@ from typing import Any, Self
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from schemas.names import NAME_PATTERN
+from schemas.plan import Host, LaunchPlan, load_plan
 from schemas.population import PopulationSettings
+from schemas.toml_files import read_toml, refusal
 
 
-class PopulationHost(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class PopulationHost(Host):
+    """A host of a population's plan: the router listens where `listen` says, the other hosts'
+    processes reach it where their `connect` says."""
 
-    name: str = Field(pattern=NAME_PATTERN)
-    #: Where this host's router listens.
-    listen: tuple[str, ...] = ()
-    #: Where this host's processes reach the router (a host with the router: nothing).
-    connect: tuple[str, ...] = ()
-    #: `talkbots launch PLAN --ssh` reaches this host as `ssh SSH` and runs `COMMAND` there,
-    #: as for a troupe's plan.
-    ssh: str | None = None
-    command: str = "talkbots"
-    router: bool = False
     arenas: tuple[int, ...] = ()
     #: Robots by index (r0 is 0).
     robots: tuple[int, ...] = ()
@@ -84,7 +77,12 @@ def population_plan(document: dict[str, Any], path: Path) -> PopulationPlan:
         population = PopulationSettings.model_validate(document.pop("population"), strict=False)
         return PopulationPlan.model_validate({**document, "population": population})
     except ValidationError as error:
-        first = error.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        message = str(first["msg"]).removeprefix("Value error, ")
-        raise ValueError(f"plan {path}: {where + ': ' if where else ''}{message}") from error
+        raise refusal(error, "plan", path) from error
+
+
+def load_any_plan(path: Path) -> LaunchPlan | PopulationPlan:
+    """A troupe's plan, or, with a [population] table, a population's."""
+    document = read_toml(path, "plan")
+    if "population" in document:
+        return population_plan(document, path)
+    return load_plan(path)

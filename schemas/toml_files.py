@@ -7,6 +7,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
 
 def read_toml(path: Path, what: str) -> dict[str, Any]:
     """The document of `path`; `what` names it in errors ("task file", "plan")."""
@@ -16,3 +18,11 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
         raise ValueError(f"{what} {path}: cannot read it ({error.strerror})") from error
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{what} {path}: not valid TOML ({error})") from error
+
+
+def refusal(error: ValidationError, what: str, path: Path) -> ValueError:
+    """A document's first validation error in one line, naming the file and the field."""
+    first = error.errors()[0]
+    where = ".".join(str(p) for p in first["loc"])
+    message = str(first["msg"]).removeprefix("Value error, ")
+    return ValueError(f"{what} {path}: {where + ': ' if where else ''}{message}")

@@ -76,8 +76,7 @@ def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
     )
     from deploy.launch.population_plan import launch_population_host
     from deploy.launch.supervisor import Supervisor
-    from schemas.plan import load_any_plan
-    from schemas.population_plan import PopulationPlan
+    from schemas.population_plan import PopulationPlan, load_any_plan
 
     options = from_flags(LaunchOptions, flags)
     host_name, runs_dir, secure = options.host_name, options.runs_dir, options.secure

@@ -4,6 +4,7 @@ and restarting them with a log file each, and ending them by PID."""
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import socket
@@ -19,6 +20,8 @@ from schemas.flags import to_argv
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
 from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
 from schemas.runfiles import RunFolder
+
+log = logging.getLogger("talkbots.launch")
 
 #: How long children get to end by themselves, then after SIGTERM, before SIGKILL.
 GRACE_SECS = 10.0
@@ -100,6 +103,22 @@ def restart(child: Child) -> None:
     """Start a child's command again (its log goes on in the same file)."""
     child.restarts.append((child.pid, child.process.returncode or 0))
     child.process = start_process(child.command, child.log_path, append=True)
+
+
+def restart_logged(child: Child, code: int, max_restarts: int, *, resume: bool = False) -> None:
+    """Restart a child that died, saying so (resume: a world or arena taking the run up from
+    its log)."""
+    log.warning(
+        "%s (pid %d) exited with %s; restarting it (%d of %d)",
+        child.name,
+        child.pid,
+        code,
+        len(child.restarts) + 1,
+        max_restarts,
+    )
+    if resume and "--resume" not in child.command:
+        child.command = [*child.command, "--resume"]
+    restart(child)
 
 
 def signal_children(children: list[Child], signum: int) -> None:

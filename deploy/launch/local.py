@@ -17,6 +17,7 @@ from deploy.launch.children import (
     child_command,
     end_children,
     restart,
+    restart_logged,
     signal_children,
     start_child,
     wait_for_listener,
@@ -214,15 +215,7 @@ def _mind(troupe: TroupeRun, child: Child, world: Child, policy: str, max_restar
         return  # a robot exits 0 only when the world told it to stop
     restartable = child.role in RESTARTABLE_ROLES and policy != "never"
     if restartable and len(child.restarts) < max_restarts:
-        log.warning(
-            "%s (pid %d) exited with %s; restarting it (%d of %d)",
-            child.name,
-            child.pid,
-            code,
-            len(child.restarts) + 1,
-            max_restarts,
-        )
-        restart(child)
+        restart_logged(child, code, max_restarts)
     elif troupe.failure is None:
         troupe.supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")
         signal_children([world], signal.SIGTERM)

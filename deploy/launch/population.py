@@ -18,7 +18,7 @@ from bus.transport import free_port
 from deploy.launch.children import (
     Child,
     child_command,
-    restart,
+    restart_logged,
     signal_children,
     wait_for_listener,
 )
@@ -130,17 +130,7 @@ def _restarted(troupe: TroupeRun, children: list[Child], policy: str, max_restar
         if code in (None, 0) or supervisor.interrupted.is_set():
             continue
         if policy != "never" and len(child.restarts) < max_restarts:
-            log.warning(
-                "%s (pid %d) exited with %s; restarting it (%d of %d)",
-                child.name,
-                child.pid,
-                code,
-                len(child.restarts) + 1,
-                max_restarts,
-            )
-            if child.role == "arena" and "--resume" not in child.command:
-                child.command = [*child.command, "--resume"]
-            restart(child)
+            restart_logged(child, code, max_restarts, resume=child.role == "arena")
             any_restarted = True
         elif supervisor.failure is None:
             supervisor.fail(f"{child.name} (pid {child.pid}) exited with {code}")

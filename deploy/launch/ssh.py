@@ -16,16 +16,14 @@ from pathlib import Path
 
 from deploy.launch.children import end_children, signal_children, start_child
 from deploy.launch.supervisor import Supervisor
-from schemas.plan import HostPlan, LaunchPlan
-from schemas.population_plan import PopulationHost, PopulationPlan
+from schemas.plan import Host, LaunchPlan
+from schemas.population_plan import PopulationPlan
 from schemas.processes import LaunchOptions, launch_argv
 
 POLL_SECS = 0.2
 
 
-def share_command(
-    plan_path: Path, host: HostPlan | PopulationHost, options: LaunchOptions
-) -> list[str]:
+def share_command(plan_path: Path, host: Host, options: LaunchOptions) -> list[str]:
     """The argv that starts one host's share: over ssh, or here."""
     share = LaunchOptions(
         host_name=host.name, runs_dir=options.runs_dir.resolve(), secure=options.secure
@@ -46,7 +44,7 @@ def launch_everywhere(
     signal is passed on to every share as SIGINT (each then stops its own processes)."""
     logs = options.runs_dir / plan.run
     logs.mkdir(parents=True, exist_ok=True)
-    hosts: Sequence[HostPlan | PopulationHost] = plan.hosts
+    hosts: Sequence[Host] = plan.hosts
     with Supervisor(logs, who="launch-ssh") as supervisor:
         for host in hosts:
             argv = share_command(plan_path, host, options)

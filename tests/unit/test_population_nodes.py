@@ -53,3 +53,30 @@ def test_an_arena_counts_and_drops_actions_it_did_not_ask_for():
     network.deliver(keys.arena(RUN, 0, "action/1"), b'{"kind": "population_action"}')
     assert arena.counters == {"unexpected_action": 1, "foreign_action": 1}
     assert arena.bus.counters.rejected["population_action"] == 1
+
+
+def test_a_hearer_acts_only_on_its_own_speakers_word():
+    from schemas.population_messages import PopulationHistory, PopulationRadio, PopulationTurn
+
+    settings = PopulationSettings(robots=4, rounds=3, seed=1)
+    network = FakeNetwork()
+    hearer = PopulationRobotNode(FakeBus(network), settings, run=RUN, index=1, instance="i1")
+    hearer.connect()
+    acted = []
+    watcher = FakeBus(network)
+    watcher.subscribe(keys.arena(RUN, 0, "action/*"), PopulationAction, acted.append)
+
+    def put(key, message):
+        network.deliver(key, message.model_dump_json().encode())
+
+    put(keys.member(RUN, 1, "turn"), PopulationTurn(run=RUN, round=1, arena=0, robot=1, speaker=2))
+    put(
+        keys.member(RUN, 1, "history"),
+        PopulationHistory(run=RUN, robot=1, arena=0, before=1, games=()),
+    )
+    put(keys.member(RUN, 1, "radio"), PopulationRadio(run=RUN, round=1, speaker=3, word=1))
+    assert acted == []  # a word from a robot that is not its speaker
+    put(keys.member(RUN, 1, "radio"), PopulationRadio(run=RUN, round=1, speaker=2, word=0))
+    assert [(a.robot, a.round) for a in acted] == [(1, 1)]
+    network.deliver(keys.member(RUN, 1, "turn"), b"not json")
+    assert hearer.bus.counters.rejected["population_turn"] == 1
