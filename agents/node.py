@@ -360,6 +360,7 @@ class RobotNode:
             assert isinstance(decided, int)
             brain.learn(row, decided, reinforcement)
         self.counters["updates"] += 1
+        self.reporter.stepped(self.settings, awaiting, reinforcement)
 
     def flush_checkpoints(self, timeout_secs: float = CHECKPOINT_FLUSH_SECS) -> bool:
         """Wait until the checkpoints submitted so far are on disk."""

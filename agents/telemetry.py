@@ -9,19 +9,40 @@ import time
 from collections import Counter
 from typing import Literal
 
-from agents.brains import LEADER_BRAINS, Follower, Leader
+from agents.brains import LEADER_BRAINS, Follower, Leader, LeaderDecision
 from agents.keeping import RobotCheckpoints
 from agents.logs import IterationLog
 from agents.radio import RadioLink
 from agents.throttle import Throttle
 from bus import keys
 from bus.port import BusPort, Sender
-from schemas.messages import Message, RadioStats, Status, TableSnapshot
+from schemas.messages import LCD_CHARACTERS, Message, RadioStats, RobotLcd, Status, TableSnapshot
 from schemas.names import LEADER_ID
 from schemas.processes import Role
+from schemas.settings import GameSettings
 
 #: A stopping robot waits this long for its last checkpoint to reach the disk.
 CHECKPOINT_FLUSH_SECS = 2.0
+#: A robot's status line goes out at most this often: a person reads it, a frame at a time.
+LCD_MIN_SECS = 0.1
+
+
+def lcd_line(
+    settings: GameSettings, robot_id: str, row: int, decided: int | LeaderDecision, reinforced: int
+) -> str:
+    """A robot's 16-character summary of a step it learned from: the leader's cue, action,
+    word and reinforcement (`L c0 spin/low +`), a follower's word heard and action taken
+    (`f1 hrd high>spin`)."""
+    label_action, label_word = settings.action_label, settings.word_label
+    if isinstance(decided, LeaderDecision):
+        said = f"{label_action(decided.action)}/{label_word(decided.word)}"
+        cue, sign = f"L c{row} ", f" {'+' if reinforced else '-'}"
+        text = cue + said[: LCD_CHARACTERS - len(cue) - len(sign)] + sign
+    else:
+        heard = row % (settings.n_words + 1)
+        word = label_word(heard) if heard < settings.n_words else "--"
+        text = f"{robot_id} hrd {word}>{label_action(decided)}"
+    return text[:LCD_CHARACTERS]
 
 
 def table_snapshot(
@@ -128,6 +149,8 @@ class Reporter:
         self._send_radio_stats = bus.sender(keys.live(keys.radio_stats(run, robot_id)), lossy=True)
         self._send_final_radio_stats = bus.sender(keys.radio_stats(run, robot_id))
         self._send_status = bus.sender(keys.status(run, robot_id))
+        self._send_lcd = bus.sender(keys.lcd(run, robot_id), lossy=True)
+        self._lcd_due = Throttle(1, LCD_MIN_SECS, snapshots.clock)
 
     def _status(self, state: Literal["ready", "stopping"]) -> Status:
         where = {"run": self.run, "robot_id": self.robot_id, "instance": self.instance}
@@ -161,6 +184,22 @@ class Reporter:
             self._send_table(self._table(brain, iteration, final=False))
             if link is not None:
                 self._send_radio_stats(self._link(link, iteration, final=False))
+
+    def stepped(
+        self,
+        settings: GameSettings | None,
+        step: tuple[int, int, int | LeaderDecision],
+        reinforced: int,
+    ) -> None:
+        """Say the status line of a step learned from, when due and someone listens."""
+        iteration, row, decided = step
+        due = settings is not None and self._lcd_due.due(iteration)
+        if due and self._send_lcd.listened():
+            assert settings is not None
+            text = lcd_line(settings, self.robot_id, row, decided, reinforced)
+            self._send_lcd(
+                RobotLcd(run=self.run, iteration=iteration, robot=self.robot_id, text=text)
+            )
 
     def stop(self, brain: Leader | Follower | None, link: RadioLink | None, iteration: int) -> None:
         """Flush the checkpoints and say the final messages (after `iteration`)."""

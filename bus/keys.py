@@ -12,6 +12,7 @@ talkbots/{run}/robot/{id}/table/live       TableSnapshot  robot id -> dashboards
 talkbots/{run}/robot/{id}/radio/stats      RadioStats     robot id -> world, dashboards: final
 talkbots/{run}/robot/{id}/radio/stats/live RadioStats     robot id -> dashboards: periodic
 talkbots/{run}/robot/{id}/status           Status         robot id -> world
+talkbots/{run}/robot/{id}/lcd              RobotLcd       robot id -> dashboards: its status line
 talkbots/{run}/alive/{id}                  liveliness token of robot id (or "world")
 
 A population's (docs/populations.md); robots by index, arenas by number:
@@ -90,6 +91,10 @@ def radio_stats(run: str, robot_id: str) -> str:
 
 def table(run: str, robot_id: str) -> str:
     return robot(run, robot_id, "table")
+
+
+def lcd(run: str, robot_id: str) -> str:
+    return robot(run, robot_id, "lcd")
 
 
 def live(key: str) -> str:

@@ -161,6 +161,20 @@ class TableSnapshot(Message):
     final: bool = False
 
 
+#: The width of a robot's status line, as the paper's robots' LCD.
+LCD_CHARACTERS = 16
+
+
+class RobotLcd(Message):
+    """Robot -> dashboards: its own status line for an iteration it learned from (as the
+    paper's 16-character LCD), sent at most every LCD_MIN_SECS, only while someone listens."""
+
+    kind: Literal["lcd"] = "lcd"
+    iteration: Iteration
+    robot: Name
+    text: Annotated[str, Field(max_length=LCD_CHARACTERS)]
+
+
 class Status(Message):
     """Robot -> world: presence details and counters; sent on start and when stopping."""
 
@@ -199,6 +213,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     RadioStats,
     Reinforcement,
     TableSnapshot,
+    RobotLcd,
     Status,
     RunControl,
     WorldState,

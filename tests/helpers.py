@@ -78,10 +78,12 @@ def talkbots(*args: str) -> list[str]:
     return [sys.executable, "-m", "deploy.cli", *args]
 
 
-def start_paced_troupe(runs: Path, *flags: str) -> subprocess.Popen[str]:
-    """A 3-robot troupe at a pace a test can watch, running until it is stopped. Its stderr
-    goes to launcher.err beside `runs` (a pipe nobody reads could fill and stall it)."""
+def start_paced_troupe(runs: Path, *flags: str, pace: str | None = "10") -> subprocess.Popen[str]:
+    """A 3-robot troupe at a pace a test can watch (None: the default, unpaced), running until
+    it is stopped. Its stderr goes to launcher.err beside `runs` (a pipe nobody reads could
+    fill and stall it)."""
     runs.parent.mkdir(parents=True, exist_ok=True)
+    paced = () if pace is None else ("--pace", pace)
     with (runs.parent / "launcher.err").open("w") as errors:
         return subprocess.Popen(
             talkbots(
@@ -90,10 +92,9 @@ def start_paced_troupe(runs: Path, *flags: str) -> subprocess.Popen[str]:
                 "3",
                 "--words",
                 "2",
-                "--pace",
-                "10",
+                *paced,
                 "--iterations",
-                "100000",
+                "10000000",
                 "--runs-dir",
                 str(runs),
                 *flags,

@@ -45,6 +45,7 @@ ROBOT_TOPICS = (
     "table",
     "table/live",
     "status",
+    "lcd",
 )
 
 

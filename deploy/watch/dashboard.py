@@ -1,89 +1,110 @@
-"""`talkbots dashboard`: one process that turns a run's bus traffic into a live rerun view.
+"""`talkbots dashboard`: one process that turns a run's bus traffic into a rerun view.
 
-Robots never import rerun; this process subscribes to the world's state, the robots' tables
-and radio counters, and logs them: the arena (walls, bookcase, zones, static), robots with their
-headings and trails, reinforcement and running success rate, radio traffic, and every learned
-table as a labelled heatmap. A blueprint lays it out so it opens readable with no clicking.
+Robots never import rerun; this process subscribes to the world's state, the robots' tables,
+radio counters and status lines, and logs them: the arena, robots with headings and trails,
+the robots' LCD lines, communicative success and topographic similarity, the lexicon's
+timeline, radio traffic and every learned table.
+
+What it sends a live viewer is bounded, whatever the run's rate: the robots' poses once a
+frame (FRAME_SECS), the series as columns, tables and counters only when they changed, the
+timeline a few times a second. A viewer drawing in software fell 10 s and more behind a run
+it was sent everything of. A recording saved to a file (`full_detail`) keeps every
+iteration's poses and radio line.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import numpy as np
 import rerun as rr
 
 from bus import keys
 from bus.port import BusPort
+from deploy.analysis.language_metrics import topographic_similarity
+from deploy.watch.arena_view import TRAIL_POINTS, body_colour, log_arena, log_robots
+from deploy.watch.lexicon_view import LexiconTimeline
 from deploy.watch.tables import log_table
-from schemas.messages import IterationView, RadioStats, RunControl, TableSnapshot, WorldState
+from schemas.messages import (
+    IterationView,
+    RadioStats,
+    RobotLcd,
+    RunControl,
+    TableSnapshot,
+    WorldState,
+)
 from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
-from world.physics import (
-    ARENA_HEIGHT_M,
-    ARENA_WIDTH_M,
-    BOOKCASE_CENTRE_M,
-    BOOKCASE_SIZE_M,
-    ROBOT_LENGTH_M,
-    ZONES,
-)
 
 TIMELINE = "iteration"
+#: The robots are drawn this often; the series, the
+#: counters, the LCD lines, the status, the timeline, the convergence and the topographic
+#: similarity every SLOW_FRAME_SECS; a table when it changed, at most that often.
+FRAME_SECS = 0.25
+SLOW_FRAME_SECS = 2.0
 #: After the stop, wait this long for every robot's final table.
 FINAL_TABLES_WAIT_SECS = 5.0
-TRAIL_POINTS = 200
-SUCCESS_WINDOW = 50
-#: Tables larger than this are drawn as a tensor instead of a grid of labelled cells.
-ZONE_COLOURS = {
-    "bright": (250, 230, 120, 90),
-    "dark": (60, 60, 90, 110),
-    "warm": (230, 120, 80, 90),
-}
-ROBOT_COLOURS = [(230, 80, 60), (60, 140, 230), (80, 190, 90), (200, 120, 220), (240, 170, 40)]
-
-
-#: Iterations buffered before they are sent as columns (also flushed every 0.2 s).
-FLUSH_EVERY = 25
 #: After the stop, how long to wait for iterations still on their way.
 LAST_STATES_WAIT_SECS = 2.0
+SUCCESS_WINDOW = 50
+#: Exchanges the live topographic similarity is measured over.
+TOPOGRAPHY_WINDOW = 200
+#: A live viewer gets at most this many radio lines a slow frame: faults first, then the newest.
+RADIO_LINES_PER_FRAME = 10
+LCD_ENTITIES_PER_FRAME = 4
+RADIO_COUNTERS = ("packets_delivered", "packets_dropped", "words_heard", "words_lost")
 
 
 @dataclass
-class PendingIteration:
-    iteration: int
-    ids: list[str]
-    positions: list[list[float]]
-    headings: list[list[float]]
-    reinforcement: float
-    success_rate: float
-    text: str
-    level: str
+class Pending:
+    """Iterations seen since the last frame."""
+
+    views: list[IterationView] = field(default_factory=list)
+    success: list[float] = field(default_factory=list)
+    lines: list[tuple[int, str, bool]] = field(default_factory=list)  # iteration, text, clean
 
 
 class Dashboard:
-    def __init__(self, *, run: str, settings: GameSettings, recording: rr.RecordingStream) -> None:
+    def __init__(
+        self,
+        *,
+        run: str,
+        settings: GameSettings,
+        recording: rr.RecordingStream,
+        full_detail: bool = False,
+    ) -> None:
         self.run = run
         self.settings = settings
         self.ids = settings.robot_ids
+        self.colours = [body_colour(i) for i in range(len(self.ids))]
         self.rec = recording
+        self.full_detail = full_detail
         self._lock = threading.Lock()
-        self.trails: dict[str, deque[tuple[float, float]]] = {
-            r: deque(maxlen=TRAIL_POINTS) for r in self.ids
-        }
+        self.trails = {r: deque[tuple[float, float]](maxlen=TRAIL_POINTS) for r in self.ids}
         self.recent: deque[int] = deque(maxlen=SUCCESS_WINDOW)
+        self.exchanges: deque[tuple[int, int]] = deque(maxlen=TOPOGRAPHY_WINDOW)
         self.history: list[tuple[int, int, bool]] = []  # (reinforcement, cue, clean radio)
+        self.timeline = LexiconTimeline(settings)
         self.last_iteration = 0
-        self.pending: list[PendingIteration] = []
+        self.pending = Pending()
+        self.fresh: list[IterationView] = []
+        self.tables: dict[str, TableSnapshot] = {}
+        self.tables_shown: dict[str, TableSnapshot] = {}
+        self.tables_shown_at: dict[str, float] = {}
+        self.links: dict[str, RadioStats] = {}
+        self.links_shown: dict[str, RadioStats] = {}
+        self.lcd: dict[str, RobotLcd] = {}
+        self.lcd_shown: dict[str, RobotLcd] = {}
+        self.converged: int | None = None
+        self._slow_at = -1.0
         self.finished = threading.Event()
         #: The run's last iteration once the stop came, and when it came.
         self.stop_after: int | None = None
         self.stop_seen_at: float | None = None
         self.final_tables: set[str] = set()
-        self.log_static()
+        log_arena(self.rec)
 
     def connect(self, bus: BusPort) -> None:
         run = self.run
@@ -93,183 +114,55 @@ class Dashboard:
             bus.subscribe(key, TableSnapshot, self.on_table)
         for key in (stats, keys.live(stats)):
             bus.subscribe(key, RadioStats, self.on_radio_stats)
+        bus.subscribe(keys.lcd(run, keys.ANY), RobotLcd, self.on_lcd)
         bus.subscribe(keys.control(run), RunControl, self.on_control)
 
-    def log_static(self) -> None:
-        rec = self.rec
-        corners: list[list[float]] = [
-            [0, 0],
-            [ARENA_WIDTH_M, 0],
-            [ARENA_WIDTH_M, ARENA_HEIGHT_M],
-            [0, ARENA_HEIGHT_M],
-            [0, 0],
-        ]
-        rec.log("arena/walls", rr.LineStrips2D([corners], colors=[(200, 200, 200)]), static=True)
-        rec.log(
-            "arena/zones",
-            rr.Boxes2D(
-                mins=[[z.x_min_m, z.y_min_m] for z in ZONES],
-                sizes=[[z.x_max_m - z.x_min_m, z.y_max_m - z.y_min_m] for z in ZONES],
-                colors=[ZONE_COLOURS[z.name] for z in ZONES],
-                labels=[z.name for z in ZONES],
-                draw_order=-10.0,
-            ),
-            static=True,
-        )
-        rec.log(
-            "arena/bookcase",
-            rr.Boxes2D(
-                centers=[BOOKCASE_CENTRE_M],
-                sizes=[BOOKCASE_SIZE_M],
-                colors=[(140, 90, 50)],
-                labels=["bookcase"],
-            ),
-            static=True,
-        )
-
-    # -- inputs ---------------------------------------------------------------------------------
+    # -- inputs: kept, drawn at the next frame --------------------------------------------------
     def on_state(self, state: WorldState) -> None:
         if state.run != self.run:
             return
         with self._lock:
             for view in state.iterations:
                 if view.iteration > self.last_iteration:
-                    self._log_state(view)
+                    self.observe(view)
             self._finish_if_complete()
 
-    def _log_state(self, state: IterationView) -> None:
-        """Buffer one iteration; flush() sends buffered iterations as columns (rerun's cheap
-        path), so the dashboard keeps up with the fastest run."""
-        ids = [r for r in self.ids if r in state.poses]
-        positions = [[state.poses[r].x_m, state.poses[r].y_m] for r in ids]
-        headings = [
-            [
-                ROBOT_LENGTH_M * math.cos(state.poses[r].heading_rad),
-                ROBOT_LENGTH_M * math.sin(state.poses[r].heading_rad),
-            ]
-            for r in ids
-        ]
-        for robot_id, position in zip(ids, positions, strict=True):
-            self.trails[robot_id].append((position[0], position[1]))
-        self.recent.append(state.reinforcement)
+    def observe(self, view: IterationView) -> None:
+        for robot_id, pose in view.poses.items():
+            if robot_id in self.trails:
+                self.trails[robot_id].append((pose.x_m, pose.y_m))
+        self.recent.append(view.reinforcement)
+        clean = all(w == view.word for w in view.heard.values())
+        self.history.append((view.reinforcement, view.cue, clean))
+        if view.word is not None:
+            self.exchanges.append((view.cue, view.word))
+        self.timeline.observe(view)
+        self.fresh.append(view)
+        pending = self.pending
+        pending.views.append(view)
+        pending.success.append(sum(self.recent) / len(self.recent))
+        pending.lines.append((view.iteration, self._radio_line(view), clean))
+        self.last_iteration = view.iteration
+
+    def _radio_line(self, view: IterationView) -> str:
         label_word, label_action = self.settings.word_label, self.settings.action_label
-        said = "nothing" if state.word is None else label_word(state.word)
+        said = "nothing" if view.word is None else label_word(view.word)
         heard = ", ".join(
-            f"{r} heard {'nothing' if w is None else label_word(w)}" for r, w in state.heard.items()
+            f"{r} heard {'nothing' if w is None else label_word(w)}" for r, w in view.heard.items()
         )
         acts = ", ".join(
-            f"{r} {'-' if a is None else label_action(a)}" for r, a in state.actions.items()
+            f"{r} {'-' if a is None else label_action(a)}" for r, a in view.actions.items()
         )
-        clean = all(w == state.word for w in state.heard.values())
-        self.pending.append(
-            PendingIteration(
-                iteration=state.iteration,
-                ids=ids,
-                positions=positions,
-                headings=headings,
-                reinforcement=float(state.reinforcement),
-                success_rate=sum(self.recent) / len(self.recent),
-                text=f"it {state.iteration}: cue {state.cue}, leader said {said}; {heard}; "
-                f"{acts}; reinforcement {'+' if state.reinforcement else '-'}",
-                level="INFO" if clean else "WARN",
-            )
-        )
-        self.history.append((state.reinforcement, state.cue, clean))
-        self.last_iteration = state.iteration
-        if len(self.pending) >= FLUSH_EVERY:
-            self._flush()
-
-    def flush(self) -> None:
-        with self._lock:
-            self._flush()
-
-    def _flush(self) -> None:
-        pending, self.pending = self.pending, []
-        if not pending:
-            return
-        rec = self.rec
-        times = [rr.TimeColumn(TIMELINE, sequence=[p.iteration for p in pending])]
-        counts = [len(p.ids) for p in pending]
-        colours = [
-            ROBOT_COLOURS[self.ids.index(r) % len(ROBOT_COLOURS)] for p in pending for r in p.ids
-        ]
-        labels = [r for p in pending for r in p.ids]
-        positions = np.array([xy for p in pending for xy in p.positions], dtype=np.float32)
-        vectors = np.array([v for p in pending for v in p.headings], dtype=np.float32)
-        rec.send_columns(
-            "arena/robots",
-            indexes=times,
-            columns=rr.Points2D.columns(
-                positions=positions,
-                labels=labels,
-                colors=colours,
-                radii=[ROBOT_LENGTH_M / 2] * len(labels),
-            ).partition(counts),
-        )
-        rec.send_columns(
-            "arena/headings",
-            indexes=times,
-            columns=rr.Arrows2D.columns(
-                origins=positions, vectors=vectors, colors=colours
-            ).partition(counts),
-        )
-        rec.send_columns(
-            "metrics/reinforcement",
-            indexes=times,
-            columns=rr.Scalars.columns(scalars=[p.reinforcement for p in pending]),
-        )
-        rec.send_columns(
-            "metrics/success_rate",
-            indexes=times,
-            columns=rr.Scalars.columns(scalars=[p.success_rate for p in pending]),
-        )
-        rec.send_columns(
-            "radio/log",
-            indexes=times,
-            columns=rr.TextLog.columns(
-                text=[p.text for p in pending], level=[p.level for p in pending]
-            ),
-        )
-        last = pending[-1]
-        rec.set_time(TIMELINE, sequence=last.iteration)
-        rec.log(
-            "arena/trails",
-            rr.LineStrips2D(
-                [list(self.trails[r]) for r in last.ids],
-                colors=[ROBOT_COLOURS[self.ids.index(r) % len(ROBOT_COLOURS)] for r in last.ids],
-                labels=last.ids,
-            ),
-        )
-        if any(p.iteration % SUCCESS_WINDOW == 0 for p in pending):
-            self._log_convergence()
-
-    def _log_convergence(self) -> None:
-        converged = convergence_iteration(
-            [h[0] for h in self.history],
-            [h[1] for h in self.history],
-            n_cues=self.settings.n_cues,
-            clean=[h[2] for h in self.history],
-        )
-        text = (
-            f"Converged at iteration {converged} (so far)"
-            if converged is not None
-            else "Not converged yet"
-        )
-        self.rec.log(
-            "summary",
-            rr.TextDocument(
-                f"# Run {self.run}\n\n{text}; {self.last_iteration} iterations seen.",
-                media_type="text/markdown",
-            ),
-        )
+        sign = "+" if view.reinforcement else "-"
+        return f"it {view.iteration}: cue {view.cue}, leader said {said}; {heard}; {acts}; {sign}"
 
     def on_table(self, snapshot: TableSnapshot) -> None:
         if snapshot.run != self.run or snapshot.robot not in self.ids:
             return
         with self._lock:
-            self._flush()
-            self.rec.set_time(TIMELINE, sequence=max(snapshot.iteration, 1))
-            log_table(self.rec, self.settings, snapshot)
+            shown = self.tables.get(snapshot.robot)
+            if shown is None or snapshot.final or snapshot.iteration >= shown.iteration:
+                self.tables[snapshot.robot] = snapshot
             if snapshot.final:
                 self.final_tables.add(snapshot.robot)
 
@@ -277,10 +170,15 @@ class Dashboard:
         if stats.run != self.run:
             return
         with self._lock:
-            self.rec.set_time(TIMELINE, sequence=max(stats.iteration, 1))
-            base = f"radio/links/{stats.sender}->{stats.robot}"
-            for name in ("packets_delivered", "packets_dropped", "words_heard", "words_lost"):
-                self.rec.log(f"{base}/{name}", rr.Scalars(float(getattr(stats, name))))
+            self.links[f"{stats.sender}->{stats.robot}"] = stats
+
+    def on_lcd(self, line: RobotLcd) -> None:
+        if line.run != self.run or line.robot not in self.ids:
+            return
+        with self._lock:
+            shown = self.lcd.get(line.robot)
+            if shown is None or line.iteration >= shown.iteration:
+                self.lcd[line.robot] = line
 
     def on_control(self, control: RunControl) -> None:
         if control.run == self.run and control.command == "stop":
@@ -292,20 +190,151 @@ class Dashboard:
                     self.stop_seen_at = time.monotonic()
                 self._finish_if_complete()
 
-    def _finish_if_complete(self, *, give_up: bool = False) -> None:
-        if self.stop_after is None or self.finished.is_set():
-            return
-        if self.last_iteration >= self.stop_after or give_up:
-            self._flush()
-            self._log_convergence()
-            self.finished.set()
-
+    # -- frames ---------------------------------------------------------------------------------
     def poll(self) -> None:
-        """Flush what is buffered; finish a stopped run whose last iterations never came."""
+        """Draw a frame; finish a stopped run whose last iterations never came."""
         with self._lock:
-            self._flush()
+            self._frame()
             overdue = (
                 self.stop_seen_at is not None
                 and time.monotonic() - self.stop_seen_at > LAST_STATES_WAIT_SECS
             )
             self._finish_if_complete(give_up=overdue)
+
+    def flush(self) -> None:
+        with self._lock:
+            self._frame(slow=True)
+
+    def _frame(self, *, slow: bool = False) -> None:
+        now = time.monotonic()
+        slow = slow or now - self._slow_at >= SLOW_FRAME_SECS
+        fresh, self.fresh = self.fresh, []
+        if fresh:
+            self._draw_robots(fresh)
+        self._draw_tables()
+        if slow and self.last_iteration:
+            self._slow_at = now
+            pending, self.pending = self.pending, Pending()
+            if pending.views:
+                self._draw_series(pending)
+            self._draw_counters()
+            self._draw_slow()
+            self.rec.set_time(TIMELINE, sequence=self.last_iteration)
+            self.rec.log("status", rr.TextDocument(self._status(), media_type="text/markdown"))
+
+    def _draw_robots(self, fresh: list[IterationView]) -> None:
+        """Every iteration's poses into a file; a live viewer gets the newest, a frame."""
+        for view in fresh if self.full_detail else fresh[-1:]:
+            ids = [r for r in self.ids if r in view.poses]
+            self.rec.set_time(TIMELINE, sequence=view.iteration)
+            colours = [self.colours[self.ids.index(r)] for r in ids]
+            trails = [self.trails[r] for r in ids] if view is fresh[-1] else []
+            poses = [view.poses[r] for r in ids]
+            log_robots(self.rec, ids, poses, colours, trails)
+
+    def _draw_series(self, pending: Pending) -> None:
+        rec = self.rec
+        times = [rr.TimeColumn(TIMELINE, sequence=[v.iteration for v in pending.views])]
+        if self.full_detail:
+            rec.send_columns(
+                "metrics/reinforcement",
+                indexes=times,
+                columns=rr.Scalars.columns(scalars=[float(v.reinforcement) for v in pending.views]),
+            )
+        rec.send_columns(
+            "metrics/communicative_success",
+            indexes=times,
+            columns=rr.Scalars.columns(scalars=pending.success),
+        )
+        lines = pending.lines
+        if not self.full_detail and len(lines) > RADIO_LINES_PER_FRAME:
+            faults = [line for line in lines if not line[2]]
+            newest = [line for line in lines if line[2]][-RADIO_LINES_PER_FRAME:]
+            lines = sorted((faults + newest)[:RADIO_LINES_PER_FRAME])
+        rec.send_columns(
+            "radio/log",
+            indexes=[rr.TimeColumn(TIMELINE, sequence=[it for it, _, _ in lines])],
+            columns=rr.TextLog.columns(
+                text=[text for _, text, _ in lines],
+                level=["INFO" if clean else "WARN" for _, _, clean in lines],
+            ),
+        )
+
+    def _draw_tables(self) -> None:
+        now = time.monotonic()
+        for robot_id, snapshot in self.tables.items():
+            shown_at = self.tables_shown_at.get(robot_id, -SLOW_FRAME_SECS)
+            due = snapshot.final or self.full_detail or now - shown_at >= SLOW_FRAME_SECS
+            if self.tables_shown.get(robot_id) is not snapshot and due:
+                self.tables_shown_at[robot_id] = now
+                self.rec.set_time(TIMELINE, sequence=max(snapshot.iteration, 1))
+                tensors = self.full_detail or snapshot.final
+                log_table(self.rec, self.settings, snapshot, tensors=tensors)
+                self.tables_shown[robot_id] = snapshot
+
+    def _draw_counters(self) -> None:
+        rec = self.rec
+        if self.links != self.links_shown:
+            # Every link's counters as one entity's series: one message, however many links.
+            links = sorted(self.links)
+            names = [f"{link} {n}" for link in links for n in RADIO_COUNTERS]
+            if sorted(self.links_shown) != links:
+                rec.log("radio/links", rr.SeriesLines(names=names), static=True)
+            rec.set_time(TIMELINE, sequence=self.last_iteration)
+            values = [float(getattr(self.links[k], n)) for k in links for n in RADIO_COUNTERS]
+            rec.log("radio/links", rr.Scalars(values))
+            self.links_shown = dict(self.links)
+        # Each robot's line into its own entity, the longest unshown first, a few a frame (a
+        # viewer pays per entity); the status panel shows every robot's newest line.
+        unshown = [r for r, line in self.lcd.items() if self.lcd_shown.get(r) is not line]
+        unshown.sort(key=lambda r: self.lcd_shown[r].iteration if r in self.lcd_shown else 0)
+        for robot_id in unshown if self.full_detail else unshown[:LCD_ENTITIES_PER_FRAME]:
+            line = self.lcd[robot_id]
+            rec.set_time(TIMELINE, sequence=line.iteration)
+            rec.log(f"robots/{robot_id}/lcd", rr.TextLog(line.text))
+            self.lcd_shown[robot_id] = line
+
+    def _draw_slow(self) -> None:
+        rec = self.rec
+        self.converged = convergence_iteration(
+            [h[0] for h in self.history],
+            [h[1] for h in self.history],
+            n_cues=self.settings.n_cues,
+            clean=[h[2] for h in self.history],
+        )
+        rec.set_time(TIMELINE, sequence=self.last_iteration)
+        self.timeline.log(rec, converged=self.converged)
+        similarity = self._topography()
+        if similarity is not None:
+            rec.log("metrics/topographic_similarity", rr.Scalars(similarity))
+
+    def _topography(self) -> float | None:
+        if len(self.exchanges) < 2:
+            return None
+        words = self.settings.utterance_words
+        meanings = [words(cue) for cue, _ in self.exchanges]
+        messages = [words(word) for _, word in self.exchanges]
+        value = topographic_similarity(meanings, messages)
+        return value if value == value else None  # NaN: every distance alike
+
+    def _status(self) -> str:
+        converged = (
+            f"converged at iteration {self.converged}"
+            if self.converged is not None
+            else "not converged yet"
+        )
+        success = sum(self.recent) / len(self.recent) if self.recent else 0.0
+        lines = [self.lcd[r].text if r in self.lcd else "" for r in self.ids]
+        panel = "\n".join(f"{line:<16}" for line in lines)
+        return (
+            f"## iteration {self.last_iteration}\n\n"
+            f"run {self.run}: {converged}; success {success:.2f} over the last "
+            f"{len(self.recent)}\n\n```\n{panel}\n```"
+        )
+
+    def _finish_if_complete(self, *, give_up: bool = False) -> None:
+        if self.stop_after is None or self.finished.is_set():
+            return
+        if self.last_iteration >= self.stop_after or give_up:
+            self._frame(slow=True)
+            self.finished.set()

@@ -1,5 +1,5 @@
 """The dashboard's view of learned tables: each robot's table (a compositional robot's two)
-as a heatmap of success rates, labelled by cue, word and action, with the raw tensors."""
+as a document of success rates labelled by cue, word and action, with the raw tensors."""
 
 from __future__ import annotations
 
@@ -10,77 +10,93 @@ from schemas.messages import TableSnapshot
 from schemas.names import MANNERS, action_name
 from schemas.settings import GameSettings
 
-#: Above this many cells a table is logged as tensors only: labels would be unreadable.
-MAX_LABELLED_CELLS = 1600
+#: Wider tables list each row's best choices instead of a grid.
+MAX_GRID_COLUMNS = 8
+BEST_CHOICES = 3
+#: Rows shown as text; the tensors hold them all.
+MAX_ROWS = 32
 
 
-def cell_colour(value: float) -> tuple[int, int, int]:
-    """Success rate 0..1 from dark blue to yellow."""
-    value = min(max(value, 0.0), 1.0)
-    return (int(30 + 220 * value), int(40 + 190 * value), int(120 - 90 * value))
-
-
-def log_table(rec: rr.RecordingStream, settings: GameSettings, snapshot: TableSnapshot) -> None:
-    """A robot's table(s) as heatmaps of success rates, with their tensors."""
+def log_table(
+    rec: rr.RecordingStream, settings: GameSettings, snapshot: TableSnapshot, *, tensors: bool
+) -> None:
+    """A robot's table(s) as tensors, and as one document of success rates at
+    `tables/{robot}/cells`: text in the viewer's own colours reads on any screen, where an
+    image with labels over it was the web viewer's slowest thing to draw (software rendering
+    fell 10 s behind on three robots' tables). The tensors (`tensors`) are for reading a
+    recording back: a live viewer gets them with the final tables only."""
     path = f"tables/{snapshot.robot}"
+    heading = f"**{snapshot.robot}** after iteration {snapshot.iteration}: success rate (tries)"
     if not snapshot.parts:
         rows, columns = table_labels(settings, snapshot)
-        log_grid(rec, path, snapshot.successes, snapshot.tries, rows, columns)
+        if tensors:
+            log_tensors(rec, path, snapshot.successes, snapshot.tries)
+        text = table_markdown(snapshot.successes, snapshot.tries, rows, columns)
+        log_document(rec, path, f"{heading}\n\n{text}")
         return
     # A compositional robot's tables: the verb table, then the modifier table.
-    start = 0
+    start, sections = 0, [heading]
     for part, size in enumerate(snapshot.parts):
         rows, columns = part_labels(snapshot, part, size)
         grid = slice(start, start + size)
         name = ("verbs", "modifiers")[part] if len(snapshot.parts) == 2 else f"part{part}"
-        log_grid(
-            rec, f"{path}/{name}", snapshot.successes[grid], snapshot.tries[grid], rows, columns
-        )
+        successes, tries = snapshot.successes[grid], snapshot.tries[grid]
+        if tensors:
+            log_tensors(rec, f"{path}/{name}", successes, tries)
+        sections.append(f"### {name}\n\n{table_markdown(successes, tries, rows, columns)}")
         start += size
+    log_document(rec, path, "\n\n".join(sections))
 
 
-def log_grid(
+def log_tensors(
     rec: rr.RecordingStream,
     path: str,
     successes: tuple[tuple[float, ...], ...],
     tries: tuple[tuple[float, ...], ...],
-    rows: list[str],
-    columns: list[str],
 ) -> None:
-    rates = [
-        [s / n if n > 0 else 0.0 for s, n in zip(srow, nrow, strict=True)]
-        for srow, nrow in zip(successes, tries, strict=True)
-    ]
     rec.log(f"{path}/successes", rr.Tensor(list(successes), dim_names=["row", "choice"]))
     rec.log(f"{path}/tries", rr.Tensor(list(tries), dim_names=["row", "choice"]))
-    if len(rows) * len(columns) > MAX_LABELLED_CELLS:
-        return
-    # One pixel per cell (rows down, choices across), labelled beside and inside.
-    pixels = np.array(
-        [
-            [cell_colour(rate) if n else (50, 50, 50) for rate, n in zip(rrow, nrow, strict=True)]
-            for rrow, nrow in zip(rates, tries, strict=True)
-        ],
-        dtype=np.uint8,
-    )
-    rec.log(f"{path}/heatmap", rr.Image(pixels))
-    centres = [[j + 0.5, i + 0.5] for i in range(len(rows)) for j in range(len(columns))]
-    values = [
-        f"{rates[i][j]:.2f} ({tries[i][j]:g})"
-        for i in range(len(rows))
-        for j in range(len(columns))
-    ]
-    rec.log(f"{path}/values", rr.Points2D(centres, labels=values, radii=0.01))
-    rec.log(
-        f"{path}/axes",
-        rr.Points2D(
-            [[-0.6, i + 0.5] for i in range(len(rows))]
-            + [[j + 0.5, -0.3] for j in range(len(columns))],
-            labels=rows + columns,
-            radii=0.01,
-            colors=[(255, 255, 255)],
-        ),
-    )
+
+
+def log_document(rec: rr.RecordingStream, path: str, text: str) -> None:
+    rec.log(f"{path}/cells", rr.TextDocument(text, media_type="text/markdown"))
+
+
+def _cell(success: float, tries: float, best: bool) -> str:
+    text = f"{success / tries:.2f} ({tries:g})" if tries else "-"
+    return f"{text}*" if best else text
+
+
+def table_markdown(
+    successes: tuple[tuple[float, ...], ...],
+    tries: tuple[tuple[float, ...], ...],
+    rows: list[str],
+    columns: list[str],
+) -> str:
+    """Success rate (tries) per cell, each row's greedy choice starred, in a block of
+    aligned text: a grid when the choices fit across, else each row's best choices. (A
+    markdown table was as slow to draw in software as the image it replaced.)"""
+    grid = len(columns) <= MAX_GRID_COLUMNS
+    shown = min(len(rows), MAX_ROWS)
+    cells: list[list[str]] = []
+    for i in range(shown):
+        rates = np.divide(successes[i], np.maximum(tries[i], 1))
+        best = int(np.argmax(rates)) if any(tries[i]) else -1
+        if grid:
+            pairs = enumerate(zip(successes[i], tries[i], strict=True))
+            cells.append([rows[i], *(_cell(s, n, j == best) for j, (s, n) in pairs)])
+            continue
+        ranked = [j for j in np.argsort(-rates, kind="stable")[:BEST_CHOICES] if tries[i][j]]
+        listed = [f"{columns[j]} {_cell(successes[i][j], tries[i][j], j == best)}" for j in ranked]
+        cells.append([rows[i], *(listed or ["nothing tried"])])
+    if grid:
+        cells.insert(0, ["", *columns])
+    widths = [max(len(row[k]) for row in cells if k < len(row)) for k in range(len(cells[0]))]
+    if not grid:
+        widths = [widths[0]] + [0] * (max(len(row) for row in cells) - 1)
+    lines = ["  ".join(cell.ljust(widths[k]) for k, cell in enumerate(row)) for row in cells]
+    more = f"\n({len(rows) - shown} more rows in the tensors)" if shown < len(rows) else ""
+    return "```\n" + "\n".join(line.rstrip() for line in lines) + "\n```" + more
 
 
 def part_labels(snapshot: TableSnapshot, part: int, size: int) -> tuple[list[str], list[str]]:

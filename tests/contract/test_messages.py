@@ -11,6 +11,7 @@ from schemas.messages import (
     RadioFrame,
     RadioStats,
     Reinforcement,
+    RobotLcd,
     RobotPose,
     RunControl,
     SensorReading,
@@ -58,6 +59,7 @@ EXAMPLES = [
         tries=((2.0, 1.0),),
     ),
     Status(run="r1", robot="f1", instance="abc", role="follower", pid=12, state="ready"),
+    RobotLcd(run="r1", iteration=4, robot="f1", text="f1 hrd high>spin"),
     RunControl(run="r1", command="start", settings=GameSettings(robots=3), roster={"f1": "a"}),
     WorldState(
         run="r1",

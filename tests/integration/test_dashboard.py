@@ -33,7 +33,7 @@ def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(
     logged = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
     for entry in logged:
         shown = by_iteration[entry["iteration"]]
-        labels = shown["/arena/robots:Points2D:labels"]
+        labels = shown["/arena/robots:Boxes2D:labels"]
         positions = dict(zip(labels, shown["/arena/robots:Points2D:positions"], strict=True))
         for robot_id, (x, y, _) in entry["poses"].items():
             assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)

@@ -1,0 +1,161 @@
+"""The dashboard's view without a viewer: what it sends is bounded, its labels read, the
+robots' status lines, the tables as text and the lexicon's timeline."""
+
+from collections import Counter
+
+import pytest
+
+from agents.brains import LeaderDecision
+from agents.telemetry import lcd_line
+from bus import keys
+from bus.fake import FakeNetwork
+from deploy.watch import arena_view
+from deploy.watch.dashboard import Dashboard
+from deploy.watch.lexicon_view import CONVERGED_COLOUR, TASK_CHANGE_COLOUR, LexiconTimeline
+from deploy.watch.tables import table_markdown
+from schemas.messages import IterationView, RobotLcd, RobotPose
+from schemas.settings import GameSettings
+from schemas.task import Task
+from tests.unit.test_nodes_on_fake_bus import RUN, build
+
+
+class CountingRecording:
+    """Stands in for a rerun RecordingStream: counts the messages sent per entity."""
+
+    def __init__(self) -> None:
+        self.sent: Counter[str] = Counter()
+        self.logged: dict[str, list[object]] = {}
+
+    def log(self, path: str, *parts: object, static: bool = False) -> None:
+        self.sent[path] += 1
+        self.logged.setdefault(path, []).append(parts)
+
+    def send_columns(self, path: str, *, indexes: object, columns: object) -> None:
+        self.sent[path] += 1
+
+    def set_time(self, timeline: str, *, sequence: int) -> None:
+        pass
+
+
+def view(iteration: int, settings: GameSettings, *, cue: int = 0, word: int = 0) -> IterationView:
+    ids = settings.robot_ids
+    return IterationView(
+        iteration=iteration,
+        cue=cue,
+        actions=dict.fromkeys(ids, cue),
+        word=word,
+        heard=dict.fromkeys(ids[1:], word),
+        reinforcement=1,
+        poses={r: RobotPose(x_m=1.0, y_m=1.0, heading_rad=0.0) for r in ids},
+    )
+
+
+@pytest.mark.parametrize("full_detail", [False, True])
+def test_a_live_viewer_gets_one_pose_a_frame_and_a_file_gets_every_iteration(full_detail):
+    settings = GameSettings(robots=3, words=2, seed=1)
+    recording = CountingRecording()
+    dashboard = Dashboard(run=RUN, settings=settings, recording=recording, full_detail=full_detail)
+    for iteration in range(1, 1001):
+        dashboard.observe(view(iteration, settings, cue=iteration % 2, word=iteration % 2))
+    for robot_id in settings.robot_ids:
+        dashboard.on_lcd(RobotLcd(run=RUN, iteration=1000, robot=robot_id, text="x"))
+    dashboard.flush()
+    assert recording.sent["arena/robots"] == (1000 if full_detail else 1)
+    # However many iterations came, a live frame is a handful of messages.
+    if not full_detail:
+        assert sum(recording.sent.values()) <= 16, recording.sent
+    assert all(recording.sent[f"robots/{r}/lcd"] == 1 for r in settings.robot_ids)
+    assert recording.sent["lexicon"] == 1 and recording.sent["status"] == 1
+
+
+def test_every_label_colour_reads_on_the_viewers_label_box():
+    background = arena_view.LABEL_BACKGROUND
+    inks = [
+        arena_view.LABEL_INK,
+        arena_view.WALL_COLOUR,
+        arena_view.BOOKCASE_COLOUR,
+        CONVERGED_COLOUR,
+        TASK_CHANGE_COLOUR,
+        *arena_view.PALETTE,
+    ]
+    for ink in inks:
+        assert arena_view.contrast(ink, background) >= arena_view.MIN_LABEL_CONTRAST, ink
+    # The pale colours the issue found unreadable fail the same rule.
+    assert arena_view.contrast((250, 230, 120), background) < arena_view.MIN_LABEL_CONTRAST
+
+
+def test_a_robots_status_line_fits_its_lcd():
+    settings = GameSettings(robots=2, words=2, seed=1)
+    leader = lcd_line(settings, "leader", 0, LeaderDecision(action=0, word=1, choice=2), 1)
+    assert leader == "L c0 spin/high +"
+    follower = lcd_line(settings, "f1", settings.follower_row(0), 1, 0)
+    assert follower == "f1 hrd low>strai"
+    silent = lcd_line(settings, "f1", settings.follower_row(None), 0, 0)
+    assert silent.startswith("f1 hrd -->") and len(silent) <= 16
+
+
+def test_robots_say_their_status_lines_while_a_dashboard_listens():
+    settings = GameSettings(robots=3, words=2, seed=4, iterations=30)
+    network = FakeNetwork()
+    from bus.fake import FakeBus
+
+    lines: list[RobotLcd] = []
+    FakeBus(network).subscribe(keys.lcd(RUN, keys.ANY), RobotLcd, lines.append)
+    world, _ = build(settings, network)
+    assert world.wait_for_troupe(timeout_secs=1.0)
+    outcome = world.play()
+    assert outcome.completed
+    by_iteration = {r.iteration: r for r in outcome.records}
+    assert {line.robot for line in lines} == set(settings.robot_ids)
+    for line in lines:
+        record = by_iteration[line.iteration]
+        if line.robot == "leader":
+            sign = "+" if record.reinforcement else "-"
+            assert line.text.startswith(f"L c{record.cue} ") and line.text.endswith(sign)
+        else:
+            assert line.text.startswith(f"{line.robot} hrd ")
+
+
+def test_a_table_reads_as_aligned_text_with_each_rows_best_choice_starred():
+    text = table_markdown(
+        ((0.0, 7.0), (1.0, 0.0)), ((1.0, 7.0), (1.0, 0.0)), ["cue 0", "cue 1"], ["a", "b"]
+    )
+    lines = text.splitlines()
+    assert lines[0] == "```" and lines[-1] == "```"
+    assert lines[2].split() == ["cue", "0", "0.00", "(1)", "1.00", "(7)*"]
+    assert lines[3].split() == ["cue", "1", "1.00", "(1)*", "-"]
+    wide = table_markdown(((0.0,) * 9,), ((1.0,) * 9,), ["cue 0"], [f"c{i}" for i in range(9)])
+    assert "c0 0.00 (1)*" in wide and "c5" not in wide
+
+
+def test_the_timeline_has_a_row_per_cue_and_per_follower_word_and_marks_what_changed():
+    settings = GameSettings(
+        robots=2,
+        words=2,
+        seed=1,
+        iterations=100,
+        task_change_at=50,
+        new_task=Task(appropriate=((1, 1), (0, 0))),
+    )
+    timeline = LexiconTimeline(settings)
+    for iteration in range(1, 81):
+        word = 0 if iteration < 40 else 1
+        timeline.observe(view(iteration, settings, cue=0, word=word))
+    names = [row.name for row in timeline.rows]
+    assert names == ["cue 0", "cue 1", "f1 hears low", "f1 hears high"]
+    spans = timeline.cue_rows[0].spans(timeline.last)
+    assert [timeline.cue_rows[0].choices[e] for _, _, e in spans] == ["spin/low", "spin/high"]
+    assert timeline.cue_rows[1].spans(timeline.last) == []
+    recording = CountingRecording()
+    timeline.log(recording, converged=12)  # type: ignore[arg-type]
+    (parts,) = recording.logged["lexicon"]
+    strips = parts[0]
+    labels = [str(label) for label in strips.labels.pa_array.to_pylist()]
+    assert "converged at 12" in labels and "task changed at 50" in labels
+
+
+def test_a_status_line_longer_than_the_lcd_is_refused():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError):
+        RobotLcd(run=RUN, iteration=1, robot="f1", text="x" * 17)
