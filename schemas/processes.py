@@ -176,9 +176,18 @@ DashboardMode = Literal["save", "spawn", "web", "url"]
 
 
 class DashboardOptions(ProcessOptions):
-    """`talkbots dashboard`: watch a run on the bus and show it in rerun."""
+    """`talkbots dashboard`: watch a run on the bus and show it in rerun, or build the same
+    view from a finished run's folder (`--run-dir`)."""
 
-    run: Annotated[Name, RUN_FLAG]
+    run: Annotated[Name | None, RUN_FLAG] = None
+    run_dir: Annotated[
+        Path | None,
+        Flag(
+            path={"file_okay": False, "exists": True},
+            help="A finished run's folder: its view from the files, no bus (default sink: "
+            "RUN_DIR/run.rrd).",
+        ),
+    ] = None
     settings_path: Annotated[
         Path | None,
         Flag(
@@ -199,6 +208,8 @@ class DashboardOptions(ProcessOptions):
 
     @model_validator(mode="after")
     def _one_sink(self) -> Self:
+        if (self.run is None) == (self.run_dir is None):
+            raise ValueError("give --run RUN (a live run) or --run-dir DIR (a finished one)")
         if len(self.sinks) != 1:
             raise ValueError("give exactly one of --save PATH, --spawn, --web, --url URL")
         return self
@@ -211,15 +222,24 @@ class DashboardOptions(ProcessOptions):
             ("web", self.web),
             ("url", self.url),
         ]
-        return [mode for mode, given in chosen if given]
+        given = [mode for mode, flag in chosen if flag]
+        return given or (["save"] if self.run_dir is not None else [])
 
     @property
     def mode(self) -> DashboardMode:
         return self.sinks[0]
 
     @property
+    def recording_path(self) -> Path | None:
+        """Where a saved recording goes (a finished run's own folder unless told)."""
+        if self.save_path is None and self.run_dir is not None and self.mode == "save":
+            return RunFolder(self.run_dir).recording
+        return self.save_path
+
+    @property
     def settings_file(self) -> Path:
-        return self.settings_path or RunFolder(self.runs_dir / self.run).settings
+        folder = self.run_dir or self.runs_dir / str(self.run)
+        return self.settings_path or RunFolder(folder).settings
 
 
 class RouterOptions(ProcessOptions):

@@ -18,27 +18,34 @@ from schemas.processes import DashboardOptions, LaunchOptions, RouterOptions, pr
 @model_options(DashboardOptions)
 @click.pass_context
 def dashboard(context: click.Context, /, **flags: Any) -> None:
-    """Watch a run on the bus and show it in rerun, live."""
+    """Watch a run on the bus and show it in rerun, live; or, with --run-dir, draw a finished
+    run from its folder (into RUN_DIR/run.rrd unless --web, --spawn, --url or --save)."""
     from bus.transport import free_port
-    from deploy.watch.viewer import dashboard_main
+    from deploy.watch.viewer import Sink, dashboard_main, replay_main
     from world.process import read_settings
 
     options = process_options(DashboardOptions, flags, identity="dashboard")
     settings = read_settings(options.settings_file)
     stop = threading.Event()
     on_signals(stop.set)
+    recording = options.recording_path
+    sink = Sink(
+        mode=options.mode,
+        save_path=None if recording is None else str(recording),
+        url=options.url,
+        web_port=options.web_port or free_port(),
+        grpc_port=options.grpc_port or free_port(),
+    )
+    if options.run_dir is not None:
+        try:
+            code = replay_main(run_dir=options.run_dir, settings=settings, sink=sink, stop=stop)
+        except (OSError, ValueError) as error:
+            raise FlagError(f"dashboard: {options.run_dir}: {error}") from error
+        context.exit(code)
+    assert options.run is not None
+    run, transport = options.run, options.transport
     context.exit(
-        dashboard_main(
-            run=options.run,
-            settings=settings,
-            transport=options.transport,
-            mode=options.mode,
-            save_path=None if options.save_path is None else str(options.save_path),
-            url=options.url,
-            web_port=options.web_port or free_port(),
-            grpc_port=options.grpc_port or free_port(),
-            stop=stop,
-        )
+        dashboard_main(run=run, settings=settings, transport=transport, sink=sink, stop=stop)
     )
 
 

@@ -97,6 +97,8 @@ class Dashboard:
         self.links_shown: dict[str, RadioStats] = {}
         self.lcd: dict[str, RobotLcd] = {}
         self.lcd_shown: dict[str, RobotLcd] = {}
+        #: A file gets every line that came; a live viewer the newest of each robot.
+        self.lcd_backlog: list[RobotLcd] = []
         self.converged: int | None = None
         self._slow_at = -1.0
         self.finished = threading.Event()
@@ -179,6 +181,8 @@ class Dashboard:
             shown = self.lcd.get(line.robot)
             if shown is None or line.iteration >= shown.iteration:
                 self.lcd[line.robot] = line
+            if self.full_detail:
+                self.lcd_backlog.append(line)
 
     def on_control(self, control: RunControl) -> None:
         if control.run == self.run and control.command == "stop":
@@ -284,6 +288,11 @@ class Dashboard:
             values = [float(getattr(self.links[k], n)) for k in links for n in RADIO_COUNTERS]
             rec.log("radio/links", rr.Scalars(values))
             self.links_shown = dict(self.links)
+        backlog, self.lcd_backlog = self.lcd_backlog, []
+        for line in backlog:
+            rec.set_time(TIMELINE, sequence=line.iteration)
+            rec.log(f"robots/{line.robot}/lcd", rr.TextLog(line.text))
+            self.lcd_shown[line.robot] = line
         # Each robot's line into its own entity, the longest unshown first, a few a frame (a
         # viewer pays per entity); the status panel shows every robot's newest line.
         unshown = [r for r, line in self.lcd.items() if self.lcd_shown.get(r) is not line]

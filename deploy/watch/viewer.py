@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 import threading
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
@@ -46,17 +48,46 @@ def blueprint(ids: list[str]) -> rrb.Blueprint:
     )
 
 
+@dataclass(frozen=True)
+class Sink:
+    """Where a recording goes: a file, the native viewer, a running viewer, or a web viewer
+    served from here."""
+
+    mode: str
+    save_path: str | None = None
+    url: str | None = None
+    web_port: int | None = None
+    grpc_port: int | None = None
+
+    def open(self, recording: rr.RecordingStream, layout: rrb.Blueprint) -> None:
+        if self.mode == "save":
+            assert self.save_path is not None
+            recording.save(self.save_path, default_blueprint=layout)
+        elif self.mode == "spawn":
+            recording.spawn(default_blueprint=layout)
+        elif self.mode == "url":
+            recording.connect_grpc(self.url, default_blueprint=layout)
+        else:
+            proxy = recording.serve_grpc(grpc_port=self.grpc_port, default_blueprint=layout)
+            rr.serve_web_viewer(web_port=self.web_port, open_browser=False, connect_to=proxy)
+            address = f"http://127.0.0.1:{self.web_port}/?url={quote(proxy, safe='')}"
+            print(f"dashboard: {address}", flush=True)
+
+    def keep_serving(self, what: str, stop: threading.Event) -> None:
+        """A web viewer stays up after its run, until a signal ends it, and says so."""
+        if self.mode != "web" or stop.is_set():
+            return
+        print(
+            f"dashboard: {what}; still serving its view (pid {os.getpid()}): "
+            "Ctrl-C or `kill` that pid ends it",
+            flush=True,
+        )
+        while not stop.is_set():
+            stop.wait(0.5)
+
+
 def dashboard_main(
-    *,
-    run: str,
-    settings: GameSettings,
-    transport: Any,
-    mode: str,
-    save_path: str | None,
-    url: str | None,
-    web_port: int | None,
-    grpc_port: int | None,
-    stop: threading.Event,
+    *, run: str, settings: GameSettings, transport: Any, sink: Sink, stop: threading.Event
 ) -> int:
     """Open the recording's sink, watch the run until it stops (or `stop` is set)."""
     import uuid
@@ -65,20 +96,9 @@ def dashboard_main(
 
     ids = settings.robot_ids
     recording = rr.RecordingStream("talkbots", recording_id=run)
-    layout = blueprint(ids)
-    if mode == "save":
-        assert save_path is not None
-        recording.save(save_path, default_blueprint=layout)
-    elif mode == "spawn":
-        recording.spawn(default_blueprint=layout)
-    elif mode == "url":
-        recording.connect_grpc(url, default_blueprint=layout)
-    else:
-        proxy = recording.serve_grpc(grpc_port=grpc_port, default_blueprint=layout)
-        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=proxy)
-        print(f"dashboard: http://127.0.0.1:{web_port}/?url={quote(proxy, safe='')}", flush=True)
+    sink.open(recording, blueprint(ids))
     dashboard = Dashboard(
-        run=run, settings=settings, recording=recording, full_detail=mode == "save"
+        run=run, settings=settings, recording=recording, full_detail=sink.mode == "save"
     )
     instance = uuid.uuid4().hex[:12]
     with ZenohBus(transport) as bus:
@@ -93,15 +113,23 @@ def dashboard_main(
             while len(dashboard.final_tables) < len(ids) and deadline > 0 and not stop.is_set():
                 waited.wait(0.1)
                 deadline -= 0.1
-        if mode == "web" and not stop.is_set():
-            print(
-                f"dashboard: run {run} is over; still serving its view (pid {os.getpid()}): "
-                "Ctrl-C or `kill` that pid ends it",
-                flush=True,
-            )
-        while mode == "web" and not stop.is_set():
-            stop.wait(0.5)  # keep serving the finished run until told to stop
-    dashboard.flush()
+        dashboard.flush()
+        sink.keep_serving(f"run {run} is over", stop)
     recording.flush()
+    recording.disconnect()
+    return 0
+
+
+def replay_main(*, run_dir: Path, settings: GameSettings, sink: Sink, stop: threading.Event) -> int:
+    """Draw a finished run from its folder into the sink."""
+    from deploy.watch.replay import replay
+
+    recording = rr.RecordingStream("talkbots", recording_id=run_dir.name)
+    sink.open(recording, blueprint(settings.robot_ids))
+    dashboard = replay(run_dir, recording)
+    recording.flush()
+    if sink.mode == "save":
+        print(f"dashboard: {dashboard.last_iteration} iterations into {sink.save_path}", flush=True)
+    sink.keep_serving(f"run {run_dir.name} drawn", stop)
     recording.disconnect()
     return 0

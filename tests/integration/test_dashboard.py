@@ -72,3 +72,72 @@ def test_compositional_robots_show_a_verb_table_and_a_modifier_table(tmp_path):
             assert shown.tolist() == expected
     texts = [t for row in rows for t in (row.get("/radio/log:TextLog:text") or [])]
     assert any("quickly" in t or "slowly" in t for t in texts)
+
+
+def last_values(rows):
+    last = {}
+    for row in sorted(rows, key=lambda r: r["iteration"]):
+        last.update({k: v for k, v in row.items() if v is not None})
+    return last
+
+
+@pytest.mark.timeout(180)
+def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path):
+    """`talkbots dashboard --run-dir`: the same entities as the live recording, every
+    iteration's poses and status lines from the log, the final tables from the summary."""
+    import subprocess
+
+    from tests.helpers import talkbots
+
+    run = run_troupe(tmp_path, *flags(robots=3, words=2, seed=5, iterations=80, dashboard="save"))
+    live = read_recording(run.run_dir / "run.rrd")
+    replayed_path = tmp_path / "replayed.rrd"
+    drawn = subprocess.run(
+        talkbots("dashboard", "--run-dir", str(run.run_dir), "--save", str(replayed_path)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert drawn.returncode == 0, drawn.stderr
+    replayed = read_recording(replayed_path)
+    columns = {k.split(":")[0] for row in replayed for k, v in row.items() if v is not None}
+    live_columns = {k.split(":")[0] for row in live for k, v in row.items() if v is not None}
+    assert live_columns - {"iteration", "log_tick", "log_time"} <= columns
+    assert {f"/robots/{r}/lcd" for r in ("leader", "f1", "f2")} <= columns
+    logged = [json.loads(line) for line in (run.run_dir / "log.jsonl").read_text().splitlines()]
+    by_iteration = {
+        row["iteration"]: row for row in replayed if row.get("/arena/robots:Boxes2D:labels")
+    }
+    lcd = {
+        row["iteration"]: row["/robots/leader/lcd:TextLog:text"]
+        for row in replayed
+        if row.get("/robots/leader/lcd:TextLog:text")
+    }
+    for entry in logged:
+        shown = by_iteration[entry["iteration"]]
+        names = shown["/arena/robots:Boxes2D:labels"]
+        positions = dict(zip(names, shown["/arena/robots:Points2D:positions"], strict=True))
+        for robot_id, (x, y, _) in entry["poses"].items():
+            assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
+        sign = "+" if entry["reinforcement"] else "-"
+        (line,) = lcd[entry["iteration"]]
+        assert line.startswith(f"L c{entry['cue']} ") and line.endswith(sign)
+    last = last_values(replayed)
+    for robot_id, table in run.summary["tables"].items():
+        (tensor,) = last[f"/tables/{robot_id}/tries:Tensor:data"]
+        shown = np.array(tensor["buffer"]).reshape(tensor["shape"])
+        assert shown.tolist() == table["tries"]
+
+
+def test_a_missing_run_folder_is_one_line_and_exit_2(tmp_path):
+    import subprocess
+
+    from tests.helpers import talkbots
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    drawn = subprocess.run(
+        talkbots("dashboard", "--run-dir", str(empty)), capture_output=True, text=True, timeout=60
+    )
+    assert drawn.returncode == 2
+    assert drawn.stderr.strip().count("\n") == 0 and "settings.json" in drawn.stderr
