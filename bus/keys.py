@@ -20,6 +20,7 @@ talkbots/{run}/arena/{a}/action/{robot}    PopulationAction robot -> arena a
 talkbots/{run}/arena/{a}/moves             ArenaMoves       arena a -> arenas
 talkbots/{run}/arena/{a}/end               PopulationEnd    arena a -> everyone
 talkbots/{run}/arena/{a}/log               ArenaLog         arena a -> arena 0: at the end
+talkbots/{run}/arena/{a}/rounds            ArenaLog         arena a -> dashboards: each round's line
 talkbots/{run}/member/{robot}/turn         PopulationTurn   arena -> robot
 talkbots/{run}/member/{robot}/radio        PopulationRadio  speaker -> hearer
 talkbots/{run}/member/{robot}/reinforcement PopulationReinforcement arena -> robot

@@ -41,6 +41,11 @@ class ArenaOptions(ProcessOptions):
     resume: Annotated[
         bool, Flag(help="Take the run up after the last round in this arena's log (restarted).")
     ] = False
+    observers: Annotated[
+        int,
+        Field(ge=0, le=16),
+        Flag(help="Dashboards to wait for; each round's log line goes to them."),
+    ] = 0
 
     @property
     def run_dir(self) -> Path:

@@ -205,6 +205,9 @@ class DashboardOptions(ProcessOptions):
     url: Annotated[str | None, Flag(help="Send to a running viewer (rerun+http://...).")] = None
     web_port: Annotated[int | None, Field(ge=1, le=65535), Flag()] = None
     grpc_port: Annotated[int | None, Field(ge=1, le=65535), Flag()] = None
+    population: Annotated[
+        bool, Flag(help="The run is a population's (its settings: population.json).")
+    ] = False
 
     @model_validator(mode="after")
     def _one_sink(self) -> Self:
@@ -239,6 +242,8 @@ class DashboardOptions(ProcessOptions):
     @property
     def settings_file(self) -> Path:
         folder = self.run_dir or self.runs_dir / str(self.run)
+        if self.population:
+            return self.settings_path or folder / "population.json"
         return self.settings_path or RunFolder(folder).settings
 
 

@@ -8,18 +8,12 @@ reinforces the players, and tells every arena which of its robots leave for wher
 the next round once every arena has said so for this one: its robots for that round are then
 known. The same functions as the in-process engine decide the games, cues and moves.
 
-Faults: a robot that says it is there (restarted, or waiting long) gets its turn again if the
-arena awaits it; a robot that asks for its past games (its checkpoint is older than its last
-game) gets them from the log; an arena waiting for another's moves asks for them, and the
-others say their last ones again; an arena restarted takes the run up after the last round in
-its log (`resume`), sending that round's reinforcement and moves again. Asking, not presence,
-starts each of these: a subscription declared just before a presence token may not have
-reached the others when they see the token.
+Faults (a robot that says it is there or asks for its past, an arena that misses moves or is
+restarted, and why asking, not presence, starts each): docs/populations.md, "Faults".
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -44,7 +38,14 @@ from schemas.population_messages import (
     PopulationTable,
     PopulationTurn,
 )
-from world.population import cue_of_game, first_arenas, games_of_round, judged, moves_from
+from world.population import (
+    cue_of_game,
+    first_arenas,
+    games_of_round,
+    judged,
+    moves_from,
+    round_line,
+)
 
 log = logging.getLogger("talkbots.arena")
 #: Own moves kept to say again to an arena that comes back: it may be a round behind.
@@ -70,9 +71,10 @@ class ArenaNode:
         log_file: IO[str] | None = None,
         action_timeout_secs: float = 10.0,
         logged: list[dict[str, Any]] | None = None,
+        observers: int = 0,
     ) -> None:
         self.bus, self.settings, self.run, self.arena = bus, settings, run, arena
-        self.log_file = log_file
+        self.log_file, self.observers = log_file, observers
         self.action_timeout_secs = action_timeout_secs
         self.decisions = DecisionSource(settings.seed)
         # Built once: settings.game validates a GameSettings each time it is read.
@@ -214,7 +216,12 @@ class ArenaNode:
         """Every robot and every arena present: any robot may come here later."""
         wanted = {f"r{i}" for i in range(self.settings.robots)}
         wanted |= {arena_id(a) for a in range(self.settings.arenas)}
-        return self._wait(lambda: wanted <= self.present, timeout_secs)
+
+        def everyone() -> bool:
+            watching = sum(who.startswith("dashboard-") for who in self.present)
+            return wanted <= self.present and watching >= self.observers
+
+        return self._wait(everyone, timeout_secs)
 
     def _wait(self, done: Callable[[], bool], timeout_secs: float) -> bool:
         """Whether `done` came true in time; False at once when the arena is told to stop."""
@@ -326,17 +333,15 @@ class ArenaNode:
         """Logged before anyone is reinforced: a robot never learns from a round unlogged."""
         with self._changed:
             self.history.append((round_, games))
-        if self.log_file is None:
+        if self.log_file is None and not self.observers:
             return
-        line = {
-            "round": round_,
-            "arena": self.arena,
-            "members": held,
-            "games": [game.model_dump(mode="json") for game in games],
-            "migrations": [list(move) for move in moves],
-        }
-        self.log_file.write(json.dumps(line) + "\n")
-        self.log_file.flush()
+        text = round_line(round_, self.arena, held, games, moves)
+        if self.observers:
+            watched = ArenaLog(run=self.run, arena=self.arena, lines=(text,))
+            self._send(keys.arena(self.run, self.arena, "rounds"), watched)
+        if self.log_file is not None:
+            self.log_file.write(text + "\n")
+            self.log_file.flush()
 
     def _games(self, round_: int, held: list[int]) -> list[tuple[int, ...]]:
         """The round's games among the robots held; cut once (reinforcing a round needs the

@@ -67,6 +67,7 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
             log_file=log_file,
             action_timeout_secs=options.action_timeout_secs,
             logged=logged,
+            observers=options.observers,
         )
         on_signals(node.stopping.set)
         node.connect()

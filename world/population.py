@@ -13,6 +13,7 @@ such (s, h, c) that succeed, over the whole population or the robots of one aren
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Sequence
 
@@ -161,3 +162,21 @@ def convergence_round(successes: Sequence[float]) -> int | None:
     for round_, success in enumerate(successes, start=1):
         first = (first or round_) if success >= 1.0 else None
     return first
+
+
+def round_line(
+    round_: int,
+    arena: int,
+    held: Sequence[int],
+    games: Sequence[GameRecord],
+    moves: Sequence[tuple[int, int, int]],
+) -> str:
+    """An arena's log line of a round (what it sends a dashboard too)."""
+    line = {
+        "round": round_,
+        "arena": arena,
+        "members": list(held),
+        "games": [game.model_dump(mode="json") for game in games],
+        "migrations": [list(move) for move in moves],
+    }
+    return json.dumps(line)

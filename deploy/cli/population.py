@@ -37,8 +37,11 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
 
     settings = from_flags(PopulationSettings, flags)
     options = from_flags(TroupeOptions, flags)
-    if options.dashboard_mode != "none":
-        raise FlagError("population: the dashboard does not show populations yet")
+    if options.dashboard_mode != "none" and (in_process or options.secure is not None):
+        raise FlagError(
+            "population: --dashboard watches a population's processes, without --secure "
+            "(no dashboard identity in a population's access control yet)"
+        )
     if options.secure is not None and in_process:
         raise FlagError("population: --secure is for processes, not --in-process")
     with Progress(console=Console(stderr=True), transient=True) as progress:
@@ -67,7 +70,6 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
         sys.exit(EXIT_INTERRUPTED)
     if summary.outcome != "completed":
         raise click.ClickException(f"the run ended {summary.outcome}: see its logs")
-    show(summary, result.records[-1].dialects_by_arena)
     if json_path is not None:
         write_json(
             json_path,

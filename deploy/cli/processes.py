@@ -25,7 +25,11 @@ def dashboard(context: click.Context, /, **flags: Any) -> None:
     from world.process import read_settings
 
     options = process_options(DashboardOptions, flags, identity="dashboard")
-    settings = read_settings(options.settings_file)
+    folder_of_population = options.run_dir is not None and (
+        (options.run_dir / "population.json").exists()
+    )
+    population = options.population or folder_of_population
+    settings = None if population else read_settings(options.settings_file)
     stop = threading.Event()
     on_signals(stop.set)
     recording = options.recording_path
@@ -44,9 +48,34 @@ def dashboard(context: click.Context, /, **flags: Any) -> None:
         context.exit(code)
     assert options.run is not None
     run, transport = options.run, options.transport
-    context.exit(
-        dashboard_main(run=run, settings=settings, transport=transport, sink=sink, stop=stop)
-    )
+    if settings is None:
+        from deploy.watch.population_live import population_dashboard_main
+
+        watched = read_population_settings(options.settings_file)
+        main = population_dashboard_main(
+            run=run, settings=watched, transport=transport, sink=sink, stop=stop
+        )
+    else:
+        main = dashboard_main(run=run, settings=settings, transport=transport, sink=sink, stop=stop)
+    context.exit(main)
+
+
+def read_population_settings(path: Path) -> Any:
+    """A population's settings file; one line if bad."""
+    from pydantic import ValidationError
+
+    from schemas.population import PopulationSettings
+
+    try:
+        return PopulationSettings.model_validate_json(path.read_bytes())
+    except OSError as error:
+        raise FlagError(
+            f"{path}: cannot read the population's settings ({error.strerror})"
+        ) from error
+    except ValidationError as error:
+        raise FlagError(
+            f"{path}: not a population's settings ({error.error_count()} errors)"
+        ) from error
 
 
 @click.command()

@@ -22,17 +22,19 @@ from deploy.launch.children import (
     signal_children,
     wait_for_listener,
 )
-from deploy.launch.local import TroupeRun, new_run_id
+from deploy.launch.local import TroupeRun, dashboard_url, new_run_id
 from deploy.launch.supervisor import POLL_SECS, Supervisor
 from schemas.population import PopulationSettings, PopulationSummary
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
-from schemas.processes import RouterOptions, TroupeOptions
+from schemas.processes import DashboardOptions, RouterOptions, TroupeOptions
 from schemas.transport import TransportSettings
 from world.engines.population import PopulationResult, arena_rounds, replayed
 
 log = logging.getLogger("talkbots.launch")
 #: After the last round the robots leave once arena 0 has their tables; wait this long for all.
 ROBOTS_LEAVE_SECS = 30.0
+#: A dashboard saving a recording gets this long to finish it after the last round.
+DASHBOARD_DONE_SECS = 30.0
 
 
 @dataclass
@@ -80,6 +82,7 @@ def start_population(
             action_timeout_secs=options.action_timeout_secs,
             start_timeout_secs=options.start_timeout_secs,
             pace_hz=options.pace_hz,
+            observers=0 if options.dashboard_mode == "none" else 1,
         )
         troupe.spawn(f"arena-{arena}", "arena", None, child_command(arena_options, log_level=level))
         if arena == 0 and first.listen and not wait_for_listener(port):
@@ -94,6 +97,19 @@ def start_population(
             checkpoint_dir=run_dir / "checkpoints",
         )
         troupe.spawn(f"r{index}", "robot", f"r{index}", child_command(robot, log_level=level))
+    mode = options.dashboard_mode
+    if mode != "none":
+        dashboard = DashboardOptions(
+            run=run_id,
+            population=True,
+            settings_path=settings_path,
+            transport=others,
+            save_path=run_dir / "run.rrd" if mode == "save" else None,
+            spawn=mode == "spawn",
+            web=mode == "web",
+            url=options.dashboard_url if mode == "url" else None,
+        )
+        troupe.spawn("dashboard", "dashboard", None, child_command(dashboard, log_level=level))
     return troupe
 
 
@@ -147,6 +163,9 @@ def play_population_distributed(
     with Supervisor(options.runs_dir, who="population") as supervisor:
         started = time.perf_counter()
         troupe = start_population(settings, options, supervisor)
+        if options.dashboard_mode == "web":
+            url = dashboard_url(troupe)
+            log.warning("dashboard: %s", url or "no viewer URL (see dashboard.log)")
         supervise_population(
             troupe,
             on_progress,
@@ -161,6 +180,9 @@ def play_population_distributed(
                     # Not in time: the supervisor ends it on leaving, by PID.
                     with contextlib.suppress(subprocess.TimeoutExpired):
                         child.process.wait(timeout=max(0.1, deadline - time.monotonic()))
+            watching = troupe.child("dashboard")
+            if watching is not None:
+                see_dashboard_out(troupe, watching, web=options.dashboard_mode == "web")
     rounds = arena_rounds(troupe.run_dir, settings)
     if not rounds:
         return PopulationRun(troupe, None, None)
@@ -185,6 +207,20 @@ def play_population_distributed(
         summary.model_dump_json(indent=1), encoding="utf-8"
     )
     return PopulationRun(troupe, result, summary)
+
+
+def see_dashboard_out(troupe: TroupeRun, dashboard: Child, *, web: bool) -> None:
+    """A saving dashboard finishes its recording; a web one keeps serving until a signal."""
+    supervisor = troupe.supervisor
+    if not web:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            dashboard.process.wait(timeout=DASHBOARD_DONE_SECS)
+        return
+    log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
+    while not supervisor.interrupted.is_set() and dashboard.running():
+        supervisor.wait_on([dashboard], POLL_SECS)
+    supervisor.signum = None  # closing the viewer is not a failure of the run
+    signal_children([dashboard], signal.SIGTERM)
 
 
 def play_seconds(run_dir: Path, settings: PopulationSettings) -> float | None:

@@ -50,6 +50,7 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
                 f"{own}/ask",
                 f"{own}/end",
                 f"{own}/log",
+                f"{own}/rounds",
                 f"{RUN}/member/*/turn",
                 f"{RUN}/member/*/reinforcement",
                 f"{RUN}/member/*/history",

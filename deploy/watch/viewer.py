@@ -120,16 +120,23 @@ def dashboard_main(
     return 0
 
 
-def replay_main(*, run_dir: Path, settings: GameSettings, sink: Sink, stop: threading.Event) -> int:
-    """Draw a finished run from its folder into the sink."""
+def replay_main(
+    *, run_dir: Path, settings: GameSettings | None, sink: Sink, stop: threading.Event
+) -> int:
+    """Draw a finished run (a population's, if `settings` is None) from its folder."""
+    from deploy.watch.population_view import population_blueprint, replay_population
     from deploy.watch.replay import replay
 
     recording = rr.RecordingStream("talkbots", recording_id=run_dir.name)
-    sink.open(recording, blueprint(settings.robot_ids))
-    dashboard = replay(run_dir, recording)
+    if settings is None:
+        sink.open(recording, population_blueprint())
+        drawn = f"{replay_population(run_dir, recording)} rounds"
+    else:
+        sink.open(recording, blueprint(settings.robot_ids))
+        drawn = f"{replay(run_dir, recording).last_iteration} iterations"
     recording.flush()
     if sink.mode == "save":
-        print(f"dashboard: {dashboard.last_iteration} iterations into {sink.save_path}", flush=True)
+        print(f"dashboard: {drawn} into {sink.save_path}", flush=True)
     sink.keep_serving(f"run {run_dir.name} drawn", stop)
     recording.disconnect()
     return 0

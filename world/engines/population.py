@@ -152,13 +152,17 @@ def arena_rounds(run_dir: Path, settings: PopulationSettings) -> list[list[dict[
     return [[lines[r] for lines in logs] for r in range(played)]
 
 
-def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -> PopulationResult:
-    """The records of a population played elsewhere (a distributed run: per round, each
-    arena's log line), measured by learning its games again: learning is a function of the
+class Replay:
+    """A population played elsewhere, taken up a round at a time (each arena's log line of
+    the round) and measured by learning its games again: learning is a function of the
     choices made and the reinforcement, so the tables after each round are the players'."""
-    population = Population.build(settings)
-    result = PopulationResult(settings, population)
-    for round_, lines in enumerate(rounds, start=1):
+
+    def __init__(self, settings: PopulationSettings) -> None:
+        self.population = Population.build(settings)
+        self.result = PopulationResult(settings, self.population)
+
+    def take(self, lines: list[dict[str, Any]]) -> RoundRecord:
+        population = self.population
         lines = sorted(lines, key=lambda line: int(line["arena"]))
         games = tuple(
             GameRecord.model_validate(game, strict=False)
@@ -175,8 +179,17 @@ def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -
         )
         for robot, _, to in moves:
             population.arena_of[robot] = to
-        result.records.append(measured(population, round_, games, tuple(moves)))
-    return result
+        record = measured(population, len(self.result.records) + 1, games, tuple(moves))
+        self.result.records.append(record)
+        return record
+
+
+def replayed(settings: PopulationSettings, rounds: list[list[dict[str, Any]]]) -> PopulationResult:
+    """The records of a population played elsewhere (per round, each arena's log line)."""
+    replay = Replay(settings)
+    for lines in rounds:
+        replay.take(lines)
+    return replay.result
 
 
 def play_population(
