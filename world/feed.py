@@ -36,8 +36,10 @@ class DashboardFeed:
         missing: tuple[str, ...],
         poses: dict[str, Pose | None],
     ) -> None:
+        # Built from fields the world just checked: no validation (it was a tenth of what a
+        # dashboard cost the world).
         self._views.append(
-            IterationView(
+            IterationView.model_construct(
                 iteration=record.iteration,
                 cue=record.cue,
                 actions=chosen,
@@ -46,7 +48,7 @@ class DashboardFeed:
                 reinforcement=record.reinforcement,
                 missing=missing,
                 poses={
-                    r: RobotPose(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
+                    r: RobotPose.model_construct(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
                     for r, p in poses.items()
                     if p is not None
                 },
@@ -60,4 +62,7 @@ class DashboardFeed:
         views, self._views = self._views, []
         self._sent_at = self.clock.now()
         if views:
-            self._send(WorldState(run=self.run, scenario=self.scenario, iterations=tuple(views)))
+            state = WorldState.model_construct(
+                run=self.run, scenario=self.scenario, iterations=tuple(views)
+            )
+            self._send(state)

@@ -162,3 +162,37 @@ def log_robots(
     if trails:
         parts.append(rr.LineStrips2D([list(t) for t in trails], colors=colours))
     rec.log(path, *parts)
+
+
+def send_robot_columns(
+    rec: rr.RecordingStream,
+    timeline: str,
+    iterations: Sequence[int],
+    ids: Sequence[Sequence[str]],
+    poses: Sequence[Sequence[RobotPose]],
+    colours: Sequence[Sequence[Colour]],
+    path: str = "arena/robots",
+) -> None:
+    """Many iterations' robots (bodies, headings, names) as columns: one message for them all,
+    a hundred times cheaper per row than logging each (what a saved recording gets)."""
+    counts = [len(robots) for robots in ids]
+    flat = [pose for row in poses for pose in row]
+    positions = np.array([[p.x_m, p.y_m] for p in flat], dtype=np.float32)
+    painted = [colour for row in colours for colour in row]
+    bodies = rr.Points2D.columns(
+        positions=positions, colors=painted, radii=[ROBOT_LENGTH_M / 2] * len(flat)
+    )
+    headings = rr.Arrows2D.columns(
+        origins=positions, vectors=np.array(heading_vectors(flat), dtype=np.float32), colors=painted
+    )
+    names = rr.Boxes2D.columns(
+        centers=positions - np.array([0.0, NAME_ABOVE_M], dtype=np.float32),
+        half_sizes=np.zeros_like(positions),
+        labels=[robot for row in ids for robot in row],
+        colors=[LABEL_INK] * len(flat),
+    )
+    rec.send_columns(
+        path,
+        indexes=[rr.TimeColumn(timeline, sequence=list(iterations))],
+        columns=[*bodies.partition(counts), *headings.partition(counts), *names.partition(counts)],
+    )

@@ -24,7 +24,13 @@ import rerun as rr
 from bus import keys
 from bus.port import BusPort
 from deploy.analysis.language_metrics import topographic_similarity
-from deploy.watch.arena_view import TRAIL_POINTS, body_colour, log_arena, log_robots
+from deploy.watch.arena_view import (
+    TRAIL_POINTS,
+    body_colour,
+    log_arena,
+    log_robots,
+    send_robot_columns,
+)
 from deploy.watch.lexicon_view import LexiconTimeline
 from deploy.watch.tables import log_table
 from schemas.messages import (
@@ -227,14 +233,27 @@ class Dashboard:
             self.rec.log("status", rr.TextDocument(self._status(), media_type="text/markdown"))
 
     def _draw_robots(self, fresh: list[IterationView]) -> None:
-        """Every iteration's poses into a file; a live viewer gets the newest, a frame."""
-        for view in fresh if self.full_detail else fresh[-1:]:
-            ids = [r for r in self.ids if r in view.poses]
-            self.rec.set_time(TIMELINE, sequence=view.iteration)
-            colours = [self.colours[self.ids.index(r)] for r in ids]
-            trails = [self.trails[r] for r in ids] if view is fresh[-1] else []
-            poses = [view.poses[r] for r in ids]
-            log_robots(self.rec, ids, poses, colours, trails)
+        """Every iteration's poses into a file (as columns); a live viewer gets the newest,
+        with the trails, once a frame."""
+        last = fresh[-1]
+        ids = [r for r in self.ids if r in last.poses]
+        colours = [self.colours[self.ids.index(r)] for r in ids]
+        trails = [self.trails[r] for r in ids]
+        if not self.full_detail:
+            self.rec.set_time(TIMELINE, sequence=last.iteration)
+            log_robots(self.rec, ids, [last.poses[r] for r in ids], colours, trails)
+            return
+        who = [[r for r in self.ids if r in v.poses] for v in fresh]
+        send_robot_columns(
+            self.rec,
+            TIMELINE,
+            [v.iteration for v in fresh],
+            who,
+            [[v.poses[r] for r in robots] for v, robots in zip(fresh, who, strict=True)],
+            [[self.colours[self.ids.index(r)] for r in robots] for robots in who],
+        )
+        self.rec.set_time(TIMELINE, sequence=last.iteration)
+        self.rec.log("arena/robots", rr.LineStrips2D([list(t) for t in trails], colors=colours))
 
     def _draw_series(self, pending: Pending) -> None:
         rec = self.rec
@@ -289,10 +308,14 @@ class Dashboard:
             rec.log("radio/links", rr.Scalars(values))
             self.links_shown = dict(self.links)
         backlog, self.lcd_backlog = self.lcd_backlog, []
-        for line in backlog:
-            rec.set_time(TIMELINE, sequence=line.iteration)
-            rec.log(f"robots/{line.robot}/lcd", rr.TextLog(line.text))
-            self.lcd_shown[line.robot] = line
+        for robot_id in dict.fromkeys(line.robot for line in backlog):
+            lines = [line for line in backlog if line.robot == robot_id]
+            rec.send_columns(
+                f"robots/{robot_id}/lcd",
+                indexes=[rr.TimeColumn(TIMELINE, sequence=[line.iteration for line in lines])],
+                columns=rr.TextLog.columns(text=[line.text for line in lines]),
+            )
+            self.lcd_shown[robot_id] = lines[-1]
         # Each robot's line into its own entity, the longest unshown first, a few a frame (a
         # viewer pays per entity); the status panel shows every robot's newest line.
         unshown = [r for r, line in self.lcd.items() if self.lcd_shown.get(r) is not line]
@@ -318,11 +341,15 @@ class Dashboard:
             rec.log("metrics/topographic_similarity", rr.Scalars(similarity))
 
     def _topography(self) -> float | None:
-        if len(self.exchanges) < 2:
+        if len(set(self.exchanges)) < 2:
             return None
+        # Over the distinct (cue, word) pairs in use: the lexicon spoken lately, at a cost
+        # that does not grow with the window (all 200 exchanges were most of the dashboard's
+        # own time).
         words = self.settings.utterance_words
-        meanings = [words(cue) for cue, _ in self.exchanges]
-        messages = [words(word) for _, word in self.exchanges]
+        spoken = list(dict.fromkeys(self.exchanges))
+        meanings = [words(cue) for cue, _ in spoken]
+        messages = [words(word) for _, word in spoken]
         value = topographic_similarity(meanings, messages)
         return value if value == value else None  # NaN: every distance alike
 

@@ -24,14 +24,17 @@ class CountingRecording:
 
     def __init__(self) -> None:
         self.sent: Counter[str] = Counter()
+        self.rows: Counter[str] = Counter()
         self.logged: dict[str, list[object]] = {}
 
     def log(self, path: str, *parts: object, static: bool = False) -> None:
         self.sent[path] += 1
+        self.rows[path] += 1
         self.logged.setdefault(path, []).append(parts)
 
-    def send_columns(self, path: str, *, indexes: object, columns: object) -> None:
+    def send_columns(self, path: str, *, indexes: list, columns: object) -> None:
         self.sent[path] += 1
+        self.rows[path] += len(indexes[0].as_arrow_array())
 
     def set_time(self, timeline: str, *, sequence: int) -> None:
         pass
@@ -60,7 +63,8 @@ def test_a_live_viewer_gets_one_pose_a_frame_and_a_file_gets_every_iteration(ful
     for robot_id in settings.robot_ids:
         dashboard.on_lcd(RobotLcd(run=RUN, iteration=1000, robot=robot_id, text="x"))
     dashboard.flush()
-    assert recording.sent["arena/robots"] == (1000 if full_detail else 1)
+    # A file: every iteration's robots (in one batch of columns, and the trails once).
+    assert recording.rows["arena/robots"] == (1001 if full_detail else 1)
     # However many iterations came, a live frame is a handful of messages.
     if not full_detail:
         assert sum(recording.sent.values()) <= 16, recording.sent
