@@ -55,8 +55,9 @@ FINAL_TABLES_WAIT_SECS = 5.0
 #: After the stop, how long to wait for iterations still on their way.
 LAST_STATES_WAIT_SECS = 2.0
 SUCCESS_WINDOW = 50
-#: Exchanges the live topographic similarity is measured over.
-TOPOGRAPHY_WINDOW = 200
+#: Exchanges the live topographic similarity is measured over (its cost grows as the square:
+#: 200 were most of the dashboard's own time).
+TOPOGRAPHY_WINDOW = 50
 #: A live viewer gets at most this many radio lines a slow frame: faults first, then the newest.
 RADIO_LINES_PER_FRAME = 10
 LCD_ENTITIES_PER_FRAME = 4
@@ -341,15 +342,11 @@ class Dashboard:
             rec.log("metrics/topographic_similarity", rr.Scalars(similarity))
 
     def _topography(self) -> float | None:
-        if len(set(self.exchanges)) < 2:
+        if len(self.exchanges) < 2:
             return None
-        # Over the distinct (cue, word) pairs in use: the lexicon spoken lately, at a cost
-        # that does not grow with the window (all 200 exchanges were most of the dashboard's
-        # own time).
         words = self.settings.utterance_words
-        spoken = list(dict.fromkeys(self.exchanges))
-        meanings = [words(cue) for cue, _ in spoken]
-        messages = [words(word) for _, word in spoken]
+        meanings = [words(cue) for cue, _ in self.exchanges]
+        messages = [words(word) for _, word in self.exchanges]
         value = topographic_similarity(meanings, messages)
         return value if value == value else None  # NaN: every distance alike
 
