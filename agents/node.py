@@ -2,11 +2,10 @@
 
 The node imports no transport: it is driven through a BusPort, a zenoh session in a robot
 process or the in-memory fake in tests, and it reads time only from the clock it is given.
-Messages are handled in iteration order whatever order they arrive in: a decision for
-iteration t waits until the reinforcement of t-1 was learned, so a distributed run makes
-exactly the choices of the in-process engine. Its parts: who it sees (agents/presence.py),
-what it has been told (agents/inputs.py), its step (agents/step.py), what it reports
-(agents/telemetry.py), its checkpoints (agents/checkpoint.py, agents/throttle.py).
+Messages are handled in iteration order whatever order they arrive in: a decision for t
+waits until the reinforcement of t-1 was learned, so a distributed run makes exactly the
+in-process engine's choices. Its parts: who it sees (presence.py), what it was told
+(inputs.py), its step (step.py), what it reports (telemetry.py), its checkpoints.
 """
 
 from __future__ import annotations

@@ -8,8 +8,7 @@ reinforces the players, and tells every arena which of its robots leave for wher
 the next round once every arena has said so for this one: its robots for that round are then
 known. The same functions as the in-process engine decide the games, cues and moves.
 
-Faults (a robot that says it is there or asks for its past, an arena that misses moves or is
-restarted, and why asking, not presence, starts each): docs/populations.md, "Faults".
+Faults, and how each is taken up: docs/populations.md, "Faults".
 """
 
 from __future__ import annotations
