@@ -50,32 +50,15 @@ def dashboard(context: click.Context, /, **flags: Any) -> None:
     run, transport = options.run, options.transport
     if settings is None:
         from deploy.watch.population_live import population_dashboard_main
+        from world.arena_process import read_population
 
-        watched = read_population_settings(options.settings_file)
+        watched = read_population(options.settings_file)
         main = population_dashboard_main(
             run=run, settings=watched, transport=transport, sink=sink, stop=stop
         )
     else:
         main = dashboard_main(run=run, settings=settings, transport=transport, sink=sink, stop=stop)
     context.exit(main)
-
-
-def read_population_settings(path: Path) -> Any:
-    """A population's settings file; one line if bad."""
-    from pydantic import ValidationError
-
-    from schemas.population import PopulationSettings
-
-    try:
-        return PopulationSettings.model_validate_json(path.read_bytes())
-    except OSError as error:
-        raise FlagError(
-            f"{path}: cannot read the population's settings ({error.strerror})"
-        ) from error
-    except ValidationError as error:
-        raise FlagError(
-            f"{path}: not a population's settings ({error.error_count()} errors)"
-        ) from error
 
 
 @click.command()

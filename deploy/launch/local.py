@@ -138,19 +138,35 @@ def start_troupe(
             checkpoint_dir=folder.checkpoints,
         )
         troupe.spawn(robot_id, robot.role, robot_id, child_command(robot, log_level=level))
-    mode = options.dashboard_mode
-    if mode != "none":
-        dashboard = DashboardOptions(
-            run=run_id,
-            settings_path=settings_path,
-            transport=robot_transport,
-            save_path=folder.recording if mode == "save" else None,
-            spawn=mode == "spawn",
-            web=mode == "web",
-            url=options.dashboard_url if mode == "url" else None,
-        )
-        troupe.spawn("dashboard", "dashboard", None, child_command(dashboard, log_level=level))
+    spawn_dashboard(troupe, options, settings_path, robot_transport, folder.recording)
     return troupe
+
+
+def spawn_dashboard(
+    troupe: TroupeRun,
+    options: TroupeOptions,
+    settings_path: Path,
+    transport: TransportSettings,
+    recording: Path,
+    *,
+    population: bool = False,
+) -> None:
+    """The run's dashboard child, in the sink --dashboard chose (none: no child)."""
+    mode = options.dashboard_mode
+    if mode == "none":
+        return
+    dashboard = DashboardOptions(
+        run=troupe.run_id,
+        population=population,
+        settings_path=settings_path,
+        transport=transport,
+        save_path=recording if mode == "save" else None,
+        spawn=mode == "spawn",
+        web=mode == "web",
+        url=options.dashboard_url if mode == "url" else None,
+    )
+    level = options.log_level
+    troupe.spawn("dashboard", "dashboard", None, child_command(dashboard, log_level=level))
 
 
 def dashboard_url(troupe: TroupeRun, *, timeout_secs: float = 30.0) -> str | None:

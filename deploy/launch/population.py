@@ -22,11 +22,11 @@ from deploy.launch.children import (
     signal_children,
     wait_for_listener,
 )
-from deploy.launch.local import TroupeRun, dashboard_url, new_run_id
+from deploy.launch.local import TroupeRun, dashboard_url, new_run_id, spawn_dashboard
 from deploy.launch.supervisor import POLL_SECS, Supervisor
 from schemas.population import PopulationSettings, PopulationSummary
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
-from schemas.processes import DashboardOptions, RouterOptions, TroupeOptions
+from schemas.processes import RouterOptions, TroupeOptions
 from schemas.transport import TransportSettings
 from world.engines.population import PopulationResult, arena_rounds, replayed
 
@@ -97,19 +97,7 @@ def start_population(
             checkpoint_dir=run_dir / "checkpoints",
         )
         troupe.spawn(f"r{index}", "robot", f"r{index}", child_command(robot, log_level=level))
-    mode = options.dashboard_mode
-    if mode != "none":
-        dashboard = DashboardOptions(
-            run=run_id,
-            population=True,
-            settings_path=settings_path,
-            transport=others,
-            save_path=run_dir / "run.rrd" if mode == "save" else None,
-            spawn=mode == "spawn",
-            web=mode == "web",
-            url=options.dashboard_url if mode == "url" else None,
-        )
-        troupe.spawn("dashboard", "dashboard", None, child_command(dashboard, log_level=level))
+    spawn_dashboard(troupe, options, settings_path, others, run_dir / "run.rrd", population=True)
     return troupe
 
 

@@ -70,7 +70,8 @@ class Pending:
 
     views: list[IterationView] = field(default_factory=list)
     success: list[float] = field(default_factory=list)
-    lines: list[tuple[int, str, bool]] = field(default_factory=list)  # iteration, text, clean
+    #: Per view: whether every follower heard the leader's word (its radio line a fault if not).
+    clean: list[bool] = field(default_factory=list)
 
 
 class Dashboard:
@@ -150,7 +151,7 @@ class Dashboard:
         pending = self.pending
         pending.views.append(view)
         pending.success.append(sum(self.recent) / len(self.recent))
-        pending.lines.append((view.iteration, self._radio_line(view), clean))
+        pending.clean.append(clean)
         self.last_iteration = view.iteration
 
     def _radio_line(self, view: IterationView) -> str:
@@ -270,17 +271,19 @@ class Dashboard:
             indexes=times,
             columns=rr.Scalars.columns(scalars=pending.success),
         )
-        lines = pending.lines
-        if not self.full_detail and len(lines) > RADIO_LINES_PER_FRAME:
-            faults = [line for line in lines if not line[2]]
-            newest = [line for line in lines if line[2]][-RADIO_LINES_PER_FRAME:]
-            lines = sorted((faults + newest)[:RADIO_LINES_PER_FRAME])
+        # Lines are written only for the views sent: a live viewer gets a few of them.
+        chosen = list(zip(pending.views, pending.clean, strict=True))
+        if not self.full_detail and len(chosen) > RADIO_LINES_PER_FRAME:
+            faults = [line for line in chosen if not line[1]]
+            newest = [line for line in chosen if line[1]][-RADIO_LINES_PER_FRAME:]
+            picked = (faults + newest)[:RADIO_LINES_PER_FRAME]
+            chosen = sorted(picked, key=lambda line: line[0].iteration)
         rec.send_columns(
             "radio/log",
-            indexes=[rr.TimeColumn(TIMELINE, sequence=[it for it, _, _ in lines])],
+            indexes=[rr.TimeColumn(TIMELINE, sequence=[v.iteration for v, _ in chosen])],
             columns=rr.TextLog.columns(
-                text=[text for _, text, _ in lines],
-                level=["INFO" if clean else "WARN" for _, _, clean in lines],
+                text=[self._radio_line(v) for v, _ in chosen],
+                level=["INFO" if clean else "WARN" for _, clean in chosen],
             ),
         )
 

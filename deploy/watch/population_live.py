@@ -16,14 +16,13 @@ from typing import Any
 import rerun as rr
 
 from bus import keys
+from deploy.watch.dashboard import FRAME_SECS, SLOW_FRAME_SECS
 from deploy.watch.population_view import PopulationView, population_blueprint
 from schemas.population import PopulationSettings
 from schemas.population_messages import ArenaLog, PopulationEnd
 from world.engines.population import Replay
 
 log = logging.getLogger("talkbots.dashboard")
-FRAME_SECS = 0.25
-SLOW_FRAME_SECS = 2.0
 #: After every arena ended, how long to wait for round lines still on their way.
 LAST_ROUNDS_WAIT_SECS = 5.0
 

@@ -26,6 +26,8 @@ TIMELINE = "round"
 CELL = 1.0
 GAP = 1.0
 UNSETTLED: Colour = (200, 200, 200)
+#: A replayed population's series are sent this many rounds at a time.
+SERIES_ROUNDS = 50
 
 
 class PopulationView:
@@ -188,7 +190,3 @@ def replay_population(run_dir: Path, recording: rr.RecordingStream) -> int:
             view.draw_series()
     view.draw_series()
     return len(replay.result.records)
-
-
-#: A replayed population's series are sent this many rounds at a time.
-SERIES_ROUNDS = 50

@@ -17,6 +17,10 @@ from schemas.messages import IterationView, RadioStats, RobotLcd, RobotPose, Tab
 from schemas.runfiles import LogEntry, RunFolder, RunSummary
 from schemas.settings import GameSettings
 
+#: A replayed run is drawn as frames this many iterations apart (the series and the lexicon's
+#: timeline get a point each).
+FRAME_ITERATIONS = 50
+
 
 def view_of(settings: GameSettings, entry: LogEntry) -> IterationView:
     """A log line as the world's state message tells it (a robot that did not act: None)."""
@@ -98,8 +102,3 @@ def replay(run_dir: Path, recording: rr.RecordingStream) -> Dashboard:
         dashboard.on_radio_stats(RadioStats.model_validate({**counters, **where}))
     dashboard.flush()
     return dashboard
-
-
-#: A replayed run is drawn as frames this many iterations apart (the series and the lexicon's
-#: timeline get a point each).
-FRAME_ITERATIONS = 50

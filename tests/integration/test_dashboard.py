@@ -10,12 +10,28 @@ from tests.helpers import flags, run_troupe
 pytestmark = pytest.mark.integration
 
 
-def read_recording(path):
+def read_recording(path, index="iteration"):
     import rerun as rr
 
     with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as server:
         dataset = server.client().get_dataset("run")
-        return dataset.reader(index="iteration").to_arrow_table().to_pylist()
+        return dataset.reader(index=index).to_arrow_table().to_pylist()
+
+
+def merged_by(rows, index="iteration"):
+    """Each index value's row, the columns of its chunks merged."""
+    merged = {}
+    for row in rows:
+        merged.setdefault(row[index], {}).update({k: v for k, v in row.items() if v is not None})
+    return merged
+
+
+def last_values(rows, index="iteration"):
+    """Every column's last value, over the whole recording."""
+    last = {}
+    for _, row in sorted(merged_by(rows, index).items()):
+        last.update(row)
+    return last
 
 
 @pytest.mark.timeout(180)
@@ -25,11 +41,7 @@ def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(
     assert {p["role"] for p in summary["processes"]} >= {"dashboard"}
     assert all(p["exit_code"] == 0 for p in summary["processes"])
     rows = read_recording(run_dir / "run.rrd")
-    by_iteration = {}
-    for row in rows:
-        by_iteration.setdefault(row["iteration"], {}).update(
-            {k: v for k, v in row.items() if v is not None}
-        )
+    by_iteration = merged_by(rows)
     logged = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
     for entry in logged:
         shown = by_iteration[entry["iteration"]]
@@ -38,9 +50,7 @@ def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(
         for robot_id, (x, y, _) in entry["poses"].items():
             assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
         assert shown["/metrics/reinforcement:Scalars:scalars"] == [float(entry["reinforcement"])]
-    last = {}
-    for iteration in sorted(by_iteration):
-        last.update(by_iteration[iteration])
+    last = last_values(rows)
     for robot_id, table in summary["tables"].items():
         for name in ("successes", "tries"):
             (tensor,) = last[f"/tables/{robot_id}/{name}:Tensor:data"]
@@ -57,9 +67,7 @@ def test_compositional_robots_show_a_verb_table_and_a_modifier_table(tmp_path):
     flags = ("--scenario", "compositional", "--learner", "compositional", "--leader", "pair")
     run = run_troupe(tmp_path, *flags, "--seed", "3", "--iterations", "40", "--dashboard", "save")
     rows = read_recording(run.run_dir / "run.rrd")
-    last = {}
-    for row in sorted(rows, key=lambda r: r["iteration"]):
-        last.update({k: v for k, v in row.items() if v is not None})
+    last = last_values(rows)
     verbs = 3
     for robot_id, table in run.summary["tables"].items():
         split = verbs if robot_id == "leader" else verbs + 1
@@ -72,13 +80,6 @@ def test_compositional_robots_show_a_verb_table_and_a_modifier_table(tmp_path):
             assert shown.tolist() == expected
     texts = [t for row in rows for t in (row.get("/radio/log:TextLog:text") or [])]
     assert any("quickly" in t or "slowly" in t for t in texts)
-
-
-def last_values(rows):
-    last = {}
-    for row in sorted(rows, key=lambda r: r["iteration"]):
-        last.update({k: v for k, v in row.items() if v is not None})
-    return last
 
 
 @pytest.mark.timeout(180)

@@ -6,21 +6,14 @@ import subprocess
 import pytest
 
 from tests.helpers import talkbots
+from tests.integration.test_dashboard import merged_by, read_recording
 from tests.integration.test_population_processes import population_run
 
 pytestmark = pytest.mark.integration
 
 
 def by_round(path):
-    import rerun as rr
-
-    with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as server:
-        dataset = server.client().get_dataset("run")
-        rows = dataset.reader(index="round").to_arrow_table().to_pylist()
-    merged = {}
-    for row in rows:
-        merged.setdefault(row["round"], {}).update({k: v for k, v in row.items() if v is not None})
-    return merged
+    return merged_by(read_recording(path, index="round"), index="round")
 
 
 @pytest.mark.timeout(300)
