@@ -33,6 +33,14 @@ PLAN = Path(__file__).resolve().parents[2] / "deploy" / "plans" / "two-hosts.tom
             "--radio-burst: expected ENTER,LEAVE probabilities, got 'x'",
         ),
         (["dashboard", "--run", "r"], "give exactly one of --save PATH, --spawn, --web, --url URL"),
+        (
+            ["dashboard", "--run", "r", "--run-dir", "{tmp}", "--web"],
+            "give --run RUN (a live run) or --run-dir DIR (a finished one)",
+        ),
+        (
+            ["population", "--in-process", "--robots", "4", "--dashboard", "save"],
+            "population: --dashboard watches a population's processes, without --secure",
+        ),
         (["robot", "--id", "f1", "--role", "leader", "--run", "r"], "robot f1 cannot be a leader"),
         (["robot", "--id", "f/1", "--role", "follower", "--run", "r"], "id: String should match"),
     ],

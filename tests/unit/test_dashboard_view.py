@@ -163,3 +163,16 @@ def test_a_status_line_longer_than_the_lcd_is_refused():
 
     with pytest.raises(ValidationError):
         RobotLcd(run=RUN, iteration=1, robot="f1", text="x" * 17)
+
+
+def test_a_population_dashboard_counts_and_drops_an_unreadable_round_line():
+    from deploy.watch.population_live import PopulationWatcher
+    from deploy.watch.population_view import PopulationView
+    from schemas.population import PopulationSettings
+    from schemas.population_messages import ArenaLog
+
+    settings = PopulationSettings(robots=4, arenas=2, rounds=3, seed=1)
+    watcher = PopulationWatcher(RUN, settings, PopulationView(settings, CountingRecording()))
+    watcher.on_round_line(ArenaLog(run=RUN, arena=0, lines=("not json", '{"round": 1}')))
+    assert watcher.counters["unreadable_round_line"] == 2
+    assert watcher.next_round == 1 and not watcher.lines
