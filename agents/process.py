@@ -63,6 +63,9 @@ def robot_main(options: RobotOptions) -> int:
                 node.force_stop()
             if node.world_gone(grace_secs=WORLD_GRACE_SECS):
                 node.force_stop(f"the world has been gone {WORLD_GRACE_SECS:.0f} s")
+                # Exit 0 says this robot played its run (launchers rely on it): one never
+                # started did not.
+                code = EXIT_OK if node.brain is not None else EXIT_FAILED
             node.stopped.wait(0.2)
         if code == EXIT_OK:
             wait_for_acknowledgement(node, stop)

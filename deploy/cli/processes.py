@@ -89,6 +89,7 @@ def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
     from deploy.launch.plan import (
         check_secure_plan,
         serve_until_world_leaves,
+        share_played,
         start_host,
         supervise_host,
         wait_for_troupe,
@@ -145,7 +146,13 @@ def launch(context: click.Context, /, plan_path: Path, **flags: Any) -> None:
         missing = wait_for_troupe(
             plan, host, supervisor, timeout_secs=options.presence_timeout_secs, secure=secure
         )
-        if missing is None:
+        if missing is None and share_played(supervisor):
+            click.echo(
+                f"{host.name}: the whole troupe was present: this host's share played the run "
+                "to its end before the launcher's watcher met the bus",
+                err=True,
+            )
+        elif missing is None:
             click.echo(f"{host.name}: this host's share ended before the troupe was seen", err=True)
         elif missing:
             click.echo(f"{host.name}: troupe incomplete, missing {', '.join(missing)}", err=True)

@@ -134,7 +134,7 @@ def wait_for_troupe(
 ) -> list[str] | None:
     """Watch the bus until every robot and the world hold a token; the ids still missing, or
     None if this host's processes ended first (a short run can be over before the watcher's
-    session has met the others)."""
+    session has met the others: `share_played` then tells whether they played it)."""
     from bus.session import BusUnavailable, ZenohBus
 
     expected = {*plan.game.robot_ids, "world"}
@@ -174,6 +174,13 @@ def wait_for_troupe(
                 return None
     with lock:
         return sorted(expected - present)
+
+
+def share_played(supervisor: Supervisor) -> bool:
+    """Every process of this host's share ended with 0: a robot does only after the world
+    started it (so after the whole troupe was present), the world only after its run."""
+    workers = [c for c in supervisor.children if c.role != "router"]
+    return bool(workers) and all(c.process.poll() == 0 for c in workers)
 
 
 def serve_until_world_leaves(

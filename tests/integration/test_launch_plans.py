@@ -50,9 +50,9 @@ def test_two_hosts_run_one_troupe_that_equals_the_in_process_run(tmp_path):
     alpha, beta, beta_err = launch_alpha_and_beta(tmp_path, plan)
     assert alpha.returncode == 0, alpha.stderr
     assert beta.returncode == 0, beta_err
-    assert (
-        "the whole troupe is present" in alpha.stderr and "the whole troupe is present" in beta_err
-    )
+    # A host whose share played the run before its watcher met the bus says "was present".
+    assert "the whole troupe is present" in alpha.stderr or "the whole troupe was" in alpha.stderr
+    assert "the whole troupe is present" in beta_err or "the whole troupe was" in beta_err
     run_dir = tmp_path / "alpha" / "two-hosts"
     records = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
     expected = play(GameSettings(robots=3, words=2, seed=7, iterations=200))

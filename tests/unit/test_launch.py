@@ -42,3 +42,25 @@ def test_the_default_topology_meshes_small_troupes_and_routes_large_ones():
     assert default.through_router(PEER_MESH_MAX_ROBOTS + 1)
     assert not TroupeOptions(topology="peer").through_router(64)
     assert TroupeOptions(topology="router").through_router(2)
+
+
+@pytest.mark.timeout(20)
+@pytest.mark.parametrize(("codes", "played"), [((0, 0), True), ((0, 1), False), ((), False)])
+def test_a_share_played_its_run_only_if_every_process_but_the_router_ended_with_0(
+    tmp_path, codes, played
+):
+    import subprocess
+    import sys
+
+    from deploy.launch.children import Child
+    from deploy.launch.plan import share_played
+
+    def child(name: str, role: str, code: int) -> Child:
+        process = subprocess.Popen([sys.executable, "-c", f"raise SystemExit({code})"])
+        process.wait(timeout=15)
+        return Child(name, role, None, process, tmp_path / f"{name}.log")
+
+    supervisor = Supervisor(tmp_path, who="test")
+    supervisor.children = [child("router", "router", 1)]
+    supervisor.children += [child(f"f{i}", "follower", c) for i, c in enumerate(codes)]
+    assert share_played(supervisor) is played
