@@ -3,6 +3,7 @@ viewer, a running viewer) with the layout, then watch the run until it stops."""
 
 from __future__ import annotations
 
+import importlib
 import os
 import threading
 from dataclasses import dataclass
@@ -94,6 +95,10 @@ def dashboard_main(
 
     from bus.session import ZenohBus
 
+    # Topographic similarity's scipy.stats, imported before this dashboard says it is present
+    # (the world waits for that): the import is 0.6 s of CPU, which the first slow frame
+    # took from the troupe while it played.
+    importlib.import_module("scipy.stats")
     ids = settings.robot_ids
     recording = rr.RecordingStream("talkbots", recording_id=run)
     sink.open(recording, blueprint(ids))
