@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from schemas.names import NAME_PATTERN
 from schemas.settings import GameSettings
@@ -114,35 +114,42 @@ class Reinforcement(Message):
     missing: tuple[Name, ...] = ()
 
 
-class RobotPose(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    x_m: Finite
-    y_m: Finite
-    heading_rad: Finite
-
-
-class IterationView(BaseModel):
-    """What happened in one iteration, poses after it included."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-    iteration: Iteration
-    cue: Count
-    actions: dict[Name, Count | None]
-    word: Count | None
-    heard: dict[Name, Count | None]
-    reinforcement: Reward
-    missing: tuple[Name, ...] = ()
-    poses: dict[Name, RobotPose]
-
-
 class WorldState(Message):
-    """World -> dashboards: the iterations played since the last state, in order; a few at a
-    time (at most STATE_BATCH_SECS apart), since a message per iteration cost the world and a
-    dashboard more than drawing it."""
+    """World -> dashboards: the iterations played since the last state, in order, as columns:
+    row i of each is iteration `iterations[i]`, a row's entries follow `robots` (the leader
+    first). A few at a time (at most STATE_BATCH_SECS apart): a message per iteration cost the
+    world and a dashboard more than drawing it, and an object per iteration more than its
+    numbers (validating a batch of 35 took 5 us an iteration as objects, 2 as columns)."""
 
     kind: Literal["state"] = "state"
     scenario: str
-    iterations: tuple[IterationView, ...] = Field(min_length=1)
+    robots: tuple[Name, ...] = Field(min_length=2)
+    iterations: tuple[Iteration, ...] = Field(min_length=1)
+    cues: tuple[Count, ...]
+    #: The leader's word (None: it said none, or its action did not come).
+    words: tuple[Count | None, ...]
+    reinforcements: tuple[Reward, ...]
+    #: Each robot's action (None: it did not come in time: the robot was missing).
+    actions: tuple[tuple[Count | None, ...], ...]
+    #: The word each follower (robots[1:]) heard.
+    heard: tuple[tuple[Count | None, ...], ...]
+    #: Each robot's x, y (metres) and heading (radians) after the iteration, robot by robot.
+    poses: tuple[tuple[Finite, ...], ...]
+
+    @model_validator(mode="after")
+    def _rectangular(self) -> WorldState:
+        rows = len(self.iterations)
+        columns = (self.cues, self.words, self.reinforcements, self.actions, self.heard)
+        if any(len(column) != rows for column in (*columns, self.poses)):
+            raise ValueError("every column needs a row per iteration")
+        width = len(self.robots)
+        if any(len(row) != width for row in self.actions):
+            raise ValueError("an actions row needs an entry per robot")
+        if any(len(row) != width - 1 for row in self.heard):
+            raise ValueError("a heard row needs an entry per follower")
+        if any(len(row) != 3 * width for row in self.poses):
+            raise ValueError("a poses row needs x, y and heading per robot")
+        return self
 
 
 class TableSnapshot(Message):

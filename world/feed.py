@@ -1,11 +1,13 @@
-"""The world's feed to dashboards: each iteration's view, sent in batches at most
+"""The world's feed to dashboards: each iteration's view, sent as columns in batches at most
 STATE_BATCH_SECS apart, and built only while someone listens."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 from agents.clock import Clock
 from bus.port import Sender
-from schemas.messages import IterationView, RobotPose, WorldState
+from schemas.messages import WorldState
 from schemas.runfiles import IterationRecord
 from world.physics import Pose
 
@@ -13,14 +15,29 @@ from world.physics import Pose
 STATE_BATCH_SECS = 0.05
 
 
+@dataclass
+class Columns:
+    """The iterations not sent yet, a list per column of the state message."""
+
+    iterations: list[int] = field(default_factory=list)
+    cues: list[int] = field(default_factory=list)
+    words: list[int | None] = field(default_factory=list)
+    reinforcements: list[int] = field(default_factory=list)
+    actions: list[tuple[int | None, ...]] = field(default_factory=list)
+    heard: list[tuple[int | None, ...]] = field(default_factory=list)
+    poses: list[tuple[float, ...]] = field(default_factory=list)
+
+
 class DashboardFeed:
-    def __init__(self, send: Sender, *, run: str, scenario: str, clock: Clock) -> None:
+    def __init__(
+        self, send: Sender, *, run: str, scenario: str, robot_ids: list[str], clock: Clock
+    ) -> None:
         self._send = send
         self.run = run
         self.scenario = scenario
+        self.robot_ids = tuple(robot_ids)
         self.clock = clock
-        #: Iterations not yet sent, and when the last batch went.
-        self._views: list[IterationView] = []
+        self._columns = Columns()
         self._sent_at = 0.0
 
     def watched(self) -> bool:
@@ -28,41 +45,39 @@ class DashboardFeed:
         return self._send.listened()
 
     def add(
-        self,
-        record: IterationRecord,
-        *,
-        expected: list[str],
-        chosen: dict[str, int | None],
-        missing: tuple[str, ...],
-        poses: dict[str, Pose | None],
+        self, record: IterationRecord, *, chosen: dict[str, int | None], poses: dict[str, Pose]
     ) -> None:
-        # Built from fields the world just checked: no validation (it was a tenth of what a
-        # dashboard cost the world).
-        self._views.append(
-            IterationView.model_construct(
-                iteration=record.iteration,
-                cue=record.cue,
-                actions=chosen,
-                word=None if record.word < 0 else record.word,
-                heard=dict(zip(expected[1:], record.heard, strict=True)),
-                reinforcement=record.reinforcement,
-                missing=missing,
-                poses={
-                    r: RobotPose.model_construct(x_m=p.x_m, y_m=p.y_m, heading_rad=p.heading_rad)
-                    for r, p in poses.items()
-                    if p is not None
-                },
-            )
-        )
+        """One iteration, from values the world just checked (the world process always moves
+        the bodies: every robot has a pose)."""
+        columns = self._columns
+        columns.iterations.append(record.iteration)
+        columns.cues.append(record.cue)
+        columns.words.append(None if record.word < 0 else record.word)
+        columns.reinforcements.append(record.reinforcement)
+        columns.actions.append(tuple(chosen[r] for r in self.robot_ids))
+        columns.heard.append(record.heard)
+        at = [poses[r] for r in self.robot_ids]
+        columns.poses.append(tuple(v for p in at for v in (p.x_m, p.y_m, p.heading_rad)))
         if self.clock.now() - self._sent_at >= STATE_BATCH_SECS:
             self.flush()
 
     def flush(self) -> None:
         """Send dashboards the iterations they have not had yet."""
-        views, self._views = self._views, []
+        columns, self._columns = self._columns, Columns()
         self._sent_at = self.clock.now()
-        if views:
+        if columns.iterations:
+            # Built from the world's own values: no validation (a tenth of what a dashboard
+            # cost the world).
             state = WorldState.model_construct(
-                run=self.run, scenario=self.scenario, iterations=tuple(views)
+                run=self.run,
+                scenario=self.scenario,
+                robots=self.robot_ids,
+                iterations=tuple(columns.iterations),
+                cues=tuple(columns.cues),
+                words=tuple(columns.words),
+                reinforcements=tuple(columns.reinforcements),
+                actions=tuple(columns.actions),
+                heard=tuple(columns.heard),
+                poses=tuple(columns.poses),
             )
             self._send(state)

@@ -104,7 +104,9 @@ class WorldNode:
         self._send_control = bus.sender(keys.control(run))
         self.turns = Turns(bus, run=run, robot_ids=self.troupe.expected)
         state = bus.sender(keys.state(run), lossy=True)
-        self.feed = DashboardFeed(state, run=run, scenario=settings.scenario, clock=clock)
+        self.feed = DashboardFeed(
+            state, run=run, scenario=settings.scenario, robot_ids=self.troupe.expected, clock=clock
+        )
         self.admission = Admission(
             self.troupe,
             self.waits,
@@ -337,12 +339,13 @@ class WorldNode:
             reinforcement=reinforcement,
             heard=tuple(heard.values()),
         )
-        if self.feed.watched():
-            every = self.model.poses()
-            poses = {r: every.get(r) for r in expected}
-            self.feed.add(record, expected=expected, chosen=chosen, missing=missing, poses=poses)
+        watched = self.feed.watched()
+        # Read once for the log and the dashboards (a batch read of every body).
+        poses = self.model.poses() if watched or self.run_log is not None else {}
+        if watched:
+            self.feed.add(record, chosen=chosen, poses=poses)
         if self.run_log is not None:
-            self.run_log.write(record, missing=missing, model=self.model, robot_ids=expected)
+            self.run_log.write(record, missing=missing, model=self.model, poses=poses)
         # Logged first: a world killed in between leaves an iteration the robots never learned
         # from (a restarted world plays on after it), never one they learned from unlogged.
         self._held = (iteration, reinforcement, missing)

@@ -10,6 +10,7 @@ from typing import IO
 from schemas.runfiles import IterationRecord, LogEntry
 from schemas.task import Task
 from world.model import WorldModel
+from world.physics import Pose
 
 
 class RunLog:
@@ -24,19 +25,18 @@ class RunLog:
         *,
         missing: tuple[str, ...],
         model: WorldModel,
-        robot_ids: list[str],
+        poses: dict[str, Pose],
     ) -> None:
         override = model.task_override
         changed = override if override is not self.logged_override else None
         self.logged_override = override
-        every = model.poses()
-        poses = {}
-        for robot_id in robot_ids:
-            pose = every[robot_id]
-            poses[robot_id] = (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
+        rounded = {
+            robot_id: (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
+            for robot_id, pose in poses.items()
+        }
         # at: epoch seconds the iteration ended.
         entry = LogEntry.of(
-            record, missing=missing, at=round(time.time(), 4), poses=poses, task_override=changed
+            record, missing=missing, at=round(time.time(), 4), poses=rounded, task_override=changed
         )
         self.file.write(entry.line() + "\n")
         self.file.flush()

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 import rerun as rr
 
-from schemas.messages import RobotPose
+from deploy.watch.iteration_view import RobotPose
 from world.physics import (
     ARENA_HEIGHT_M,
     ARENA_WIDTH_M,

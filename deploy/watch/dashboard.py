@@ -31,10 +31,10 @@ from deploy.watch.arena_view import (
     log_robots,
     send_robot_columns,
 )
+from deploy.watch.iteration_view import IterationView, views_of
 from deploy.watch.lexicon_view import LexiconTimeline
 from deploy.watch.tables import log_table
 from schemas.messages import (
-    IterationView,
     RadioStats,
     RobotLcd,
     RunControl,
@@ -132,7 +132,7 @@ class Dashboard:
         if state.run != self.run:
             return
         with self._lock:
-            for view in state.iterations:
+            for view in views_of(state):
                 if view.iteration > self.last_iteration:
                     self.observe(view)
             self._finish_if_complete()

@@ -12,7 +12,7 @@ import numpy as np
 import rerun as rr
 
 from deploy.watch.arena_view import WALL_COLOUR, Colour, palette_colour
-from schemas.messages import IterationView
+from deploy.watch.iteration_view import IterationView
 from schemas.settings import GameSettings
 
 PATH = "lexicon"

@@ -13,7 +13,8 @@ import rerun as rr
 from agents.brains import LeaderDecision
 from agents.telemetry import lcd_line
 from deploy.watch.dashboard import Dashboard
-from schemas.messages import IterationView, RadioStats, RobotLcd, RobotPose, TableSnapshot
+from deploy.watch.iteration_view import IterationView, RobotPose
+from schemas.messages import RadioStats, RobotLcd, TableSnapshot
 from schemas.runfiles import LogEntry, RunFolder, RunSummary
 from schemas.settings import GameSettings
 
@@ -35,8 +36,7 @@ def view_of(settings: GameSettings, entry: LogEntry) -> IterationView:
         word=None if entry.word < 0 else entry.word,
         heard=heard,
         reinforcement=entry.reinforcement,
-        missing=entry.missing,
-        poses={r: RobotPose(x_m=x, y_m=y, heading_rad=h) for r, (x, y, h) in entry.poses.items()},
+        poses={r: RobotPose(x, y, h) for r, (x, y, h) in entry.poses.items()},
     )
 
 

@@ -7,12 +7,10 @@ from schemas.export import SCHEMA_DIR, rendered_schemas
 from schemas.messages import (
     ALL_MESSAGES,
     Action,
-    IterationView,
     RadioFrame,
     RadioStats,
     Reinforcement,
     RobotLcd,
-    RobotPose,
     RunControl,
     SensorReading,
     Status,
@@ -64,18 +62,14 @@ EXAMPLES = [
     WorldState(
         run="r1",
         scenario="paper",
-        iterations=(
-            IterationView(
-                iteration=3,
-                cue=1,
-                actions={"leader": 1, "f1": None},
-                word=0,
-                heard={"f1": None},
-                reinforcement=0,
-                missing=("f1",),
-                poses={"leader": RobotPose(x_m=1.0, y_m=0.5, heading_rad=0.1)},
-            ),
-        ),
+        robots=("leader", "f1"),
+        iterations=(3,),
+        cues=(1,),
+        words=(0,),
+        reinforcements=(0,),
+        actions=((1, None),),
+        heard=((None,),),
+        poses=((1.0, 0.5, 0.1, 0.2, 0.3, 3.1),),
     ),
 ]
 
@@ -129,6 +123,23 @@ def test_nan_and_out_of_range_packets_are_rejected():
         )
     with pytest.raises(ValidationError, match="less than or equal to 15"):
         RadioFrame(run="r1", iteration=1, sender="leader", instance="a", packets=(16,))
+
+
+@pytest.mark.parametrize(
+    ("change", "problem"),
+    [
+        ({"cues": (1, 0)}, "a row per iteration"),
+        ({"actions": ((1,),)}, "an entry per robot"),
+        ({"heard": ((None, 1),)}, "an entry per follower"),
+        ({"poses": ((1.0, 0.5, 0.1),)}, "x, y and heading per robot"),
+        ({"poses": ((1.0, 0.5, 0.1, 0.2, 0.3, float("nan")),)}, "finite number"),
+    ],
+)
+def test_a_state_whose_columns_do_not_fit_is_rejected(change, problem):
+    state = next(m for m in EXAMPLES if isinstance(m, WorldState))
+    document = {**json.loads(state.model_dump_json()), **change}
+    with pytest.raises(ValidationError, match=problem):
+        WorldState.model_validate_json(json.dumps(document))
 
 
 def test_messages_are_frozen():

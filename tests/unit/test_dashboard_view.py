@@ -11,9 +11,10 @@ from bus import keys
 from bus.fake import FakeNetwork
 from deploy.watch import arena_view
 from deploy.watch.dashboard import Dashboard
+from deploy.watch.iteration_view import IterationView, RobotPose
 from deploy.watch.lexicon_view import CONVERGED_COLOUR, TASK_CHANGE_COLOUR, LexiconTimeline
 from deploy.watch.tables import table_markdown
-from schemas.messages import IterationView, RobotLcd, RobotPose
+from schemas.messages import RobotLcd
 from schemas.settings import GameSettings
 from schemas.task import Task
 from tests.unit.test_nodes_on_fake_bus import RUN, build
@@ -49,7 +50,7 @@ def view(iteration: int, settings: GameSettings, *, cue: int = 0, word: int = 0)
         word=word,
         heard=dict.fromkeys(ids[1:], word),
         reinforcement=1,
-        poses={r: RobotPose(x_m=1.0, y_m=1.0, heading_rad=0.0) for r in ids},
+        poses={r: RobotPose(1.0, 1.0, 0.0) for r in ids},
     )
 
 
