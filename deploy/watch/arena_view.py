@@ -176,20 +176,21 @@ def send_robot_columns(
     """Many iterations' robots (bodies, headings, names) as columns: one message for them all,
     a hundred times cheaper per row than logging each (what a saved recording gets)."""
     counts = [len(robots) for robots in ids]
-    flat = [pose for row in poses for pose in row]
-    positions = np.array([[p.x_m, p.y_m] for p in flat], dtype=np.float32)
-    painted = [colour for row in colours for colour in row]
+    # As arrays: rerun converted lists of tuples element by element (a fifth of what a saved
+    # recording cost the dashboard).
+    flat = np.array([pose for row in poses for pose in row], dtype=np.float32).reshape(-1, 3)
+    positions, headings_rad = flat[:, :2], flat[:, 2]
+    vectors = ROBOT_LENGTH_M * np.stack([np.cos(headings_rad), np.sin(headings_rad)], axis=1)
+    painted = np.array([colour for row in colours for colour in row], dtype=np.uint8)
     bodies = rr.Points2D.columns(
-        positions=positions, colors=painted, radii=[ROBOT_LENGTH_M / 2] * len(flat)
+        positions=positions, colors=painted, radii=np.full(len(flat), ROBOT_LENGTH_M / 2)
     )
-    headings = rr.Arrows2D.columns(
-        origins=positions, vectors=np.array(heading_vectors(flat), dtype=np.float32), colors=painted
-    )
+    headings = rr.Arrows2D.columns(origins=positions, vectors=vectors, colors=painted)
     names = rr.Boxes2D.columns(
         centers=positions - np.array([0.0, NAME_ABOVE_M], dtype=np.float32),
         half_sizes=np.zeros_like(positions),
         labels=[robot for row in ids for robot in row],
-        colors=[LABEL_INK] * len(flat),
+        colors=np.tile(np.array(LABEL_INK, dtype=np.uint8), (len(flat), 1)),
     )
     rec.send_columns(
         path,

@@ -155,14 +155,12 @@ class Dashboard:
         self.last_iteration = view.iteration
 
     def _radio_line(self, view: IterationView) -> str:
-        label_word, label_action = self.settings.word_label, self.settings.action_label
-        said = "nothing" if view.word is None else label_word(view.word)
+        word, action = self.timeline.word_label, self.timeline.action_label
+        said = "nothing" if view.word is None else word(view.word)
         heard = ", ".join(
-            f"{r} heard {'nothing' if w is None else label_word(w)}" for r, w in view.heard.items()
+            f"{r} heard {'nothing' if w is None else word(w)}" for r, w in view.heard.items()
         )
-        acts = ", ".join(
-            f"{r} {'-' if a is None else label_action(a)}" for r, a in view.actions.items()
-        )
+        acts = ", ".join(f"{r} {'-' if a is None else action(a)}" for r, a in view.actions.items())
         sign = "+" if view.reinforcement else "-"
         return f"it {view.iteration}: cue {view.cue}, leader said {said}; {heard}; {acts}; {sign}"
 

@@ -64,7 +64,9 @@ class LexiconTimeline:
         ids = settings.robot_ids
         self.leader, self.followers = ids[0], ids[1:]
         self.cue_rows = [TimelineRow(f"cue {c}") for c in range(settings.n_cues)]
-        words = [settings.word_label(w) for w in range(settings.n_words)]
+        # Labelled once: every iteration adds an event.
+        self.action_labels = [settings.action_label(a) for a in range(settings.n_actions)]
+        self.word_labels = words = [settings.word_label(w) for w in range(settings.n_words)]
         self.word_rows = {
             (f, w): TimelineRow(f"{f} hears {words[w]}")
             for f in self.followers
@@ -72,22 +74,30 @@ class LexiconTimeline:
         }
         self.last = 0
 
+    # Out of range (a robot of another program may say so): numbered, not named.
+    def action_label(self, action: int) -> str:
+        labels = self.action_labels
+        return labels[action] if action < len(labels) else f"action-{action}"
+
+    def word_label(self, word: int) -> str:
+        labels = self.word_labels
+        return labels[word] if word < len(labels) else f"w{word}"
+
     @property
     def rows(self) -> list[TimelineRow]:
         return [*self.cue_rows, *self.word_rows.values()]
 
     def observe(self, view: IterationView) -> None:
-        label_action, label_word = self.settings.action_label, self.settings.word_label
         self.last = view.iteration
         action = view.actions.get(self.leader)
         if action is not None and view.word is not None and view.cue < len(self.cue_rows):
-            choice = f"{label_action(action)}/{label_word(view.word)}"
+            choice = f"{self.action_label(action)}/{self.word_label(view.word)}"
             self.cue_rows[view.cue].add(view.iteration, choice, action)
         for follower, heard in view.heard.items():
             acted = view.actions.get(follower)
             row = self.word_rows.get((follower, heard)) if heard is not None else None
             if row is not None and acted is not None:
-                row.add(view.iteration, label_action(acted), acted)
+                row.add(view.iteration, self.action_label(acted), acted)
 
     def log(self, rec: rr.RecordingStream, *, converged: int | None) -> None:
         """Redraw the timeline as it stands, at the current iteration, as one message."""

@@ -177,3 +177,20 @@ def test_a_population_dashboard_counts_and_drops_an_unreadable_round_line():
     watcher.on_round_line(ArenaLog(run=RUN, arena=0, lines=("not json", '{"round": 1}')))
     assert watcher.counters["unreadable_round_line"] == 2
     assert watcher.next_round == 1 and not watcher.lines
+
+
+def test_a_word_out_of_the_vocabulary_reads_in_the_radio_line_and_the_timeline():
+    settings = GameSettings(robots=2, words=2, seed=1)
+    dashboard = Dashboard(run=RUN, settings=settings, recording=CountingRecording())
+    heard_wrong = IterationView(
+        iteration=1,
+        cue=0,
+        actions={"leader": 0, "f1": 1},
+        word=0,
+        heard={"f1": 9},  # a robot of another program says it heard a word out of range
+        reinforcement=0,
+        poses={r: RobotPose(1.0, 1.0, 0.0) for r in settings.robot_ids},
+    )
+    dashboard.observe(heard_wrong)
+    line = dashboard._radio_line(heard_wrong)
+    assert "f1 heard w9" in line and line.endswith("; -")
