@@ -37,10 +37,9 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
 
     settings = from_flags(PopulationSettings, flags)
     options = from_flags(TroupeOptions, flags)
-    if options.dashboard_mode != "none" and (in_process or options.secure is not None):
+    if options.dashboard_mode != "none" and in_process:
         raise FlagError(
-            "population: --dashboard watches a population's processes, without --secure "
-            "(no dashboard identity in a population's access control yet)"
+            "population: --dashboard watches a population's processes, not --in-process"
         )
     if options.secure is not None and in_process:
         raise FlagError("population: --secure is for processes, not --in-process")

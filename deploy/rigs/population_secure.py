@@ -1,6 +1,7 @@
 """The access control of a secure population: each arena a world identity of its own
 (`arena-<a>`), each robot one (`r<i>`), and each may publish only its own part of the
-population's key space (bus/keys.py) and read only what is meant for it."""
+population's key space (bus/keys.py) and read only what is meant for it. The dashboard
+(`dashboard`) publishes nothing: it reads the arenas' round lines and ends."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from deploy.rigs.secure import (
+    DASHBOARD_ID,
     LAUNCHER_ID,
     ROUTER_ID,
     RUN,
@@ -82,9 +84,27 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
                 f"{RUN}/arena/*/end",
             ],
         )
+    watched = [f"{RUN}/arena/*/rounds", f"{RUN}/arena/*/end"]
+    rules.extend(
+        [
+            # Each dashboard instance says it is present under a name of its own.
+            _allow(
+                "dashboard-present",
+                ["liveliness_token"],
+                ["ingress"],
+                [f"{RUN}/alive/dashboard-$*"],
+            ),
+            _allow("dashboard-read", ["declare_subscriber"], ["ingress"], watched),
+            _allow("dashboard-receive", ["put"], ["egress"], watched),
+        ]
+    )
+    dashboard_rules = ["dashboard-present", "dashboard-read", "dashboard-receive"]
+    policies.append(
+        {"id": DASHBOARD_ID, "subjects": [DASHBOARD_ID], "rules": [*watching, *dashboard_rules]}
+    )
     subjects = [
         {"id": name, "cert_common_names": [name]}
-        for name in (LAUNCHER_ID, *population_ids(robots, arenas))
+        for name in (LAUNCHER_ID, DASHBOARD_ID, *population_ids(robots, arenas))
     ]
     return {
         "enabled": True,
@@ -99,7 +119,7 @@ def init_population_credentials(
     directory: Path, *, robots: int, arenas: int, router_hosts: tuple[str, ...] = ()
 ) -> list[str]:
     """`talkbots secure init DIR --robots N --arenas A`: a population's credentials."""
-    ids = [ROUTER_ID, LAUNCHER_ID, *population_ids(robots, arenas)]
+    ids = [ROUTER_ID, LAUNCHER_ID, DASHBOARD_ID, *population_ids(robots, arenas)]
     acl = population_access_control(robots, arenas)
     write_credentials(directory, ids, acl, router_hosts, {"robots": robots, "arenas": arenas})
     return ids

@@ -39,7 +39,7 @@ PLAN = Path(__file__).resolve().parents[2] / "deploy" / "plans" / "two-hosts.tom
         ),
         (
             ["population", "--in-process", "--robots", "4", "--dashboard", "save"],
-            "population: --dashboard watches a population's processes, without --secure",
+            "population: --dashboard watches a population's processes, not --in-process",
         ),
         (["robot", "--id", "f1", "--role", "leader", "--run", "r"], "robot f1 cannot be a leader"),
         (["robot", "--id", "f/1", "--role", "follower", "--run", "r"], "id: String should match"),

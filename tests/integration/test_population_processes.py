@@ -74,11 +74,15 @@ def test_a_secure_population_plays_the_in_process_one(tmp_path):
     assert (credentials / "arena-1.pem").exists() and (credentials / "r5.key").exists()
     acl = json.loads((credentials / "acl.json5").read_text())
     assert {"arena-0", "arena-1", "r0", "r5"} <= {s["id"] for s in acl["subjects"]}
-    document, _ = population_run(
+    document, run_dir = population_run(
         tmp_path,
         *("--robots", "6", "--arenas", "2", "--migration", "0.3", "--rounds", "20"),
-        *("--secure", str(credentials)),
+        *("--secure", str(credentials), "--dashboard", "save"),
     )
     settings = PopulationSettings.model_validate(document["summary"]["settings"])
     expected = play_population(settings)
     assert document["rounds"] == [r.model_dump(mode="json") for r in expected.records]
+    # The dashboard's certificate lets it watch: the arenas waited for it, it saved the rounds.
+    assert (run_dir / "run.rrd").stat().st_size > 0
+    dashboard = [p for p in document["summary"]["processes"] if p["role"] == "dashboard"]
+    assert [p["exit_code"] for p in dashboard] == [0]

@@ -25,6 +25,7 @@ def test_an_arena_publishes_turns_and_its_own_moves_never_an_action():
     assert acl["default_permission"] == "deny"
     assert {p["id"] for p in acl["policies"]} == {
         "launcher",
+        "dashboard",
         "arena-0",
         "arena-1",
         "r0",
@@ -32,3 +33,12 @@ def test_an_arena_publishes_turns_and_its_own_moves_never_an_action():
         "r2",
         "r3",
     }
+
+
+def test_the_dashboard_publishes_nothing_and_reads_only_the_round_lines_and_ends():
+    acl = population_access_control(robots=4, arenas=2)
+    (policy,) = [p for p in acl["policies"] if p["id"] == "dashboard"]
+    granted = [r for r in acl["rules"] if r["id"] in policy["rules"]]
+    assert not any("put" in r["messages"] and "ingress" in r["flows"] for r in granted)
+    reads = {k for r in granted if r["id"] == "dashboard-read" for k in r["key_exprs"]}
+    assert reads == {"talkbots/*/arena/*/rounds", "talkbots/*/arena/*/end"}
