@@ -10,7 +10,8 @@ from pathlib import Path
 
 import rerun as rr
 
-from agents.brains import LeaderDecision
+from agents.brains import LeaderDecision, make_leader
+from agents.randomness import DecisionSource
 from agents.telemetry import lcd_line
 from deploy.watch.dashboard import Dashboard
 from deploy.watch.iteration_view import IterationView, RobotPose
@@ -61,6 +62,9 @@ def lcd_of(settings: GameSettings, run: str, view: IterationView) -> Iterator[Ro
 def final_tables(settings: GameSettings, run: str, summary: RunSummary) -> Iterator[TableSnapshot]:
     last = max(summary.iterations_run or 1, 1)
     verbs = settings.composition[0] if settings.composition is not None else 0
+    # The summary keeps no word map: a bound or compositional leader's is drawn from the seed
+    # when the run starts, so the same draw gives it again.
+    word_map = make_leader(settings, DecisionSource(settings.seed)).word_map
     for index, robot_id in enumerate(settings.robot_ids):
         table = summary.tables.get(robot_id)
         if table is None:
@@ -74,6 +78,7 @@ def final_tables(settings: GameSettings, run: str, summary: RunSummary) -> Itera
             role="leader" if index == 0 else "follower",
             successes=tuple(tuple(map(float, row)) for row in table["successes"]),
             tries=tuple(tuple(map(float, row)) for row in table["tries"]),
+            word_map=word_map if index == 0 else None,
             parts=(split, rows - split) if settings.compositional else (),
             final=True,
         )

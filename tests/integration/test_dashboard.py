@@ -130,6 +130,31 @@ def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path
         assert shown.tolist() == table["tries"]
 
 
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("leader", ["bound", "pair"])
+def test_a_finished_runs_leader_table_reads_as_the_live_one(tmp_path, leader):
+    """The summary keeps no word map: the replay labels a bound leader's columns with the
+    words the live leader had drawn, not as (action, word) pairs."""
+    import subprocess
+
+    from tests.helpers import talkbots
+
+    argv = flags(robots=2, words=3, seed=4, iterations=60, dashboard="save", leader=leader)
+    run = run_troupe(tmp_path, *argv)
+    replayed_path = tmp_path / "replayed.rrd"
+    drawn = subprocess.run(
+        talkbots("dashboard", "--run-dir", str(run.run_dir), "--save", str(replayed_path)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert drawn.returncode == 0, drawn.stderr
+    cells = "/tables/leader/cells:TextDocument:text"
+    (live,) = last_values(read_recording(run.run_dir / "run.rrd"))[cells]
+    (replayed,) = last_values(read_recording(replayed_path))[cells]
+    assert replayed == live
+
+
 def test_a_missing_run_folder_is_one_line_and_exit_2(tmp_path):
     import subprocess
 
