@@ -155,9 +155,10 @@ def bench(**flags: Any) -> None:
         f"(x{engines['ratio']:.0f})"
     )
     dashboard_repeats = options.dashboard_repeats
-    cost = measure.dashboard_cost(robots=3, iterations=iterations, repeats=dashboard_repeats)
+    played = max(iterations, measure.DASHBOARD_MIN_ITERATIONS)
+    cost = measure.dashboard_cost(robots=3, iterations=played, repeats=dashboard_repeats)
     click.echo(
-        f"dashboard (3 robots, best of {dashboard_repeats}): "
+        f"dashboard (3 robots, {played:,} iterations, best of {dashboard_repeats}): "
         f"{cost['without_dashboard_iterations_per_second']:,.0f} iterations/s without, "
         f"{cost['with_dashboard_iterations_per_second']:,.0f} with, ratio {cost['ratio']:.2f}; "
         f"pairs {', '.join(f'{r:.2f}' for r in cost['pair_ratios'])} "

@@ -227,6 +227,12 @@ def engines(*, seeds: int, iterations: int) -> dict[str, float]:
     }
 
 
+#: The dashboard's cost is measured over runs at least this long: 500 iterations are over in
+#: under a second, where the dashboard's first frames (its blueprint, the arena) weigh as
+#: much as the rest of the run.
+DASHBOARD_MIN_ITERATIONS = 3_000
+
+
 def dashboard_cost(*, robots: int, iterations: int, repeats: int) -> dict[str, Any]:
     """The iteration rate with and without a dashboard saving to a file, alternated."""
     settings = GameSettings(robots=robots, words=2, iterations=iterations, seed=1)
