@@ -25,8 +25,10 @@ from schemas.processes import process_options
 LINGER_SECS = 20.0
 #: A robot missing an arena's answer about its past games asks again this often.
 ASK_AGAIN_SECS = 2.0
-#: Checkpoints after a game, at most this often.
-CHECKPOINT_MIN_SECS = 0.5
+#: Checkpoints after a game, at most this often: a restarted robot learns the games since
+#: from the arenas' histories. Every 0.5 s, 32 robots wrote (and synced) 64 a second, a fifth
+#: of a robot's Python time.
+CHECKPOINT_MIN_SECS = 5.0
 
 
 def population_robot_main(options: PopulationRobotOptions) -> int:

@@ -4,9 +4,9 @@ each round, reinforces them, and trades migrants with the other arenas between r
 A round: the arena cuts the robots it holds into games and tells each player its part (the
 speaker its cue and hearers, a hearer its speaker); the speaker radios its word to the hearers
 itself; every player sends the arena its action. The arena judges each game, logs the round,
-reinforces the players, and tells every arena which of its robots leave for where. It starts
-the next round once every arena has said so for this one: its robots for that round are then
-known. The same functions as the in-process engine decide the games, cues and moves.
+reinforces the players. Each arena says which of its robots leave for where as the round
+begins, and starts the next round once every arena has said so for this one. The same
+functions as the in-process engine decide the games, cues and moves.
 
 Faults, and how each is taken up: docs/populations.md, "Faults".
 """
@@ -41,6 +41,7 @@ from world.population import (
     cue_of_game,
     first_arenas,
     games_of_round,
+    games_played,
     judged,
     moves_from,
     round_line,
@@ -190,23 +191,15 @@ class ArenaNode:
     def on_recover(self, ask: PopulationRecover) -> None:
         if ask.before is None:
             with self._changed:
-                again = ask.robot in self._awaited
-                turn = self._turn_again(ask.robot) if again else None
+                turn = self._turn_again(ask.robot) if ask.robot in self._awaited else None
             if turn is not None:
                 self.counters["turns_sent_again"] += 1
                 self._send(keys.member(self.run, ask.robot, "turn"), turn)
             return
-        before = ask.before
         with self._changed:
-            games = tuple(
-                (round_, game)
-                for round_, played in self.history
-                if ask.after < round_ < before
-                for game in played
-                if ask.robot in (game.speaker, *game.hearers)
-            )
+            games = games_played(self.history, ask.robot, after=ask.after, before=ask.before)
         history = PopulationHistory(
-            run=self.run, robot=ask.robot, arena=self.arena, before=before, games=games
+            run=self.run, robot=ask.robot, arena=self.arena, before=ask.before, games=games
         )
         self._send(keys.member(self.run, ask.robot, "history"), history)
 
@@ -269,7 +262,8 @@ class ArenaNode:
         with self._changed:
             self._round = round_
         self._reinforce(round_, games)
-        self._trade(round_, moves)
+        self._announce(round_, moves)
+        self._collect_moves(round_)
         return round_
 
     def play_round(self, round_: int) -> None:
@@ -290,6 +284,12 @@ class ArenaNode:
             self._awaited = set(turns)
         for robot, turn in turns.items():
             self._send(keys.member(self.run, robot, "turn"), turn)
+        # Who leaves depends on who is here, not on the games: said now, it is in when the
+        # others trade (waiting for the slowest arena's judging was a barrier every round).
+        moves = moves_from(
+            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
+        )
+        self._announce(round_, moves)
         if not self._wait(lambda: not self._awaited, self.action_timeout_secs):
             self.counters["missing_action"] += len(self._awaited)
             log.warning(
@@ -306,11 +306,8 @@ class ArenaNode:
             judged(self.task, self.arena, game, cue, said)
             for game, cue in zip(games, cues, strict=True)
         ]
-        moves = moves_from(
-            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
-        )
         self._log(round_, held, played, moves)
-        self._trade(round_, moves)
+        self._collect_moves(round_)
         self._reinforce(round_, played, carry=round_ < settings.rounds)
 
     def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
@@ -368,8 +365,8 @@ class ArenaNode:
                 )
                 self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)
 
-    def _trade(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
-        """Tell every arena who leaves; wait for theirs; hold the robots of the next round."""
+    def _announce(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
+        """Tell every arena which of the robots held here leave after the round, for where."""
         departures = tuple((robot, to) for robot, _, to in moves)
         mine = ArenaMoves(run=self.run, round=round_, arena=self.arena, departures=departures)
         with self._changed:
@@ -377,6 +374,9 @@ class ArenaNode:
             for old in [r for r in self._own_moves if r <= round_ - MOVES_KEPT]:
                 del self._own_moves[old]
         self._send(keys.arena(self.run, self.arena, "moves"), mine)
+
+    def _collect_moves(self, round_: int) -> None:
+        """Every arena's moves of the round (asked for again if late); the robots held next."""
         arenas = range(self.settings.arenas)
         deadline = time.monotonic() + self.action_timeout_secs * 3
         while not self._wait(lambda: all((round_, a) in self._moves for a in arenas), ASK_SECS):

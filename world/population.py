@@ -180,3 +180,17 @@ def round_line(
         "migrations": [list(move) for move in moves],
     }
     return json.dumps(line)
+
+
+def games_played(
+    history: list[tuple[int, list[GameRecord]]], robot: int, *, after: int, before: int
+) -> tuple[tuple[int, GameRecord], ...]:
+    """The (round, game) of every game `robot` played in a round between after and before
+    (both left out), from an arena's history: what a restarted robot learns again."""
+    return tuple(
+        (round_, game)
+        for round_, played in history
+        if after < round_ < before
+        for game in played
+        if robot in (game.speaker, *game.hearers)
+    )
