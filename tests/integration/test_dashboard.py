@@ -1,11 +1,12 @@
 """The dashboard's recording, read back with rerun's own dataframe API."""
 
 import json
+import subprocess
 
 import numpy as np
 import pytest
 
-from tests.helpers import flags, run_troupe
+from tests.helpers import flags, run_troupe, talkbots
 
 pytestmark = pytest.mark.integration
 
@@ -16,6 +17,14 @@ def read_recording(path, index="iteration"):
     with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as server:
         dataset = server.client().get_dataset("run")
         return dataset.reader(index=index).to_arrow_table().to_pylist()
+
+
+def replay(run_dir, path):
+    """`talkbots dashboard --run-dir RUN_DIR --save PATH`: the recording's path."""
+    argv = talkbots("dashboard", "--run-dir", str(run_dir), "--save", str(path))
+    drawn = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert drawn.returncode == 0, drawn.stderr
+    return path
 
 
 def merged_by(rows, index="iteration"):
@@ -86,20 +95,9 @@ def test_compositional_robots_show_a_verb_table_and_a_modifier_table(tmp_path):
 def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path):
     """`talkbots dashboard --run-dir`: the same entities as the live recording, every
     iteration's poses and status lines from the log, the final tables from the summary."""
-    import subprocess
-
-    from tests.helpers import talkbots
-
     run = run_troupe(tmp_path, *flags(robots=3, words=2, seed=5, iterations=80, dashboard="save"))
     live = read_recording(run.run_dir / "run.rrd")
-    replayed_path = tmp_path / "replayed.rrd"
-    drawn = subprocess.run(
-        talkbots("dashboard", "--run-dir", str(run.run_dir), "--save", str(replayed_path)),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert drawn.returncode == 0, drawn.stderr
+    replayed_path = replay(run.run_dir, tmp_path / "replayed.rrd")
     replayed = read_recording(replayed_path)
     columns = {k.split(":")[0] for row in replayed for k, v in row.items() if v is not None}
     live_columns = {k.split(":")[0] for row in live for k, v in row.items() if v is not None}
@@ -135,20 +133,9 @@ def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path
 def test_a_finished_runs_leader_table_reads_as_the_live_one(tmp_path, leader):
     """The summary keeps no word map: the replay labels a bound leader's columns with the
     words the live leader had drawn, not as (action, word) pairs."""
-    import subprocess
-
-    from tests.helpers import talkbots
-
     argv = flags(robots=2, words=3, seed=4, iterations=60, dashboard="save", leader=leader)
     run = run_troupe(tmp_path, *argv)
-    replayed_path = tmp_path / "replayed.rrd"
-    drawn = subprocess.run(
-        talkbots("dashboard", "--run-dir", str(run.run_dir), "--save", str(replayed_path)),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert drawn.returncode == 0, drawn.stderr
+    replayed_path = replay(run.run_dir, tmp_path / "replayed.rrd")
     cells = "/tables/leader/cells:TextDocument:text"
     (live,) = last_values(read_recording(run.run_dir / "run.rrd"))[cells]
     (replayed,) = last_values(read_recording(replayed_path))[cells]
@@ -156,10 +143,6 @@ def test_a_finished_runs_leader_table_reads_as_the_live_one(tmp_path, leader):
 
 
 def test_a_missing_run_folder_is_one_line_and_exit_2(tmp_path):
-    import subprocess
-
-    from tests.helpers import talkbots
-
     empty = tmp_path / "empty"
     empty.mkdir()
     drawn = subprocess.run(
