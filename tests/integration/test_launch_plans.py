@@ -132,6 +132,42 @@ def test_a_population_over_two_hosts_by_plan_equals_the_in_process_run(tmp_path)
     assert summary["games"] == expected.summary().games
 
 
+@pytest.mark.timeout(240)
+def test_a_population_through_a_host_that_only_routes_equals_the_in_process_run(tmp_path):
+    """A hub host runs the router alone (both arena hosts connect to it) and stops it once
+    arena 0, the last to leave, has gone."""
+    from schemas.population import PopulationSettings
+    from world.engines.population import arena_rounds, play_population, replayed
+
+    port = free_port()
+    text = (PLANS / "population-two-hosts.toml").read_text().replace("7457", str(port))
+    text = text.replace('router = true\nlisten = ["tcp/127.0.0.1:', 'connect = ["tcp/127.0.0.1:')
+    text += f'\n[[hosts]]\nname = "hub"\nrouter = true\nlisten = ["tcp/127.0.0.1:{port}"]\n'
+    plan = tmp_path / "plan.toml"
+    plan.write_text(text)
+    hub = subprocess.Popen(
+        talkbots("launch", str(plan), "--host", "hub", "--runs-dir", str(tmp_path / "hub")),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        alpha, beta, beta_err = launch_alpha_and_beta(tmp_path, plan)
+        _, hub_err = hub.communicate(timeout=60)
+    finally:
+        hub.kill()
+    assert alpha.returncode == 0, alpha.stderr
+    assert beta.returncode == 0, beta_err
+    assert hub.returncode == 0, hub_err
+    run_dir = tmp_path / "alpha" / "population-two-hosts"
+    settings = PopulationSettings.model_validate(
+        json.loads((run_dir / "summary.json").read_text())["settings"]
+    )
+    played = replayed(settings, arena_rounds(run_dir, settings))
+    expected = play_population(settings)
+    assert [r.as_json() for r in played.records] == [r.as_json() for r in expected.records]
+
+
 @pytest.mark.timeout(180)
 def test_launch_ssh_starts_every_share_of_a_population_plan(tmp_path):
     # No host names an ssh target: every share starts on this machine, by the same path.
