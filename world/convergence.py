@@ -20,6 +20,27 @@ import numpy.typing as npt
 from schemas.settings import GameSettings
 
 
+class ConvergenceWatch:
+    """convergence_iteration of the iterations seen so far, kept up as they come (a live
+    dashboard asked it of the whole history every frame: a cost growing with the run), by
+    their own numbers (a dashboard that joins late sees a run from its middle)."""
+
+    def __init__(self, *, n_cues: int) -> None:
+        self.n_cues = n_cues
+        self.iteration: int | None = None
+        self._unseen = set(range(n_cues))
+
+    def observe(self, iteration: int, reinforcement: int, cue: int, *, clean: bool = True) -> None:
+        if not clean:
+            return
+        if reinforcement == 0:
+            self.iteration, self._unseen = None, set(range(self.n_cues))
+            return
+        self._unseen.discard(cue)
+        if not self._unseen and self.iteration is None:
+            self.iteration = iteration
+
+
 def convergence_iteration(
     reinforcements: Sequence[int],
     cues: Sequence[int],

@@ -42,7 +42,7 @@ from schemas.messages import (
     WorldState,
 )
 from schemas.settings import GameSettings
-from world.convergence import convergence_iteration
+from world.convergence import ConvergenceWatch
 
 TIMELINE = "iteration"
 #: The robots are drawn this often; the series, the
@@ -93,7 +93,7 @@ class Dashboard:
         self.trails = {r: deque[tuple[float, float]](maxlen=TRAIL_POINTS) for r in self.ids}
         self.recent: deque[int] = deque(maxlen=SUCCESS_WINDOW)
         self.exchanges: deque[tuple[int, int]] = deque(maxlen=TOPOGRAPHY_WINDOW)
-        self.history: list[tuple[int, int, bool]] = []  # (reinforcement, cue, clean radio)
+        self.convergence = ConvergenceWatch(n_cues=settings.n_cues)
         self.timeline = LexiconTimeline(settings)
         self.last_iteration = 0
         self.pending = Pending()
@@ -143,7 +143,7 @@ class Dashboard:
                 self.trails[robot_id].append((pose.x_m, pose.y_m))
         self.recent.append(view.reinforcement)
         clean = all(w == view.word for w in view.heard.values())
-        self.history.append((view.reinforcement, view.cue, clean))
+        self.convergence.observe(view.iteration, view.reinforcement, view.cue, clean=clean)
         if view.word is not None:
             self.exchanges.append((view.cue, view.word))
         self.timeline.observe(view)
@@ -330,12 +330,7 @@ class Dashboard:
 
     def _draw_slow(self) -> None:
         rec = self.rec
-        self.converged = convergence_iteration(
-            [h[0] for h in self.history],
-            [h[1] for h in self.history],
-            n_cues=self.settings.n_cues,
-            clean=[h[2] for h in self.history],
-        )
+        self.converged = self.convergence.iteration
         rec.set_time(TIMELINE, sequence=self.last_iteration)
         self.timeline.log(rec, converged=self.converged)
         similarity = self._topography()

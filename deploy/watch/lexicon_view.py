@@ -29,12 +29,18 @@ TASK_CHANGE_COLOUR: Colour = (170, 30, 30)
 
 @dataclass
 class TimelineRow:
+    """The iterations at which the row's choice changed, and what to: a bin shows the latest
+    change before its end, which is the latest choice (keeping every iteration's grew with
+    the run, in memory and in the time to draw it)."""
+
     name: str
     iterations: list[int] = field(default_factory=list)
     choices: list[str] = field(default_factory=list)
     actions: list[int] = field(default_factory=list)
 
     def add(self, iteration: int, choice: str, action: int) -> None:
+        if self.choices and self.choices[-1] == choice:
+            return
         self.iterations.append(iteration)
         self.choices.append(choice)
         self.actions.append(action)

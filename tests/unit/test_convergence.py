@@ -2,7 +2,11 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from world.convergence import batched_convergence_iteration, convergence_iteration
+from world.convergence import (
+    ConvergenceWatch,
+    batched_convergence_iteration,
+    convergence_iteration,
+)
 
 
 def test_no_failure_converges_once_every_cue_is_seen():
@@ -30,3 +34,18 @@ def test_batched_definition_equals_the_scalar_one(rows):
         np.array(reinforcements, dtype=bool)[:, None], np.array(cues)[:, None], n_cues=3
     )
     assert batched[0] == (-1 if scalar is None else scalar)
+
+
+@given(st.lists(st.tuples(st.booleans(), st.integers(0, 2), st.booleans()), max_size=40))
+def test_the_watch_kept_up_iteration_by_iteration_equals_the_definition(rows):
+    watch = ConvergenceWatch(n_cues=3)
+    for seen in range(1, len(rows) + 1):
+        ok, cue, clean = rows[seen - 1]
+        watch.observe(seen, int(ok), cue, clean=clean)
+        expected = convergence_iteration(
+            [int(r[0]) for r in rows[:seen]],
+            [r[1] for r in rows[:seen]],
+            n_cues=3,
+            clean=[r[2] for r in rows[:seen]],
+        )
+        assert watch.iteration == expected

@@ -12,7 +12,12 @@ from bus.fake import FakeNetwork
 from deploy.watch import arena_view
 from deploy.watch.dashboard import Dashboard
 from deploy.watch.iteration_view import IterationView, RobotPose
-from deploy.watch.lexicon_view import CONVERGED_COLOUR, TASK_CHANGE_COLOUR, LexiconTimeline
+from deploy.watch.lexicon_view import (
+    CONVERGED_COLOUR,
+    TASK_CHANGE_COLOUR,
+    LexiconTimeline,
+    TimelineRow,
+)
 from deploy.watch.tables import table_markdown
 from schemas.messages import RobotLcd
 from schemas.settings import GameSettings
@@ -194,3 +199,17 @@ def test_a_word_out_of_the_vocabulary_reads_in_the_radio_line_and_the_timeline()
     dashboard.observe(heard_wrong)
     line = dashboard._radio_line(heard_wrong)
     assert "f1 heard w9" in line and line.endswith("; -")
+
+
+def test_a_timeline_row_keeps_only_its_changes_and_draws_as_if_it_kept_every_iteration():
+    choices = ["spin/low"] * 300 + ["straight/high"] * 5 + ["spin/low"] * 9_000
+    kept, every = TimelineRow("cue 0"), TimelineRow("cue 0")
+    for iteration, choice in enumerate(choices, start=2):
+        kept.add(iteration, choice, 0 if choice.startswith("spin") else 1)
+        every.iterations.append(iteration)
+        every.choices.append(choice)
+        every.actions.append(0 if choice.startswith("spin") else 1)
+    assert kept.iterations == [2, 302, 307]
+    for last in (100, 303, 305, 2_000, len(choices) + 1):
+        drawn = [(a, b, kept.choices[e]) for a, b, e in kept.spans(last)]
+        assert drawn == [(a, b, every.choices[e]) for a, b, e in every.spans(last)]
