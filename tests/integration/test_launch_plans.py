@@ -22,15 +22,16 @@ def plan_on_a_free_port(tmp_path: Path) -> Path:
     return path
 
 
+def launch_in_background(tmp_path: Path, plan: Path, host: str) -> subprocess.Popen[str]:
+    """`talkbots launch PLAN --host HOST`, its runs in tmp_path/HOST, its stderr piped."""
+    argv = talkbots("launch", str(plan), "--host", host, "--runs-dir", str(tmp_path / host))
+    return subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
 def launch_alpha_and_beta(tmp_path: Path, plan: Path):
     """Each host's `talkbots launch` of the plan, beta in the background: (alpha's completed
     process, beta's, beta's stderr)."""
-    beta = subprocess.Popen(
-        talkbots("launch", str(plan), "--host", "beta", "--runs-dir", str(tmp_path / "beta")),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    beta = launch_in_background(tmp_path, plan, "beta")
     try:
         alpha = subprocess.run(
             talkbots("launch", str(plan), "--host", "alpha", "--runs-dir", str(tmp_path / "alpha")),
@@ -145,12 +146,7 @@ def test_a_population_through_a_host_that_only_routes_equals_the_in_process_run(
     text += f'\n[[hosts]]\nname = "hub"\nrouter = true\nlisten = ["tcp/127.0.0.1:{port}"]\n'
     plan = tmp_path / "plan.toml"
     plan.write_text(text)
-    hub = subprocess.Popen(
-        talkbots("launch", str(plan), "--host", "hub", "--runs-dir", str(tmp_path / "hub")),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    hub = launch_in_background(tmp_path, plan, "hub")
     try:
         alpha, beta, beta_err = launch_alpha_and_beta(tmp_path, plan)
         _, hub_err = hub.communicate(timeout=60)
