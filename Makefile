@@ -44,7 +44,8 @@ network-deps:
 		iproute2 nftables openssh-server openssh-client >/dev/null; }
 
 pytest: $(STAMP) browser-deps network-deps
-	$(BIN)/pytest -n 2 tests
+	$(BIN)/pytest -n 2 -m "not alone" tests
+	$(BIN)/pytest -m alone tests
 
 report: $(STAMP)
 	$(BIN)/talkbots report --out report

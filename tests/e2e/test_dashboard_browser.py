@@ -43,6 +43,9 @@ ARENA_INK = 140
 
 pytestmark = [
     pytest.mark.integration,
+    # The viewer's lag is a measure of this 2-core machine: beside another test's troupe the
+    # browser's screenshots took up to 27 s and the lag 12-24 s.
+    pytest.mark.alone,
     pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed"),
     pytest.mark.skipif(TESSERACT is None, reason="Debian's tesseract-ocr is not installed"),
 ]
