@@ -193,13 +193,10 @@ class Reporter:
     ) -> None:
         """Say the status line of a step learned from, when due and someone listens."""
         iteration, row, decided = step
-        due = settings is not None and self._lcd_due.due(iteration)
-        if due and self._send_lcd.listened():
-            assert settings is not None
-            text = lcd_line(settings, self.robot_id, row, decided, reinforced)
-            self._send_lcd(
-                RobotLcd(run=self.run, iteration=iteration, robot=self.robot_id, text=text)
-            )
+        if settings is None or not self._lcd_due.due(iteration) or not self._send_lcd.listened():
+            return
+        text = lcd_line(settings, self.robot_id, row, decided, reinforced)
+        self._send_lcd(RobotLcd(run=self.run, iteration=iteration, robot=self.robot_id, text=text))
 
     def stop(self, brain: Leader | Follower | None, link: RadioLink | None, iteration: int) -> None:
         """Flush the checkpoints and say the final messages (after `iteration`)."""

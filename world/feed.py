@@ -4,6 +4,7 @@ STATE_BATCH_SECS apart, and built only while someone listens."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from agents.clock import Clock
 from bus.port import Sender
@@ -68,16 +69,8 @@ class DashboardFeed:
         if columns.iterations:
             # Built from the world's own values: no validation (a tenth of what a dashboard
             # cost the world).
+            rows: dict[str, Any] = {name: tuple(column) for name, column in vars(columns).items()}
             state = WorldState.model_construct(
-                run=self.run,
-                scenario=self.scenario,
-                robots=self.robot_ids,
-                iterations=tuple(columns.iterations),
-                cues=tuple(columns.cues),
-                words=tuple(columns.words),
-                reinforcements=tuple(columns.reinforcements),
-                actions=tuple(columns.actions),
-                heard=tuple(columns.heard),
-                poses=tuple(columns.poses),
+                run=self.run, scenario=self.scenario, robots=self.robot_ids, **rows
             )
             self._send(state)

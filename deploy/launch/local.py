@@ -215,13 +215,19 @@ def supervise(
         supervisor.wait_on([world], POLL_SECS)
     serving = troupe.child("dashboard") if keep_serving else None
     if serving is not None and not supervisor.interrupted.is_set():
-        log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
-        while not supervisor.interrupted.is_set() and serving.running():
-            supervisor.wait_on([serving], POLL_SECS)
-        # A signal that only closes the viewer is not a failure of the run.
-        supervisor.signum = None
-        signal_children([serving], signal.SIGTERM)
+        serve_until_closed(troupe, serving)
     end_children(troupe.children)
+
+
+def serve_until_closed(troupe: TroupeRun, dashboard: Child) -> None:
+    """After the run, a web dashboard keeps serving its view until an ending signal."""
+    supervisor = troupe.supervisor
+    log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
+    while not supervisor.interrupted.is_set() and dashboard.running():
+        supervisor.wait_on([dashboard], POLL_SECS)
+    # A signal that only closes the viewer is not a failure of the run.
+    supervisor.signum = None
+    signal_children([dashboard], signal.SIGTERM)
 
 
 def _mind(troupe: TroupeRun, child: Child, world: Child, policy: str, max_restarts: int) -> None:

@@ -22,7 +22,13 @@ from deploy.launch.children import (
     signal_children,
     wait_for_listener,
 )
-from deploy.launch.local import TroupeRun, dashboard_url, new_run_id, spawn_dashboard
+from deploy.launch.local import (
+    TroupeRun,
+    dashboard_url,
+    new_run_id,
+    serve_until_closed,
+    spawn_dashboard,
+)
 from deploy.launch.supervisor import POLL_SECS, Supervisor
 from schemas.population import PopulationSettings, PopulationSummary
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
@@ -199,16 +205,11 @@ def play_population_distributed(
 
 def see_dashboard_out(troupe: TroupeRun, dashboard: Child, *, web: bool) -> None:
     """A saving dashboard finishes its recording; a web one keeps serving until a signal."""
-    supervisor = troupe.supervisor
-    if not web:
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            dashboard.process.wait(timeout=DASHBOARD_DONE_SECS)
+    if web:
+        serve_until_closed(troupe, dashboard)
         return
-    log.warning("the run is over; the dashboard keeps serving until Ctrl-C")
-    while not supervisor.interrupted.is_set() and dashboard.running():
-        supervisor.wait_on([dashboard], POLL_SECS)
-    supervisor.signum = None  # closing the viewer is not a failure of the run
-    signal_children([dashboard], signal.SIGTERM)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        dashboard.process.wait(timeout=DASHBOARD_DONE_SECS)
 
 
 def play_seconds(run_dir: Path, settings: PopulationSettings) -> float | None:

@@ -18,8 +18,10 @@ import rerun as rr
 from bus import keys
 from deploy.watch.dashboard import FRAME_SECS, SLOW_FRAME_SECS
 from deploy.watch.population_view import PopulationView, population_blueprint
+from deploy.watch.viewer import Sink
 from schemas.population import PopulationSettings
 from schemas.population_messages import ArenaLog, PopulationEnd
+from schemas.transport import TransportSettings
 from world.engines.population import Replay
 
 log = logging.getLogger("talkbots.dashboard")
@@ -105,7 +107,12 @@ class PopulationWatcher:
 
 
 def population_dashboard_main(
-    *, run: str, settings: PopulationSettings, transport: Any, sink: Any, stop: threading.Event
+    *,
+    run: str,
+    settings: PopulationSettings,
+    transport: TransportSettings,
+    sink: Sink,
+    stop: threading.Event,
 ) -> int:
     """Watch a population on the bus until every arena ended (or `stop` is set)."""
     from bus.session import ZenohBus

@@ -8,7 +8,6 @@ import os
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 from urllib.parse import quote
 
 import rerun as rr
@@ -17,6 +16,7 @@ import rerun.blueprint as rrb
 from bus import keys
 from deploy.watch.dashboard import FINAL_TABLES_WAIT_SECS, FRAME_SECS, Dashboard
 from schemas.settings import GameSettings
+from schemas.transport import TransportSettings
 
 
 def blueprint(ids: list[str]) -> rrb.Blueprint:
@@ -88,7 +88,12 @@ class Sink:
 
 
 def dashboard_main(
-    *, run: str, settings: GameSettings, transport: Any, sink: Sink, stop: threading.Event
+    *,
+    run: str,
+    settings: GameSettings,
+    transport: TransportSettings,
+    sink: Sink,
+    stop: threading.Event,
 ) -> int:
     """Open the recording's sink, watch the run until it stops (or `stop` is set)."""
     import uuid

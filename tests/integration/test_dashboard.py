@@ -27,6 +27,19 @@ def replay(run_dir, path):
     return path
 
 
+def logged(run_dir):
+    """The world's log of the run, a dict per iteration."""
+    return [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
+
+
+def assert_drawn_where_logged(shown, entry):
+    """Every robot drawn (a recording's row) where the log has it after that iteration."""
+    labels = shown["/arena/robots:Boxes2D:labels"]
+    positions = dict(zip(labels, shown["/arena/robots:Points2D:positions"], strict=True))
+    for robot_id, (x, y, _) in entry["poses"].items():
+        assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
+
+
 def merged_by(rows, index="iteration"):
     """Each index value's row, the columns of its chunks merged."""
     merged = {}
@@ -51,13 +64,9 @@ def test_saved_recording_holds_the_worlds_positions_and_the_robots_final_tables(
     assert all(p["exit_code"] == 0 for p in summary["processes"])
     rows = read_recording(run_dir / "run.rrd")
     by_iteration = merged_by(rows)
-    logged = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
-    for entry in logged:
+    for entry in logged(run_dir):
         shown = by_iteration[entry["iteration"]]
-        labels = shown["/arena/robots:Boxes2D:labels"]
-        positions = dict(zip(labels, shown["/arena/robots:Points2D:positions"], strict=True))
-        for robot_id, (x, y, _) in entry["poses"].items():
-            assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
+        assert_drawn_where_logged(shown, entry)
         assert shown["/metrics/reinforcement:Scalars:scalars"] == [float(entry["reinforcement"])]
     last = last_values(rows)
     for robot_id, table in summary["tables"].items():
@@ -103,7 +112,6 @@ def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path
     live_columns = {k.split(":")[0] for row in live for k, v in row.items() if v is not None}
     assert live_columns - {"iteration", "log_tick", "log_time"} <= columns
     assert {f"/robots/{r}/lcd" for r in ("leader", "f1", "f2")} <= columns
-    logged = [json.loads(line) for line in (run.run_dir / "log.jsonl").read_text().splitlines()]
     by_iteration = {
         row["iteration"]: row for row in replayed if row.get("/arena/robots:Boxes2D:labels")
     }
@@ -112,12 +120,8 @@ def test_a_finished_runs_folder_draws_the_view_the_live_dashboard_saved(tmp_path
         for row in replayed
         if row.get("/robots/leader/lcd:TextLog:text")
     }
-    for entry in logged:
-        shown = by_iteration[entry["iteration"]]
-        names = shown["/arena/robots:Boxes2D:labels"]
-        positions = dict(zip(names, shown["/arena/robots:Points2D:positions"], strict=True))
-        for robot_id, (x, y, _) in entry["poses"].items():
-            assert positions[robot_id] == pytest.approx([x, y], abs=2e-4)
+    for entry in logged(run.run_dir):
+        assert_drawn_where_logged(by_iteration[entry["iteration"]], entry)
         sign = "+" if entry["reinforcement"] else "-"
         (line,) = lcd[entry["iteration"]]
         assert line.startswith(f"L c{entry['cue']} ") and line.endswith(sign)
