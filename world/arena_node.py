@@ -4,9 +4,9 @@ each round, reinforces them, and trades migrants with the other arenas between r
 A round: the arena cuts the robots it holds into games and tells each player its part (the
 speaker its cue and hearers, a hearer its speaker); the speaker radios its word to the hearers
 itself; every player sends the arena its action. The arena judges each game, logs the round,
-reinforces the players. Each arena says which of its robots leave for where as the round
-begins, and starts the next round once every arena has said so for this one. The same
-functions as the in-process engine decide the games, cues and moves.
+reinforces the players, and tells every arena which of its robots leave for where; it starts
+the next round once every arena has said so for this one. The same functions as the
+in-process engine decide the games, cues and moves.
 
 Faults, and how each is taken up: docs/populations.md, "Faults".
 """
@@ -284,12 +284,6 @@ class ArenaNode:
             self._awaited = set(turns)
         for robot, turn in turns.items():
             self._send(keys.member(self.run, robot, "turn"), turn)
-        # Who leaves depends on who is here, not on the games: said now, it is in when the
-        # others trade (waiting for the slowest arena's judging was a barrier every round).
-        moves = moves_from(
-            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
-        )
-        self._announce(round_, moves)
         if not self._wait(lambda: not self._awaited, self.action_timeout_secs):
             self.counters["missing_action"] += len(self._awaited)
             log.warning(
@@ -306,7 +300,13 @@ class ArenaNode:
             judged(self.task, self.arena, game, cue, said)
             for game, cue in zip(games, cues, strict=True)
         ]
+        moves = moves_from(
+            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
+        )
         self._log(round_, held, played, moves)
+        # Said only once the round is judged: said sooner, a migrant's next arena could start
+        # the next round first, and its turn there reach the robot before this round's.
+        self._announce(round_, moves)
         self._collect_moves(round_)
         self._reinforce(round_, played, carry=round_ < settings.rounds)
 
