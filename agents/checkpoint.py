@@ -85,8 +85,7 @@ def save_checkpoint(
         "tables": np.array(len(tables), dtype=np.int64),
     }
     for index, table in enumerate(tables):
-        for name in FIELDS:
-            arrays[f"{name}_{index}"] = getattr(table, name)
+        arrays |= _packed(index, table)
     names = sorted(counters or {})
     arrays["counter_names"] = np.array(names, dtype=np.str_)
     arrays["counter_values"] = np.array([(counters or {})[n] for n in names], dtype=np.int64)
@@ -103,6 +102,20 @@ def save_checkpoint(
         os.close(folder)
 
 
+def _packed(index: int, table: TableState) -> dict[str, np.ndarray]:
+    """A table's fields stacked by dtype and shape, one archive member per stack named
+    `t<index>-<field>-<field>...`: each member of an npz costs about 30 us to write, and a
+    robot of 32 writing twenty of them twice a second spent a tenth of its CPU on it."""
+    stacks: dict[tuple[str, tuple[int, ...]], list[str]] = {}
+    for name in FIELDS:
+        value = getattr(table, name)
+        stacks.setdefault((value.dtype.str, value.shape), []).append(name)
+    return {
+        "-".join((f"t{index}", *names)): np.stack([getattr(table, n) for n in names])
+        for names in stacks.values()
+    }
+
+
 def load_checkpoint(path: Path) -> Checkpoint | None:
     """The checkpoint at path, or None if there is none."""
     if not path.exists():
@@ -117,14 +130,26 @@ def load_checkpoint(path: Path) -> Checkpoint | None:
 
 
 def _saved_state(saved: np.lib.npyio.NpzFile, table: int) -> TableState:
-    tries = saved[f"tries_{table}"].astype(np.float64)
+    members = _members(saved, table)
+    tries = members["tries"].astype(np.float64)
     blank = TableState.zeros(rows=tries.shape[-2], choices=tries.shape[-1])
     kept = {
-        name: saved[f"{name}_{table}"].astype(getattr(blank, name).dtype)
-        for name in FIELDS
-        if f"{name}_{table}" in saved
+        name: members[name].astype(getattr(blank, name).dtype) for name in FIELDS if name in members
     }
     return replace(blank, **kept)
+
+
+def _members(saved: np.lib.npyio.NpzFile, table: int) -> dict[str, np.ndarray]:
+    """A table's fields by name: unstacked from `t<table>-...` members, or one member per field
+    `<field>_<table>` (the layout of checkpoints written before 2026-12-17)."""
+    fields_of: dict[str, np.ndarray] = {}
+    for key in saved.files:
+        head, *names = key.split("-")
+        if head == f"t{table}" and names:
+            fields_of |= zip(names, saved[key], strict=True)
+        elif key.endswith(f"_{table}") and key[: -len(f"_{table}")] in FIELDS:
+            fields_of[key[: -len(f"_{table}")]] = saved[key]
+    return fields_of
 
 
 def remove_orphans(folder: Path) -> list[Path]:
