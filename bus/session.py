@@ -28,14 +28,17 @@ def publisher_qos(*, lossy: bool) -> dict[str, Any]:
     """How a publisher sends (the bench's bare chain sends alike). Payloads are labelled JSON,
     so that generic zenoh tools show them as text. Must-deliver traffic blocks rather than drop
     and goes first; lossy traffic (dashboards' state) may drop, and its lower priority keeps it
-    from stalling cues, actions and rewards."""
+    from stalling cues, actions and rewards. Nothing is express: a message joins the link's
+    current batch, so the 32 actions a router forwards to a world in one burst, or the turns
+    of an arena's round, travel in a few writes instead of one each (A/B in
+    docs/benchmarks.md: no change with 3 robots, +8-10% with 32 and with populations)."""
     return {
         "encoding": zenoh.Encoding.APPLICATION_JSON,
         "congestion_control": zenoh.CongestionControl.DROP
         if lossy
         else zenoh.CongestionControl.BLOCK,
         "priority": zenoh.Priority.DATA if lossy else zenoh.Priority.DATA_HIGH,
-        "express": True,
+        "express": False,
     }
 
 
