@@ -14,11 +14,10 @@ import sys
 sys.modules["_hashlib"] = None  # type: ignore[assignment]
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
-from agents.population_process import population_robot  # noqa: E402
-from agents.process import robot  # noqa: E402
 from schemas.command_line import command_group  # noqa: E402
 
-entry = command_group("A talkbots robot process.")
-entry.add_command(robot)
-entry.add_command(population_robot)
-entry(prog_name="talkbots")
+robots = {
+    "robot": "agents.process:robot",
+    "population-robot": "agents.population_process:population_robot",
+}
+command_group("A talkbots robot process.", lazy=robots)(prog_name="talkbots")

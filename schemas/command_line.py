@@ -7,6 +7,7 @@ fills defaults.
 
 from __future__ import annotations
 
+import importlib
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import replace
@@ -176,12 +177,38 @@ def from_flags(model: type[Model], flags: dict[str, Any]) -> Model:
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
 
 
-def command_group(help_text: str) -> click.Group:
-    """The `talkbots` group, with --log-level: the whole CLI and each process's lean entry."""
+class LazyGroup(click.Group):
+    """A group whose commands named in `lazy` ("name": "module:attribute") are imported only
+    when run or listed: a process's lean entry loads the code of the one command it runs (a
+    robot of a troupe spent a twentieth of its start-up importing the population's robot)."""
+
+    def __init__(self, *args: Any, lazy: Mapping[str, str], **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy = dict(lazy)
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *self.lazy})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.lazy:
+            return super().get_command(ctx, cmd_name)
+        module, attribute = self.lazy[cmd_name].split(":")
+        command: click.Command = getattr(importlib.import_module(module), attribute)
+        return command
+
+
+def command_group(help_text: str, *, lazy: Mapping[str, str] | None = None) -> click.Group:
+    """The `talkbots` group, with --log-level: the whole CLI and each process's lean entry
+    (whose commands come `lazy`, see LazyGroup)."""
     import logging
     import sys
 
-    @click.group(context_settings={"help_option_names": ["-h", "--help"]}, help=help_text)
+    @click.group(
+        cls=LazyGroup,
+        lazy=lazy or {},
+        context_settings={"help_option_names": ["-h", "--help"]},
+        help=help_text,
+    )
     @click.option(
         "--log-level",
         default="WARNING",

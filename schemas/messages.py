@@ -5,8 +5,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
+from schemas.base import STRICT
 from schemas.names import NAME_PATTERN
 from schemas.settings import GameSettings
 from schemas.task import Task
@@ -25,7 +26,7 @@ Reward = Annotated[int, Field(ge=0, le=1)]
 
 
 class Message(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = STRICT
     schema_version: Literal[3] = 3
     run: Name
 
@@ -33,7 +34,7 @@ class Message(BaseModel):
 class SensorReading(BaseModel):
     """What a robot's sensors read at the start of an iteration."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = STRICT
     bump_front: bool = False
     bump_rear: bool = False
     bump_left: bool = False

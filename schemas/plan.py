@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from schemas.base import CLOSED
 from schemas.names import NAME_PATTERN
 from schemas.settings import GameSettings
 from schemas.toml_files import read_toml, refusal
@@ -17,7 +18,7 @@ class Host(BaseModel):
     """What every plan says of a host: its name, how it is reached, whether it runs the
     router."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     name: str = Field(pattern=NAME_PATTERN)
     #: Where this host listens (its router, or its world in peer mode).
@@ -39,7 +40,7 @@ class HostPlan(Host):
 
 
 class LaunchPlan(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     run: str = Field(pattern=NAME_PATTERN)
     game: GameSettings

@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Self
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from schemas.base import CLOSED
 from schemas.names import NAME_PATTERN
 from schemas.plan import Host, LaunchPlan, load_plan
 from schemas.population import PopulationSettings
@@ -24,7 +25,7 @@ class PopulationHost(Host):
 
 
 class PopulationPlan(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     run: str = Field(pattern=NAME_PATTERN)
     population: PopulationSettings

@@ -7,8 +7,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
+from schemas.base import CLOSED
 from schemas.command_line import FlagError, from_flags
 from schemas.flags import Flag, secure_flag, to_argv
 from schemas.messages import Name
@@ -38,7 +39,7 @@ RunsDir = Annotated[Path, Flag(path={"file_okay": False}, help="The folder of ru
 
 
 class ProcessOptions(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     transport: TransportSettings = TransportSettings()
 
@@ -273,7 +274,7 @@ def _world_default(name: str) -> Any:
 class TroupeOptions(BaseModel):
     """`talkbots run` (distributed): how the launcher starts and keeps a troupe on this machine."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     runs_dir: RunsDir = RUNS_DIR
     run_id: Annotated[Name | None, Flag(help="Name of the run (default: time, seed, random).")] = (
@@ -327,7 +328,7 @@ class TroupeOptions(BaseModel):
 class LaunchOptions(BaseModel):
     """`talkbots launch PLAN`: one host's share of a plan (--host), or every host's (--ssh)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     host_name: Annotated[Name | None, Flag("--host", help="This machine's name in the plan.")] = (
         None

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, model_validator
 
+from schemas.base import STRICT
 from schemas.flags import Flag
 from schemas.toml_files import read_toml
 
@@ -38,7 +39,7 @@ class RadioFaults(BaseModel):
     transmission's packets arrive shuffled.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = STRICT
 
     drop: Annotated[
         Probability, Flag("--radio-drop", help="Chance each 4-bit radio packet is lost.")
@@ -77,7 +78,7 @@ class RadioFaults(BaseModel):
 
 
 class RadioSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = STRICT
 
     default: RadioFaults = RadioFaults()
     links: dict[LinkName, RadioFaults] = {}

@@ -20,8 +20,9 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ValidationError
 
+from schemas.base import CLOSED
 from schemas.settings import GameSettings
 from schemas.task import Task
 
@@ -54,7 +55,7 @@ class IterationRecord:
 
 
 class FileModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
 
 class LogEntry(FileModel):

@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel
 
+from schemas.base import STRICT
 from schemas.toml_files import read_toml
 
 #: The paper's two actions first; larger action sets continue with the world's other motions.
@@ -15,7 +16,7 @@ ACTION_NAMES = ("spin", "straight", "turn-left", "turn-right", "back-up", "stop"
 
 
 class StrictModel(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    model_config = STRICT
 
 
 class Task(StrictModel):

@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
+from schemas.base import CLOSED
 from schemas.flags import Flag, secure_flag
 
 Endpoint = str
@@ -15,7 +16,7 @@ Mode = Literal["peer", "client", "router"]
 
 
 class TransportSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     mode: Annotated[Mode, Flag(help="zenoh session mode.")] = "peer"
     connect: Annotated[

@@ -6,10 +6,6 @@ import os
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 from schemas.command_line import command_group
-from world.arena_process import arena
-from world.process import world
 
-entry = command_group("The talkbots world process.")
-entry.add_command(world)
-entry.add_command(arena)
-entry(prog_name="talkbots")
+worlds = {"world": "world.process:world", "arena": "world.arena_process:arena"}
+command_group("The talkbots world process.", lazy=worlds)(prog_name="talkbots")

@@ -9,10 +9,11 @@ import tempfile
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from deploy import launch
 from deploy.launch.children import child_command
+from schemas.base import CLOSED
 from schemas.flags import Flag
 from schemas.processes import DashboardChoice, RouterOptions, Topology, TroupeOptions
 from schemas.settings import GameSettings
@@ -25,7 +26,7 @@ MESH_FORMS_UP_TO = 32
 class BenchOptions(BaseModel):
     """`talkbots bench`: what it measures, how often, and where it writes the figures."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     robot_counts: Annotated[
         tuple[Annotated[int, Field(ge=2)], ...],

@@ -17,11 +17,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from deploy import launch
 from deploy.analysis.check import Audit, audit_run
 from deploy.rigs.partition import PortPartition, check_partitions
+from schemas.base import CLOSED
 from schemas.flags import Flag
 from schemas.processes import RUNS_DIR, RunsDir, TroupeOptions
 from schemas.runfiles import RunFolder
@@ -50,7 +51,7 @@ class SoakResult:
 class SoakOptions(BaseModel):
     """`talkbots soak`: how long, and the faults on its schedule."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = CLOSED
 
     seconds: Annotated[float, Field(ge=1), Flag(help="How long the troupe plays.")] = 60.0
     kill_every: Annotated[
