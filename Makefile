@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest report bench clean browser-deps network-deps
+.PHONY: run test lint typecheck pytest report bench clean browser-deps network-deps bytecode
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -14,7 +14,13 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-run: $(STAMP)
+# Every robot, world and router is a Python process of its own: without cached bytecode each
+# one compiled our modules at start (80 of its 490 ms of start-up CPU; 64 robots start at
+# once). Written here, since environments such as this machine's set PYTHONDONTWRITEBYTECODE.
+bytecode: $(STAMP)
+	$(BIN)/python -m compileall -q agents world bus schemas deploy
+
+run: bytecode
 	$(BIN)/talkbots run --robots 3 --words 2 --seed 7 --iterations 100 --dashboard save
 
 test: lint typecheck pytest
@@ -43,12 +49,17 @@ network-deps:
 		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 		iproute2 nftables openssh-server openssh-client >/dev/null; }
 
-pytest: $(STAMP) browser-deps network-deps
+pytest: bytecode browser-deps network-deps
 	$(BIN)/pytest -n 2 -m "not alone" tests
 	$(BIN)/pytest -m alone tests
 
-report: $(STAMP)
+report: bytecode
 	$(BIN)/talkbots report --out report
+
+# The command of docs/benchmarks.md (about 15 minutes on 2 cores).
+bench: bytecode
+	$(BIN)/talkbots bench --robots 3 --robots 32 --robots 64 --iterations 500 --repeats 2 \
+		--json docs/benchmarks.json --plot docs/images/iterations_vs_robots.png
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
