@@ -145,10 +145,11 @@ def _members(saved: np.lib.npyio.NpzFile, table: int) -> dict[str, np.ndarray]:
     fields_of: dict[str, np.ndarray] = {}
     for key in saved.files:
         head, *names = key.split("-")
+        name, _, index = key.rpartition("_")
         if head == f"t{table}" and names:
             fields_of |= zip(names, saved[key], strict=True)
-        elif key.endswith(f"_{table}") and key[: -len(f"_{table}")] in FIELDS:
-            fields_of[key[: -len(f"_{table}")]] = saved[key]
+        elif index == str(table) and name in FIELDS:
+            fields_of[name] = saved[key]
     return fields_of
 
 

@@ -262,8 +262,7 @@ class ArenaNode:
         with self._changed:
             self._round = round_
         self._reinforce(round_, games)
-        self._announce(round_, moves)
-        self._collect_moves(round_)
+        self._trade(round_, moves)
         return round_
 
     def play_round(self, round_: int) -> None:
@@ -304,10 +303,7 @@ class ArenaNode:
             self.decisions, round_, held, self.arena, settings.arenas, settings.migration
         )
         self._log(round_, held, played, moves)
-        # Said only once the round is judged: said sooner, a migrant's next arena could start
-        # the next round first, and its turn there reach the robot before this round's.
-        self._announce(round_, moves)
-        self._collect_moves(round_)
+        self._trade(round_, moves)
         self._reinforce(round_, played, carry=round_ < settings.rounds)
 
     def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
@@ -365,8 +361,10 @@ class ArenaNode:
                 )
                 self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)
 
-    def _announce(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
-        """Tell every arena which of the robots held here leave after the round, for where."""
+    def _trade(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
+        """Tell every arena which robots held here leave after the round, for where, then wait
+        for theirs. Said only once the round is judged: said sooner, a migrant's next arena
+        could start the next round first, and its turn there reach the robot before this one's."""
         departures = tuple((robot, to) for robot, _, to in moves)
         mine = ArenaMoves(run=self.run, round=round_, arena=self.arena, departures=departures)
         with self._changed:
@@ -374,6 +372,7 @@ class ArenaNode:
             for old in [r for r in self._own_moves if r <= round_ - MOVES_KEPT]:
                 del self._own_moves[old]
         self._send(keys.arena(self.run, self.arena, "moves"), mine)
+        self._collect_moves(round_)
 
     def _collect_moves(self, round_: int) -> None:
         """Every arena's moves of the round (asked for again if late); the robots held next."""
