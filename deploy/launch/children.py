@@ -13,9 +13,11 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 from pydantic import BaseModel
 
+from deploy.launch.starter import RobotStarter, is_robot_command
 from schemas.flags import to_argv
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
 from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
@@ -58,16 +60,30 @@ def wait_for_listener(port: int, *, timeout_secs: float = 30.0) -> bool:
     return False
 
 
+class ChildProcess(Protocol):
+    """What a launcher asks of a child: a subprocess.Popen, or a robot the starter forked."""
+
+    @property
+    def pid(self) -> int: ...
+    @property
+    def returncode(self) -> int | None: ...
+    def poll(self) -> int | None: ...
+    def wait(self, timeout: float | None = None) -> int: ...
+    def send_signal(self, signum: int) -> None: ...
+
+
 @dataclass
 class Child:
     name: str
     role: str
     robot_id: str | None
-    process: subprocess.Popen[bytes]
+    process: ChildProcess
     log_path: Path
     command: list[str] = field(default_factory=list)
     #: Earlier processes of this child, restarted by the supervisor: (pid, exit code).
     restarts: list[tuple[int, int]] = field(default_factory=list)
+    #: Forks this child (a robot) when it starts again; None: started on its own.
+    starter: RobotStarter | None = None
 
     @property
     def pid(self) -> int:
@@ -77,7 +93,15 @@ class Child:
         return self.process.poll() is None
 
 
-def start_process(command: list[str], log_path: Path, *, append: bool) -> subprocess.Popen[bytes]:
+def start_process(
+    command: list[str], log_path: Path, *, append: bool, starter: RobotStarter | None = None
+) -> ChildProcess:
+    """Start a command with its output in log_path: a robot forked by the starter if there
+    is one, anything else (or a robot the starter cannot fork) as a process of its own."""
+    if starter is not None and is_robot_command(command):
+        forked = starter.fork(command, log_path, append=append)
+        if forked is not None:
+            return forked
     with log_path.open("ab" if append else "wb") as output:
         # Own session: a Ctrl-C at the terminal reaches the launcher only, which then stops
         # its processes in order (the world first, so it can tell the robots).
@@ -91,18 +115,23 @@ def start_process(command: list[str], log_path: Path, *, append: bool) -> subpro
 
 
 def start_child(
-    folder: Path, name: str, role: str, robot_id: str | None, command: list[str]
+    folder: Path,
+    name: str,
+    role: str,
+    robot_id: str | None,
+    command: list[str],
+    *,
+    starter: RobotStarter | None = None,
 ) -> Child:
     log_path = RunFolder(folder).process_log(name)
-    return Child(
-        name, role, robot_id, start_process(command, log_path, append=False), log_path, command
-    )
+    process = start_process(command, log_path, append=False, starter=starter)
+    return Child(name, role, robot_id, process, log_path, command, starter=starter)
 
 
 def restart(child: Child) -> None:
     """Start a child's command again (its log goes on in the same file)."""
     child.restarts.append((child.pid, child.process.returncode or 0))
-    child.process = start_process(child.command, child.log_path, append=True)
+    child.process = start_process(child.command, child.log_path, append=True, starter=child.starter)
 
 
 def restart_logged(child: Child, code: int, max_restarts: int, *, resume: bool = False) -> None:

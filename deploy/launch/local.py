@@ -19,7 +19,6 @@ from deploy.launch.children import (
     restart,
     restart_logged,
     signal_children,
-    start_child,
     wait_for_listener,
 )
 from deploy.launch.supervisor import POLL_SECS, Supervisor
@@ -67,9 +66,7 @@ class TroupeRun:
         return next((c for c in self.children if c.role == role), None)
 
     def spawn(self, name: str, role: str, robot_id: str | None, command: list[str]) -> Child:
-        child = start_child(self.run_dir, name, role, robot_id, command)
-        self.children.append(child)
-        return child
+        return self.supervisor.spawn(self.run_dir, name, role, robot_id, command)
 
 
 def start_troupe(
@@ -93,6 +90,7 @@ def start_troupe(
     # Where another process (a late dashboard, a test's fuzzer) can join this troupe.
     folder.write_endpoint(endpoint)
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
+    supervisor.start_robot_starter(run_dir)
     level = options.log_level
     # peer: robots connect to the world and mesh by gossip. router: a router child in the
     # middle, every other process a client of it (one link each, however many robots).

@@ -16,7 +16,6 @@ from deploy.launch.children import (
     child_command,
     end_children,
     signal_children,
-    start_child,
     wait_for_listener,
 )
 from deploy.launch.supervisor import Supervisor
@@ -86,7 +85,7 @@ def start_host(
 
     def spawn(name: str, role: str, robot_id: str | None, options: BaseModel) -> None:
         command = child_command(options, log_level=log_level)
-        supervisor.children.append(start_child(run_dir, name, role, robot_id, command))
+        supervisor.spawn(run_dir, name, role, robot_id, command)
 
     if host.router:
         router = RouterOptions(transport=TransportSettings(listen=host.listen, credentials=secure))

@@ -59,6 +59,7 @@ def start_population(
     settings_path = run_dir / "population.json"
     settings_path.write_text(settings.model_dump_json(indent=1), encoding="utf-8")
     troupe = TroupeRun(run_id=run_id, run_dir=run_dir, supervisor=supervisor)
+    supervisor.start_robot_starter(run_dir, "population-robot")
     port = free_port()
     secure = None if options.secure is None else options.secure.resolve()
     endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"

@@ -11,7 +11,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from bus import keys
-from deploy.launch.children import Child, child_command, start_child, wait_for_listener
+from deploy.launch.children import Child, child_command, wait_for_listener
 from deploy.launch.plan import local, port_of, serve_until_gone, supervise_host
 from deploy.launch.population import outcome
 from deploy.launch.supervisor import Supervisor
@@ -34,9 +34,8 @@ def launch_population_host(
     with Supervisor(run_dir, who=f"launch {host.name}") as supervisor:
 
         def spawn(name: str, role: str, options: BaseModel) -> Child:
-            child = start_child(run_dir, name, role, name, child_command(options, log_level="INFO"))
-            supervisor.children.append(child)
-            return child
+            command = child_command(options, log_level="INFO")
+            return supervisor.spawn(run_dir, name, role, name, command)
 
         if host.router:
             router = RouterOptions(

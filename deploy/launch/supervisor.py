@@ -15,7 +15,8 @@ from types import FrameType
 from typing import Any, Literal
 
 from bus.lifecycle import ENDING_SIGNALS, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
-from deploy.launch.children import Child, end_children
+from deploy.launch.children import Child, end_children, start_child
+from deploy.launch.starter import RobotStarter, is_robot_command
 from schemas.runfiles import LauncherEnd, RunFolder
 
 log = logging.getLogger("talkbots.launch")
@@ -37,6 +38,8 @@ class Supervisor:
         self._previous: dict[int, Any] = {}
         #: Epoch seconds when the supervisor began, before any child started.
         self.started_at = time.time()
+        #: The process this launcher's robots are forked from, once one is.
+        self.starter: RobotStarter | None = None
 
     def _caught(self, signum: int, frame: FrameType | None) -> None:
         if self.signum is None:
@@ -52,10 +55,32 @@ class Supervisor:
     def __exit__(self, *exc: object) -> None:
         try:
             end_children(self.children)
+            if self.starter is not None:
+                self.starter.close()
         finally:
             for signum, handler in self._previous.items():
                 signal.signal(signum, handler)
             self.record()
+
+    def start_robot_starter(self, log_dir: Path, command: str = "robot") -> None:
+        """Start the process robots are forked from now, so that its imports overlap the
+        world's start; the first robot waits for them."""
+        if self.starter is None:
+            log_path = RunFolder(log_dir).process_log("robot-starter")
+            self.starter = RobotStarter(log_path, (command,))
+        self.starter.start()
+
+    def spawn(
+        self, folder: Path, name: str, role: str, robot_id: str | None, command: list[str]
+    ) -> Child:
+        """Start a child, with its log in `folder`: a robot forked by the robot starter."""
+        starter = None
+        if is_robot_command(command):
+            self.start_robot_starter(folder, command[5])
+            starter = self.starter
+        child = start_child(folder, name, role, robot_id, command, starter=starter)
+        self.children.append(child)
+        return child
 
     def alive(self) -> list[Child]:
         return [c for c in self.children if c.running()]

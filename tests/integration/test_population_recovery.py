@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from schemas.population import PopulationSettings
-from tests.helpers import children_of, kill_quietly, line_count, talkbots, wait_until
+from tests.helpers import command_of, descendants, kill_quietly, line_count, talkbots, wait_until
 from world.engines.population import play_population
 
 pytestmark = pytest.mark.integration
@@ -42,11 +42,7 @@ def killed_mid_run(tmp_path: Path, marker: str) -> tuple[dict, Path, int]:
         wait_until(
             lambda: line_count(run_dir / "arena-0.jsonl") >= 25, timeout_secs=90, what="25 rounds"
         )
-        victim = next(
-            pid
-            for pid in children_of(launcher.pid)
-            if marker in Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")
-        )
+        victim = next(pid for pid in descendants(launcher.pid) if marker in command_of(pid))
         kill_quietly(victim, signal.SIGKILL)
         assert launcher.wait(timeout=200) == 0, (tmp_path / "launcher.err").read_text()[-3000:]
     finally:
@@ -96,7 +92,7 @@ def test_ctrl_c_ends_a_population_and_every_process_it_started(tmp_path):
     try:
         log = runs / "stopped" / "arena-0.jsonl"
         wait_until(lambda: line_count(log) >= 5, timeout_secs=60, what="5 rounds")
-        children = children_of(launcher.pid)
+        children = descendants(launcher.pid)
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=60) == 130
         assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from tests.helpers import (
-    children_of,
+    command_of,
+    descendants,
     flags,
     kill_quietly,
     line_count,
@@ -35,11 +36,7 @@ def kill_mid_run(tmp_path: Path, marker: str, *flags: str, after: int) -> tuple[
             timeout_secs=60,
             what=f"{after} iterations",
         )
-        victim = next(
-            pid
-            for pid in children_of(launcher.pid)
-            if marker in Path(f"/proc/{pid}/cmdline").read_text()
-        )
+        victim = next(pid for pid in descendants(launcher.pid) if marker in command_of(pid))
         kill_quietly(victim, signal.SIGKILL)
         assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
     finally:
@@ -66,7 +63,7 @@ def restarts_of(summary: dict, name: str) -> list[dict]:
 @pytest.mark.timeout(180)
 def test_a_killed_robot_is_restarted_takes_up_its_checkpoint_and_the_run_goes_on(tmp_path):
     run_dir, summary, victim = kill_mid_run(
-        tmp_path, "--id\x00f1\x00", "--seed", "4", "--iterations", "150", after=40
+        tmp_path, " --id f1 ", "--seed", "4", "--iterations", "150", after=40
     )
     assert restarts_of(summary, "f1") == [{"pid": victim, "exit_code": -9}]
     assert summary["world_counters"]["robot_returned"] == 1
@@ -106,7 +103,7 @@ def test_a_short_soak_kills_every_robot_and_its_logs_pass_the_audit(tmp_path):
 def test_a_killed_router_is_restarted_its_clients_reconnect_and_the_run_resumes(tmp_path):
     run_dir, summary, router = kill_mid_run(
         tmp_path,
-        "\x00router\x00--listen\x00",
+        " router --listen ",
         "--seed",
         "6",
         "--iterations",
@@ -124,7 +121,7 @@ def test_a_killed_router_is_restarted_its_clients_reconnect_and_the_run_resumes(
 @pytest.mark.timeout(180)
 def test_a_killed_world_is_restarted_and_takes_the_run_up_from_its_log(tmp_path):
     run_dir, summary, world = kill_mid_run(
-        tmp_path, "\x00world\x00--run\x00", "--seed", "8", "--iterations", "120", after=30
+        tmp_path, " world --run ", "--seed", "8", "--iterations", "120", after=30
     )
     assert restarts_of(summary, "world") == [{"pid": world, "exit_code": -9}]
     assert summary["outcome"] == "completed"

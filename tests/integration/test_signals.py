@@ -9,7 +9,15 @@ from pathlib import Path
 import pytest
 
 from deploy.launch import free_port
-from tests.helpers import children_of, kill_quietly, line_count, pids_alive, talkbots, wait_until
+from tests.helpers import (
+    command_of,
+    descendants,
+    kill_quietly,
+    line_count,
+    pids_alive,
+    talkbots,
+    wait_until,
+)
 
 pytestmark = pytest.mark.integration
 SIGNALS = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
@@ -18,20 +26,6 @@ ENDLESS = ["--robots", "3", "--words", "2", "--iterations", "100000"]
 POPULATION = ["--robots", "4", "--arenas", "2", "--rounds", "100000"]
 #: A troupe's log, a population's first arena's.
 LOGS = ("log.jsonl", "arena-0.jsonl")
-
-
-def command_of(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-    except OSError:
-        return ""
-
-
-def descendants(pid: int) -> list[int]:
-    found = []
-    for child in children_of(pid):
-        found += [child, *descendants(child)]
-    return found
 
 
 def solo_plan(tmp_path: Path) -> Path:

@@ -9,7 +9,8 @@ import pytest
 
 from schemas.settings import GameSettings
 from tests.helpers import (
-    children_of,
+    command_of,
+    descendants,
     flags,
     kill_quietly,
     line_count,
@@ -76,8 +77,8 @@ def test_ctrl_c_ends_every_process(tmp_path):
     launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20")
     try:
         run_dir = wait_for_iterations(tmp_path, launcher, 3)
-        children = children_of(launcher.pid)
-        assert len(children) == 4
+        children = descendants(launcher.pid)
+        assert len(children) == 5, "the world, the robot starter and three robots"
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=60) == 130
         assert not pids_alive(children)
@@ -93,13 +94,9 @@ def test_without_restarts_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
     launcher = start_paced_troupe(tmp_path / "runs", "--pace", "20", "--restart", "never")
     try:
         run_dir = wait_for_iterations(tmp_path, launcher, 3)
-        summary_pids = children_of(launcher.pid)
-        assert len(summary_pids) == 4
-        f1 = next(
-            pid
-            for pid in summary_pids
-            if "--id\x00f1\x00" in Path(f"/proc/{pid}/cmdline").read_text()
-        )
+        summary_pids = descendants(launcher.pid)
+        assert len(summary_pids) == 5, "the world, the robot starter and three robots"
+        f1 = next(pid for pid in summary_pids if " --id f1 " in command_of(pid))
         kill_quietly(f1, signal.SIGKILL)
         assert launcher.wait(timeout=60) == 1
         assert not pids_alive(summary_pids)
