@@ -20,6 +20,7 @@ import logging
 import os
 import selectors
 import sys
+from pathlib import Path
 from typing import Any
 
 import setproctitle
@@ -136,7 +137,10 @@ def become_robot(request: dict[str, Any]) -> None:
     for handler in logging.root.handlers[:]:
         logging.root.removeHandler(handler)
     command: list[str] = request["command"]
+    # ps shows the command the robot stands for; top and pgrep the name every Python has.
+    name = Path("/proc/self/comm").read_text().strip()
     setproctitle.setproctitle(" ".join(command))
+    setproctitle.setthreadtitle(name)
     sys.argv = [command[0], *command[3:]]
     robot_group()(args=command[3:], prog_name="talkbots")
 

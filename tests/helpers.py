@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -77,6 +78,13 @@ def pids_alive(pids: list[int]) -> list[int]:
 def kill_quietly(pid: int, signum: int) -> None:
     with contextlib.suppress(ProcessLookupError):
         os.kill(pid, signum)
+
+
+def kill_with_descendants(pid: int) -> None:
+    """SIGKILL a launcher and, by PID, everything it started: a test that failed midway
+    leaves no router or robot behind (a killed launcher ends nothing itself)."""
+    for found in [*descendants(pid), pid]:
+        kill_quietly(found, signal.SIGKILL)
 
 
 @dataclass

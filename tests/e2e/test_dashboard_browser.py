@@ -14,7 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import kill_quietly, line_count, start_paced_troupe, wait_until
+from tests.helpers import (
+    kill_with_descendants,
+    line_count,
+    start_paced_troupe,
+    wait_until,
+)
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "images" / "dashboard.png"
@@ -184,7 +189,7 @@ def stop(launcher: subprocess.Popen[str]) -> None:
     try:
         launcher.wait(timeout=60)
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
 
 
 @pytest.mark.slow

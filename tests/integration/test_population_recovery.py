@@ -9,7 +9,15 @@ from pathlib import Path
 import pytest
 
 from schemas.population import PopulationSettings
-from tests.helpers import command_of, descendants, kill_quietly, line_count, talkbots, wait_until
+from tests.helpers import (
+    command_of,
+    descendants,
+    kill_quietly,
+    kill_with_descendants,
+    line_count,
+    talkbots,
+    wait_until,
+)
 from world.engines.population import play_population
 
 pytestmark = pytest.mark.integration
@@ -46,7 +54,7 @@ def killed_mid_run(tmp_path: Path, marker: str) -> tuple[dict, Path, int]:
         kill_quietly(victim, signal.SIGKILL)
         assert launcher.wait(timeout=200) == 0, (tmp_path / "launcher.err").read_text()[-3000:]
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
     return json.loads(path.read_text()), run_dir, victim
 
 
@@ -97,7 +105,7 @@ def test_ctrl_c_ends_a_population_and_every_process_it_started(tmp_path):
         assert launcher.wait(timeout=60) == 130
         assert not [pid for pid in children if Path(f"/proc/{pid}").exists()]
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
     ended = json.loads((runs / "stopped" / "ended-population.json").read_text())
     assert ended["how"] == "signal" and set(ended["processes"].values()) == {130}
     assert json.loads((runs / "stopped" / "summary.json").read_text())["outcome"] == "signal"

@@ -15,6 +15,7 @@ from tests.helpers import (
     descendants,
     flags,
     kill_quietly,
+    kill_with_descendants,
     line_count,
     start_paced_troupe,
     talkbots,
@@ -40,7 +41,7 @@ def kill_mid_run(tmp_path: Path, marker: str, *flags: str, after: int) -> tuple[
         kill_quietly(victim, signal.SIGKILL)
         assert launcher.wait(timeout=120) == 0, (tmp_path / "launcher.err").read_text()
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
     return run_dir, json.loads((run_dir / "summary.json").read_text()), victim
 
 

@@ -13,6 +13,7 @@ from tests.helpers import (
     descendants,
     flags,
     kill_quietly,
+    kill_with_descendants,
     line_count,
     pids_alive,
     run_troupe,
@@ -86,7 +87,7 @@ def test_ctrl_c_ends_every_process(tmp_path):
         assert summary["interrupted"] is True
         assert summary["outcome"] == "stopped"
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
 
 
 @pytest.mark.timeout(120)
@@ -103,7 +104,7 @@ def test_without_restarts_a_killed_robot_ends_the_run_with_no_orphans(tmp_path):
         summary = json.loads((run_dir / "summary.json").read_text())
         assert summary["failure"].startswith(f"f1 (pid {f1}) exited with -9")
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
 
 
 @pytest.mark.timeout(180)

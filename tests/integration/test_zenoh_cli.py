@@ -8,7 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import kill_quietly, line_count, start_paced_troupe, wait_until
+from tests.helpers import (
+    kill_quietly,
+    kill_with_descendants,
+    line_count,
+    start_paced_troupe,
+    wait_until,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -49,6 +55,6 @@ def test_zenoh_cli_shows_a_live_troupes_messages_as_json(tmp_path):
         launcher.send_signal(signal.SIGINT)
         assert launcher.wait(timeout=60) == 130
     finally:
-        kill_quietly(launcher.pid, signal.SIGKILL)
+        kill_with_descendants(launcher.pid)
         if watcher is not None:
             kill_quietly(watcher.pid, signal.SIGKILL)
