@@ -10,6 +10,7 @@ from pydantic import Field, model_validator
 from schemas.flags import Flag
 from schemas.learner_settings import LearnerSettings
 from schemas.names import (
+    LEADER_ID,
     MANNERS,
     MAX_VERBS,
     NAME_PATTERN,
@@ -129,7 +130,7 @@ class GameSettings(StrictModel):
 
     @property
     def leader_id(self) -> str:
-        return self.robot_ids[0]
+        return self.roster[0] if self.roster else LEADER_ID
 
     @model_validator(mode="after")
     def _roster_fits(self) -> Self:
