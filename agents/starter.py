@@ -150,15 +150,15 @@ def main() -> None:
     logging.basicConfig(
         level="INFO", format="%(asctime)s %(levelname)s %(name)s %(message)s", stream=sys.stderr
     )
-    commands = sys.argv[1:]
-    preload(commands)
-    # The protocol keeps stdin and stdout to itself: anything else a robot's code prints
-    # before it has its own log goes to the starter's log.
+    # The protocol keeps stdin and stdout to itself: anything else printed, by an import or
+    # by a robot before it has its own log, goes to the starter's log.
     requests, replies = os.dup(0), os.dup(1)
     devnull = os.open(os.devnull, os.O_RDONLY)
     os.dup2(devnull, 0)
     os.close(devnull)
     os.dup2(2, 1)
+    commands = sys.argv[1:]
+    preload(commands)
     log.info("ready to fork robots (%s), pid %d", ", ".join(commands), os.getpid())
     forked = Starter(requests, replies).serve()
     if forked is not None:

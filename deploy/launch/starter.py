@@ -94,8 +94,13 @@ class RobotStarter:
                 start_new_session=True,  # a Ctrl-C reaches the launcher, which ends it
             )
         assert self._process.stdout is not None
+        # Each starter its own answers and robots: a later one's are not an ended one's.
+        self._answers, self._forked = queue.Queue(), {}
         reader = threading.Thread(
-            target=self._read, args=(self._process.stdout,), name="robot-starter", daemon=True
+            target=self._read,
+            args=(self._process.stdout, self._answers, self._forked),
+            name="robot-starter",
+            daemon=True,
         )
         reader.start()
         log.info("robot starter started (pid %d)", self._process.pid)
@@ -122,35 +127,46 @@ class RobotStarter:
                     "the robot starter cannot fork (%s; %s): robots start alone", why, self.log_path
                 )
                 return None
-            forked = self._forked[int(answer["started"])]
+            forked: ForkedProcess = answer["started"]
         forked.args = command
         return forked
 
-    def _read(self, answers: IO[bytes]) -> None:
-        for line in answers:
-            answer = json.loads(line)
+    def _read(
+        self,
+        lines: IO[bytes],
+        answers: queue.Queue[dict[str, Any] | None],
+        forked: dict[int, ForkedProcess],
+    ) -> None:
+        for line in lines:
+            try:
+                answer = json.loads(line)
+            except ValueError:
+                log.error("the robot starter said %r; ignored", line[:200])
+                continue
             if "started" in answer:
+                # Handed over whole: a robot that ends at once may be reported ended before
+                # the one who asked for it has read this answer.
                 pid = int(answer["started"])
-                self._forked[pid] = ForkedProcess(pid, [])
-                self._answers.put(answer)
+                forked[pid] = ForkedProcess(pid, [])
+                answers.put({"started": forked[pid]})
             elif "exited" in answer:
-                forked = self._forked.pop(int(answer["exited"]), None)
-                if forked is not None:
-                    forked.ended_with(int(answer["code"]))
+                ended = forked.pop(int(answer["exited"]), None)
+                if ended is not None:
+                    ended.ended_with(int(answer["code"]))
             else:
-                self._answers.put(answer)
-        self._answers.put(None)
-        self._lost()
+                answers.put(answer)
+        answers.put(None)
+        self._lost(forked)
 
-    def _lost(self) -> None:
+    def _lost(self, forked: dict[int, ForkedProcess]) -> None:
         """The starter ended: robots it still runs have nobody to report their end, so they
         are ended (by PID) and count as killed."""
-        for pid, forked in list(self._forked.items()):
-            if forked.returncode is None:
+        for pid, robot in list(forked.items()):
+            if robot.returncode is None:
                 log.error("the robot starter ended before robot pid %d; killing it", pid)
-                forked.kill()
-                forked.ended_with(-signal.SIGKILL)
-        self._forked.clear()
+                robot.kill()
+                robot.ended_with(-signal.SIGKILL)
+        forked.clear()
 
     def close(self) -> None:
         """End the starter: its stdin closes, it exits; killed by PID if it does not."""

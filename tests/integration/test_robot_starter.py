@@ -39,8 +39,9 @@ def test_a_forked_robot_exits_as_it_would_on_its_own(starter, tmp_path):
     helped = forked(starter, [*ROBOT, "--help"], tmp_path / "help.log")
     assert helped.wait(timeout=30) == 0
     assert "--role" in (tmp_path / "help.log").read_text()
-    refused = forked(starter, [*ROBOT, "--role", "king"], tmp_path / "bad.log")
-    assert refused.wait(timeout=30) == 2
+    # Ten that end at once, each perhaps before its answer is read.
+    refused = [forked(starter, [*ROBOT, "--role", "king"], tmp_path / "bad.log") for _ in range(10)]
+    assert [robot.wait(timeout=30) for robot in refused] == [2] * 10
     alone = subprocess.run([*ROBOT, "--role", "king"], capture_output=True, text=True, timeout=30)
     assert alone.returncode == 2
     assert (tmp_path / "bad.log").read_text() == alone.stderr
