@@ -34,8 +34,11 @@ def steering(space: pymunk.Space, driven: list[Driven]) -> Callable[[], None]:
 
 
 def _steer_one_by_one(driven: list[Driven]) -> None:
+    # The same products as Vec2d's `*`, without its isinstance check against numbers.Real
+    # (an abstract class): a quarter of a 3-robot interval's physics.
     for body, control, forward_m_per_s in driven:
-        control.velocity = body.rotation_vector * forward_m_per_s
+        x, y = body.rotation_vector
+        control.velocity = (x * forward_m_per_s, y * forward_m_per_s)
 
 
 def _bulk_steering(space: pymunk.Space, driven: list[Driven]) -> Callable[[], None]:
