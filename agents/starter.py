@@ -130,7 +130,11 @@ def become_robot(request: dict[str, Any]) -> None:
     """In the forked child: the robot's own session, log file and title, then its command."""
     os.setsid()
     flags = os.O_WRONLY | os.O_CREAT | (os.O_APPEND if request.get("append") else os.O_TRUNC)
-    output = os.open(request["log"], flags, 0o644)
+    try:
+        output = os.open(request["log"], flags, 0o644)
+    except OSError as error:
+        log.error("robot pid %d cannot write its log: %s", os.getpid(), error)
+        raise SystemExit(1) from None
     os.dup2(output, 1)
     os.dup2(output, 2)
     os.close(output)

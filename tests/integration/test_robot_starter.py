@@ -48,6 +48,14 @@ def test_a_forked_robot_exits_as_it_would_on_its_own(starter, tmp_path):
 
 
 @pytest.mark.timeout(60)
+def test_a_robot_that_cannot_write_its_log_fails_in_one_line(starter, tmp_path):
+    robot = forked(starter, [*ROBOT, "--help"], tmp_path / "missing" / "f1.log")
+    assert robot.wait(timeout=30) == 1
+    said = (tmp_path / "robot-starter.log").read_text().splitlines()
+    assert [line for line in said if "cannot write its log" in line and "missing" in line]
+
+
+@pytest.mark.timeout(60)
 def test_a_forked_robot_is_signalled_and_waited_for_by_pid(starter, tmp_path):
     robot = forked(starter, WAITING, tmp_path / "f1.log")
     try:
