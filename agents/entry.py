@@ -17,7 +17,7 @@ import sys
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    import click
+    from schemas.command_line import LazyGroup
 
 #: The robot commands, each imported only when it runs (schemas.command_line.LazyGroup).
 ROBOT_COMMANDS = {
@@ -33,8 +33,9 @@ def prepare_interpreter() -> None:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
-def robot_group() -> click.Group:
+def robot_group() -> LazyGroup:
     """`python -m agents`: the robot commands, without the rest of the command line."""
+    # Imported here: this module is imported before prepare_interpreter runs.
     from schemas.command_line import command_group
 
     return command_group("A talkbots robot process.", lazy=ROBOT_COMMANDS)

@@ -14,7 +14,6 @@ when its stdin closes. A robot's cmdline, as ps shows it, is the command it woul
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import os
@@ -34,11 +33,11 @@ ROBOT_ENTRY = ["-m", "agents"]
 
 def preload(commands: list[str]) -> None:
     """Import the code of these robot commands, so that the robots forked have it."""
+    group = robot_group()
     for command in commands:
         if command not in ROBOT_COMMANDS:
             raise SystemExit(f"the robot starter: no robot command {command!r}")
-        module, _ = ROBOT_COMMANDS[command].split(":")
-        importlib.import_module(module)
+        group.load(command)
 
 
 def refusal(request: Any) -> str | None:

@@ -192,12 +192,16 @@ class LazyGroup(click.Group):
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in self.lazy:
             return super().get_command(ctx, cmd_name)
+        return self.load(cmd_name)
+
+    def load(self, cmd_name: str) -> click.Command:
+        """Import a lazy command (a robot starter loads its robots' code so, before forking)."""
         module, attribute = self.lazy[cmd_name].split(":")
         command: click.Command = getattr(importlib.import_module(module), attribute)
         return command
 
 
-def command_group(help_text: str, *, lazy: Mapping[str, str] | None = None) -> click.Group:
+def command_group(help_text: str, *, lazy: Mapping[str, str] | None = None) -> LazyGroup:
     """The `talkbots` group, with --log-level: the whole CLI and each process's lean entry
     (whose commands come `lazy`, see LazyGroup)."""
     import logging

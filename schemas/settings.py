@@ -377,9 +377,7 @@ class GameSettings(StrictModel):
         if self.compositional and composition is not None:
             verbs, modifiers = composition
             pair = self.leader == "pair"
-            leader = verbs * verbs * (verbs if pair else 1) + modifiers * modifiers * (
-                modifiers if pair else 1
-            )
+            leader = verbs**2 * (verbs if pair else 1) + modifiers**2 * (modifiers if pair else 1)
             follower = (verbs + 1) * verbs + (modifiers + 1) * modifiers
         else:
             leader = self.n_cues * self.leader_choices

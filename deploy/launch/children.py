@@ -17,7 +17,7 @@ from typing import Protocol
 
 from pydantic import BaseModel
 
-from deploy.launch.starter import RobotStarter, is_robot_command
+from deploy.launch.starter import RobotStarter, robot_command
 from schemas.flags import to_argv
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
 from schemas.processes import DashboardOptions, RobotOptions, RouterOptions, WorldOptions
@@ -98,7 +98,7 @@ def start_process(
 ) -> ChildProcess:
     """Start a command with its output in log_path: a robot forked by the starter if there
     is one, anything else (or a robot the starter cannot fork) as a process of its own."""
-    if starter is not None and is_robot_command(command):
+    if starter is not None and robot_command(command) is not None:
         forked = starter.fork(command, log_path, append=append)
         if forked is not None:
             return forked

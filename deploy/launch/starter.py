@@ -52,17 +52,16 @@ class ForkedProcess:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signum)
 
-    def terminate(self) -> None:
-        self.send_signal(signal.SIGTERM)
-
     def kill(self) -> None:
         self.send_signal(signal.SIGKILL)
 
 
-def is_robot_command(command: list[str]) -> bool:
-    """Whether the starter can fork this command: talkbots' own robot entry, run by this
-    interpreter (a plan's `outside` robot or another Python is started as it says)."""
-    return command[:3] == [sys.executable, "-m", "agents"]
+def robot_command(command: list[str]) -> str | None:
+    """The robot command ("robot", "population-robot") this argv runs if the starter can fork
+    it: talkbots' own robot entry, run by this interpreter, as children.child_command writes
+    it (a plan's `outside` robot or another Python is started as it says)."""
+    own = command[:3] == [sys.executable, "-m", "agents"] and command[3:4] == ["--log-level"]
+    return command[5] if own and len(command) > 5 else None
 
 
 class RobotStarter:
@@ -73,7 +72,6 @@ class RobotStarter:
         self.commands = commands
         self._process: subprocess.Popen[bytes] | None = None
         self._answers: queue.Queue[dict[str, Any] | None] = queue.Queue()
-        self._forked: dict[int, ForkedProcess] = {}
         self._lock = threading.Lock()
         self._broken = False
 
@@ -95,10 +93,10 @@ class RobotStarter:
             )
         assert self._process.stdout is not None
         # Each starter its own answers and robots: a later one's are not an ended one's.
-        self._answers, self._forked = queue.Queue(), {}
+        self._answers = queue.Queue()
         reader = threading.Thread(
             target=self._read,
-            args=(self._process.stdout, self._answers, self._forked),
+            args=(self._process.stdout, self._answers, {}),
             name="robot-starter",
             daemon=True,
         )
@@ -137,12 +135,8 @@ class RobotStarter:
         answers: queue.Queue[dict[str, Any] | None],
         forked: dict[int, ForkedProcess],
     ) -> None:
-        for line in lines:
-            try:
-                answer = json.loads(line)
-            except ValueError:
-                log.error("the robot starter said %r; ignored", line[:200])
-                continue
+        for line in lines:  # only the starter's answers are written there
+            answer = json.loads(line)
             if "started" in answer:
                 # Handed over whole: a robot that ends at once may be reported ended before
                 # the one who asked for it has read this answer.

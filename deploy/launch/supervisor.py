@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 from bus.lifecycle import ENDING_SIGNALS, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK
 from deploy.launch.children import Child, end_children, start_child
-from deploy.launch.starter import RobotStarter, is_robot_command
+from deploy.launch.starter import RobotStarter, robot_command
 from schemas.runfiles import LauncherEnd, RunFolder
 
 log = logging.getLogger("talkbots.launch")
@@ -74,9 +74,9 @@ class Supervisor:
         self, folder: Path, name: str, role: str, robot_id: str | None, command: list[str]
     ) -> Child:
         """Start a child, with its log in `folder`: a robot forked by the robot starter."""
-        starter = None
-        if is_robot_command(command):
-            self.start_robot_starter(folder, command[5])
+        starter, robot = None, robot_command(command)
+        if robot is not None:
+            self.start_robot_starter(folder, robot)
             starter = self.starter
         child = start_child(folder, name, role, robot_id, command, starter=starter)
         self.children.append(child)
