@@ -3,8 +3,9 @@ speaks (radios its word to the hearers, tells the arena what it did) or hears (a
 speaker's word), and learns from its game's reinforcement before it plays again.
 
 Its turns for later rounds may come (from another arena, after a migration) before the
-reinforcement of its last game: it keeps them until it has learned, so it learns and decides
-in the order of the in-process engine.
+reinforcement of its last game, or even before the turn of that game (the arenas go at their
+own pace): it keeps them until it has learned from the game each names as the one before, so it
+learns and decides in the order of the in-process engine.
 
 Before its first game it asks every arena for the games it played since its checkpoint (none,
 on a first start): a robot restarted after a kill learns them again, so its tables are those
@@ -61,7 +62,8 @@ class PopulationRobotNode:
         self.awaiting: tuple[int, bool, int, int] | None = None
         self.ended: set[int] = set()
         self.learned = 0
-        #: The last round it learned from; until `recovered`, its games since are asked for.
+        #: The last round it learned from (or found it has nothing to learn from); until
+        #: `recovered`, its games since are asked for.
         self.learned_round = 0
         self.recovered = False
         self.histories: dict[int, PopulationHistory] = {}
@@ -133,7 +135,7 @@ class PopulationRobotNode:
         with self._lock:
             if not self.recovered and self.asked_before is not None:
                 self._ask(self.asked_before)
-            elif not self.turns and self.awaiting is None and not self.stopped.is_set():
+            elif self.awaiting is None and not self.stopped.is_set() and not self._playable():
                 self.say_here()
 
     def say_here(self) -> None:
@@ -148,11 +150,12 @@ class PopulationRobotNode:
 
     def _learn_again(self, round_: int, game: GameRecord) -> None:
         """One of its past games, from an arena's log, learned as it was the first time."""
-        if round_ <= self.learned_round or game.word < 0:
+        if round_ <= self.learned_round:
             return
-        self.brain.learn_from(game, self.index)
         self.learned_round = round_
-        self.learned += 1
+        if game.word >= 0:  # a speaker that never spoke: nobody played
+            self.brain.learn_from(game, self.index)
+            self.learned += 1
 
     def on_radio(self, radio: PopulationRadio) -> None:
         with self._lock:
@@ -190,14 +193,19 @@ class PopulationRobotNode:
                 self.ended.add(end.arena)
                 self._pump()
 
+    def _playable(self) -> bool:
+        """Whether its earliest turn kept is one it may play: it has learned from the game
+        before it (a hearer's may still wait for the word)."""
+        return bool(self.turns) and self.turns[min(self.turns)].previous <= self.learned_round
+
     def _pump(self) -> None:
-        """Play the earliest turn kept, once the last game is learned from (and, a hearer,
-        once the word has come); stop when every arena has ended and nothing is left."""
+        """Play the earliest turn kept, once the game before it is learned from (and, a
+        hearer, once the word has come); stop when every arena has ended and nothing is left."""
         if self.turns and not self.recovered:
             if self.asked_before is None:
                 self._ask(min(self.turns))
             return
-        while self.awaiting is None and self.turns:
+        while self.awaiting is None and self._playable():
             round_ = min(self.turns)
             turn = self.turns[round_]
             if turn.cue is not None:
@@ -214,12 +222,11 @@ class PopulationRobotNode:
         assert turn.cue is not None
         action, word, choice = self.brain.speak(turn.round, turn.cue)
         self.sent = []
+        radio = PopulationRadio(run=self.run, round=turn.round, speaker=self.index, word=word)
         for hearer in turn.hearers:
-            radio = PopulationRadio.model_construct(
-                run=self.run, round=turn.round, speaker=self.index, word=word
-            )
-            self.sent.append((keys.member(self.run, hearer, "radio"), radio))
-            self._send(keys.member(self.run, hearer, "radio"), radio)
+            key = keys.member(self.run, hearer, "radio")
+            self.sent.append((key, radio))
+            self._send(key, radio)
         self._act(turn, action, word)
         self.awaiting = (turn.round, True, turn.cue, choice)
 
@@ -230,7 +237,7 @@ class PopulationRobotNode:
         self.awaiting = (turn.round, False, row, action)
 
     def _act(self, turn: PopulationTurn, action: int, word: int | None) -> None:
-        message = PopulationAction.model_construct(
+        message = PopulationAction(
             run=self.run,
             round=turn.round,
             arena=turn.arena,

@@ -44,11 +44,21 @@ def _mix(value: int) -> int:
     return z ^ (z >> 31)
 
 
+_GOLDEN_U64, _MUL1_U64, _MUL2_U64 = np.uint64(_GOLDEN), np.uint64(_MUL1), np.uint64(_MUL2)
+_SHIFTS_U64 = np.uint64(30), np.uint64(27), np.uint64(31)
+
+
 def _mix_array(value: npt.NDArray[np.uint64]) -> npt.NDArray[np.uint64]:
-    z = value + np.uint64(_GOLDEN)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(_MUL1)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(_MUL2)
-    return z ^ (z >> np.uint64(31))
+    # In place after the first sum: on the small arrays of a population's round, numpy's cost
+    # is per operation, and a new array per step was a third of it.
+    first, second, third = _SHIFTS_U64
+    z = value + _GOLDEN_U64
+    z ^= z >> first
+    z *= _MUL1_U64
+    z ^= z >> second
+    z *= _MUL2_U64
+    z ^= z >> third
+    return z
 
 
 def seed_hash(seed: int) -> int:
@@ -90,6 +100,28 @@ class DecisionSource:
             [self.uniform(robot, iteration, purpose, slot) for slot in range(count)],
             dtype=np.float64,
         )
+
+
+class RobotDraws:
+    """One run's uniforms for many robots at once, bit for bit DecisionSource's: the robots'
+    own part of each key hashed once, and a round's part once for every purpose of the round."""
+
+    def __init__(self, seed: int, robots: npt.ArrayLike) -> None:
+        self._seed_hash = np.uint64(seed_hash(seed))
+        self._robot_keys = _mix_array(np.asarray(robots, dtype=np.uint64))
+
+    def round_keys(self, iterations: npt.ArrayLike) -> npt.NDArray[np.uint64]:
+        """The keys of each iteration (a row each, for an array of them) for each robot."""
+        rounds = np.asarray(iterations, dtype=np.uint64)
+        return _mix_array(self._robot_keys ^ rounds[..., None])
+
+    def uniforms(
+        self, round_keys: npt.NDArray[np.uint64], purpose: Purpose, slot: int = 0
+    ) -> npt.NDArray[np.float64]:
+        key = _mix_array(round_keys ^ np.uint64(int(purpose)))
+        key = _mix_array(key ^ np.uint64(slot))
+        bits = _mix_array(key ^ self._seed_hash)
+        return (bits >> np.uint64(11)).astype(np.float64) * _TO_UNIT
 
 
 class BatchedDecisionSource:

@@ -17,7 +17,6 @@ talkbots/{run}/alive/{id}                  liveliness token of robot id (or "wor
 
 A population's (docs/populations.md); robots by index, arenas by number:
 talkbots/{run}/arena/{a}/action/{robot}    PopulationAction robot -> arena a
-talkbots/{run}/arena/{a}/moves             ArenaMoves       arena a -> arenas
 talkbots/{run}/arena/{a}/end               PopulationEnd    arena a -> everyone
 talkbots/{run}/arena/{a}/log               ArenaLog         arena a -> arena 0: at the end
 talkbots/{run}/arena/{a}/rounds            ArenaLog         arena a -> dashboards: each round's line

@@ -22,8 +22,14 @@ def rendered_schemas() -> dict[str, str]:
     return rendered
 
 
-def export(directory: Path = SCHEMA_DIR) -> list[Path]:
-    return write_documents(directory, rendered_schemas())
+def export(directory: Path = SCHEMA_DIR) -> tuple[list[Path], list[Path]]:
+    """Every message's schema written; the schemas of messages that are gone removed. The
+    paths written and removed."""
+    rendered = rendered_schemas()
+    stale = [p for p in sorted(directory.glob("*.schema.json")) if p.name not in rendered]
+    for path in stale:
+        path.unlink()
+    return write_documents(directory, rendered), stale
 
 
 def write_documents(directory: Path, documents: dict[str, str]) -> list[Path]:

@@ -25,6 +25,10 @@ class PopulationTurn(Message):
     cue: Count | None = None
     hearers: tuple[Index, ...] = ()
     speaker: Index | None = None
+    #: The round of the robot's game before this one, wherever it played it (0: none). The
+    #: arenas do not wait for each other: a migrant's turn here may come before its last turn
+    #: in the arena it left, and it plays this one only once it has learned from that game.
+    previous: Count = 0
     #: A hearer's turn sent again (the hearer came back mid-round): the speaker's word, when
     #: the arena has it, for its radio will not come again.
     word: Count | None = None
@@ -63,15 +67,6 @@ class PopulationReinforcement(Message):
     reinforcement: Reward
 
 
-class ArenaMoves(Message):
-    """Arena -> every arena: the robots leaving it after a round, and where to."""
-
-    kind: Literal["arena_moves"] = "arena_moves"
-    round: Round
-    arena: Index
-    departures: tuple[tuple[Index, Index], ...]
-
-
 class PopulationEnd(Message):
     """Arena -> its robots and the others: it has played its last round."""
 
@@ -104,15 +99,6 @@ class PopulationRecover(Message):
     before: Round | None = None
 
 
-class ArenaAsk(Message):
-    """Arena -> every arena, while it waits for the moves of a round (it came back): say them
-    again."""
-
-    kind: Literal["arena_ask"] = "arena_ask"
-    arena: Index
-    round: Round
-
-
 class PopulationHistory(Message):
     """Arena -> a recovering robot: its games of those rounds played in this arena."""
 
@@ -137,11 +123,9 @@ POPULATION_MESSAGES: tuple[type[Message], ...] = (
     PopulationRadio,
     PopulationAction,
     PopulationReinforcement,
-    ArenaMoves,
     PopulationEnd,
     PopulationTable,
     PopulationRecover,
     PopulationHistory,
-    ArenaAsk,
     ArenaLog,
 )

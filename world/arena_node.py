@@ -2,11 +2,12 @@
 each round, reinforces them, and trades migrants with the other arenas between rounds.
 
 A round: the arena cuts the robots it holds into games and tells each player its part (the
-speaker its cue and hearers, a hearer its speaker); the speaker radios its word to the hearers
-itself; every player sends the arena its action. The arena judges each game, logs the round,
-reinforces the players, and tells every arena which of its robots leave for where; it starts
-the next round once every arena has said so for this one. The same functions as the
-in-process engine decide the games, cues and moves.
+speaker its cue and hearers, a hearer its speaker, each the round of its game before); the
+speaker radios its word to the hearers itself; every player sends the arena its action. The
+arena judges each game, logs the round and reinforces the players. Which robots it holds next
+it knows without a word from the other arenas: it follows every arena's games and moves
+(`world.itinerary`), drawn as the in-process engine draws them. So the arenas go at their own
+pace; a migrant plays its games in order, waiting on its last arena if need be.
 
 Faults, and how each is taken up: docs/populations.md, "Faults".
 """
@@ -26,9 +27,7 @@ from bus.port import BusPort, Sender
 from schemas.messages import Message
 from schemas.population import GameRecord, PopulationSettings
 from schemas.population_messages import (
-    ArenaAsk,
     ArenaLog,
-    ArenaMoves,
     PopulationAction,
     PopulationEnd,
     PopulationHistory,
@@ -37,21 +36,13 @@ from schemas.population_messages import (
     PopulationTable,
     PopulationTurn,
 )
-from world.population import (
-    cue_of_game,
-    first_arenas,
-    games_of_round,
-    games_played,
-    judged,
-    moves_from,
-    round_line,
-)
+from world.itinerary import Itinerary
+from world.population import cue_of_game, games_played, judged, round_line
 
 log = logging.getLogger("talkbots.arena")
-#: Own moves kept to say again to an arena that comes back: it may be a round behind.
-MOVES_KEPT = 2
-#: An arena waiting this long for another's moves asks for them.
-ASK_SECS = 1.0
+#: A robot that came from another arena may wait on that arena's round before it acts here:
+#: its action is awaited this many times as long.
+ARRIVAL_WAIT_FACTOR = 3
 #: How soon an arena told to stop notices it while it waits.
 STOP_CHECK_SECS = 0.25
 
@@ -80,8 +71,11 @@ class ArenaNode:
         # Built once: settings.game validates a GameSettings each time it is read.
         self.game = settings.game
         self.task = self.game.first_task
-        dealt = first_arenas(settings.robots, settings.arenas)
-        self.members = [robot for robot, here in enumerate(dealt) if here == arena]
+        self.itinerary = Itinerary(
+            settings.seed, settings.robots, settings.arenas, settings.game_size, settings.migration
+        )
+        #: The robots that came here after the round before.
+        self.arrived: set[int] = set()
         self.counters: Counter[str] = Counter()
         self.present: set[str] = set()
         self.tables: dict[int, PopulationTable] = {}
@@ -95,11 +89,8 @@ class ArenaNode:
         self._turns: dict[int, PopulationTurn] = {}
         #: Reinforcements that go with a robot's next turn: robot -> (round, reinforcement).
         self._carried: dict[int, tuple[int, int]] = {}
-        self._moves: dict[tuple[int, int], ArenaMoves] = {}
-        self._own_moves: dict[int, ArenaMoves] = {}
         self._senders: dict[str, Sender] = {}
         self.stopping = threading.Event()
-        self._cut: tuple[int, list[int], list[tuple[int, ...]]] | None = None
         #: Arena 0: the other arenas' logs, sent at the end.
         self.logs: dict[int, list[str]] = {}
 
@@ -107,9 +98,7 @@ class ArenaNode:
         run = self.run
         subscribe = self.bus.subscribe
         subscribe(keys.arena(run, self.arena, "action/*"), PopulationAction, self.on_action)
-        subscribe(keys.arena(run, keys.ANY, "moves"), ArenaMoves, self.on_moves)
         subscribe(keys.member(run, keys.ANY, "recover"), PopulationRecover, self.on_recover)
-        subscribe(keys.arena(run, keys.ANY, "ask"), ArenaAsk, self.on_ask)
         if self.arena == 0:
             subscribe(keys.member(run, keys.ANY, "table"), PopulationTable, self.on_table)
             subscribe(keys.arena(run, keys.ANY, "log"), ArenaLog, self.on_log)
@@ -128,13 +117,6 @@ class ArenaNode:
         with self._changed:
             (self.present.add if alive else self.present.discard)(who)
             self._changed.notify_all()
-
-    def on_ask(self, ask: ArenaAsk) -> None:
-        with self._changed:
-            mine = self._own_moves.get(ask.round)
-        if mine is not None and ask.arena != self.arena:
-            self.counters["moves_sent_again"] += 1
-            self._send(keys.arena(self.run, self.arena, "moves"), mine)
 
     def _turn_again(self, robot: int) -> PopulationTurn:
         turn = self._turns[robot]
@@ -156,11 +138,6 @@ class ArenaNode:
                 self._actions[action.robot] = action
                 if not self._awaited:
                     self._changed.notify_all()
-
-    def on_moves(self, moves: ArenaMoves) -> None:
-        with self._changed:
-            self._moves[(moves.round, moves.arena)] = moves
-            self._changed.notify_all()
 
     def on_log(self, log_of: ArenaLog) -> None:
         with self._changed:
@@ -247,43 +224,61 @@ class ArenaNode:
         )
 
     def _take_up(self) -> int:
-        """A resumed arena: its history and robots from its log, the last round's
-        reinforcement and moves said again; the last round logged (0: none)."""
+        """A resumed arena: its history from its log, every robot's place followed again to
+        the round after the last logged (checked against the log), that round's reinforcement
+        said again; the last round logged (0: none)."""
         if not self.logged:
             return 0
         for line in self.logged:
+            round_ = int(line["round"])
+            held = [int(robot) for robot in line["members"]]
+            if round_ != self.itinerary.round or held != self.itinerary.members(self.arena):
+                raise ValueError(
+                    f"arena {self.arena}: its log's round {round_} is not this population's "
+                    f"(robots {held}, expected round {self.itinerary.round} with "
+                    f"{self.itinerary.members(self.arena)})"
+                )
             games = [GameRecord.model_validate(g, strict=False) for g in line["games"]]
-            self.history.append((int(line["round"]), games))
-        last = self.logged[-1]
+            self.history.append((round_, games))
+            self._advance()
         round_, games = self.history[-1]
         log.warning("[run %s arena %d] resuming after round %d", self.run, self.arena, round_)
-        self.members = [int(robot) for robot in last["members"]]
-        moves = [(int(r), int(h), int(t)) for r, h, t in last["migrations"]]
         with self._changed:
             self._round = round_
         self._reinforce(round_, games)
-        self._trade(round_, moves)
         return round_
 
+    def _advance(self) -> list[tuple[int, int, int]]:
+        """The round ends: every robot's moves; this arena's own (those it logs)."""
+        moves = self.itinerary.advance()
+        self.arrived = {robot for robot, _, to in moves if to == self.arena}
+        return [move for move in moves if move[1] == self.arena]
+
     def play_round(self, round_: int) -> None:
-        settings = self.settings
-        held = sorted(self.members)
-        games = self._games(round_, held)
+        itinerary = self.itinerary
+        held = itinerary.members(self.arena)
+        games = itinerary.games()[self.arena]
         cues = [
             cue_of_game(self.decisions, round_, self.arena, g, self.game.n_cues)
             for g in range(len(games))
         ]
         turns = {}
+        before = itinerary.last_game
         for (speaker, *hearers), cue in zip(games, cues, strict=True):
-            turns[speaker] = self._turn(round_, speaker, cue=cue, hearers=tuple(hearers))
+            turns[speaker] = self._turn(
+                round_, speaker, cue=cue, hearers=tuple(hearers), previous=before[speaker]
+            )
             for hearer in hearers:
-                turns[hearer] = self._turn(round_, hearer, speaker=speaker)
+                turns[hearer] = self._turn(round_, hearer, speaker=speaker, previous=before[hearer])
         with self._changed:
             self._round, self._turns, self._actions = round_, turns, {}
             self._awaited = set(turns)
         for robot, turn in turns.items():
             self._send(keys.member(self.run, robot, "turn"), turn)
-        if not self._wait(lambda: not self._awaited, self.action_timeout_secs):
+        waiting = self.action_timeout_secs
+        if self.arrived & self._awaited:
+            waiting *= ARRIVAL_WAIT_FACTOR
+        if not self._wait(lambda: not self._awaited, waiting):
             self.counters["missing_action"] += len(self._awaited)
             log.warning(
                 "[run %s arena %d round %d] no action from %s",
@@ -299,21 +294,17 @@ class ArenaNode:
             judged(self.task, self.arena, game, cue, said)
             for game, cue in zip(games, cues, strict=True)
         ]
-        moves = moves_from(
-            self.decisions, round_, held, self.arena, settings.arenas, settings.migration
-        )
+        moves = self._advance()
         self._log(round_, held, played, moves)
-        self._trade(round_, moves)
-        self._reinforce(round_, played, carry=round_ < settings.rounds)
+        self._reinforce(round_, played, carry=round_ < self.settings.rounds)
 
     def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
         carried = self._carried.pop(robot, None)
         if carried is not None:
             part["reinforced_round"], part["reinforcement_before"] = carried
-        # Built here from the arena's own values: no validation (a turn per player a round).
-        return PopulationTurn.model_construct(
-            run=self.run, round=round_, arena=self.arena, robot=robot, **part
-        )
+        # Validated: pydantic's model_construct is Python, slower than validating (in Rust) a
+        # message this small (10.6 against 4.5 us).
+        return PopulationTurn(run=self.run, round=round_, arena=self.arena, robot=robot, **part)
 
     def _log(
         self,
@@ -335,62 +326,23 @@ class ArenaNode:
             self.log_file.write(text + "\n")
             self.log_file.flush()
 
-    def _games(self, round_: int, held: list[int]) -> list[tuple[int, ...]]:
-        """The round's games among the robots held; cut once (reinforcing a round needs the
-        next round's games, which the next round then plays)."""
-        if self._cut is None or self._cut[:2] != (round_, held):
-            games = games_of_round(self.decisions, round_, held, self.settings.game_size)
-            self._cut = (round_, held, games)
-        return self._cut[2]
-
     def _reinforce(self, round_: int, games: list[GameRecord], *, carry: bool = False) -> None:
         """Each player's reinforcement: carried by its next turn when it plays here next
-        round too (carry; the robots held for it are known once the moves are traded), on its
-        own otherwise. Two messages fewer a game, most rounds."""
+        round too (carry; the itinerary is at the next round), on its own otherwise. Two
+        messages fewer a game, most rounds."""
         playing_next: set[int] = set()
         if carry:
-            next_games = self._games(round_ + 1, sorted(self.members))
+            next_games = self.itinerary.games()[self.arena]
             playing_next = {robot for game in next_games for robot in game}
         for game in games:
             for robot in (game.speaker, *game.hearers):
                 if robot in playing_next:
                     self._carried[robot] = (round_, game.reinforcement)
                     continue
-                reinforcement = PopulationReinforcement.model_construct(
+                reinforcement = PopulationReinforcement(
                     run=self.run, round=round_, robot=robot, reinforcement=game.reinforcement
                 )
                 self._send(keys.member(self.run, robot, "reinforcement"), reinforcement)
-
-    def _trade(self, round_: int, moves: list[tuple[int, int, int]]) -> None:
-        """Tell every arena which robots held here leave after the round, for where, then wait
-        for theirs. Said only once the round is judged: said sooner, a migrant's next arena
-        could start the next round first, and its turn there reach the robot before this one's."""
-        departures = tuple((robot, to) for robot, _, to in moves)
-        mine = ArenaMoves(run=self.run, round=round_, arena=self.arena, departures=departures)
-        with self._changed:
-            self._own_moves[round_] = mine
-            for old in [r for r in self._own_moves if r <= round_ - MOVES_KEPT]:
-                del self._own_moves[old]
-        self._send(keys.arena(self.run, self.arena, "moves"), mine)
-        self._collect_moves(round_)
-
-    def _collect_moves(self, round_: int) -> None:
-        """Every arena's moves of the round (asked for again if late); the robots held next."""
-        arenas = range(self.settings.arenas)
-        deadline = time.monotonic() + self.action_timeout_secs * 3
-        while not self._wait(lambda: all((round_, a) in self._moves for a in arenas), ASK_SECS):
-            if time.monotonic() > deadline or self.stopping.is_set():
-                raise TimeoutError(f"arena {self.arena}: not every arena's moves of round {round_}")
-            # Sent while this arena was away, or before another came back: ask for them.
-            self._send(
-                keys.arena(self.run, self.arena, "ask"),
-                ArenaAsk(run=self.run, arena=self.arena, round=round_),
-            )
-        with self._changed:
-            found = [self._moves.pop((round_, a)) for a in arenas]
-        leaving = {robot for robot, _ in found[self.arena].departures}
-        coming = [robot for m in found for robot, to in m.departures if to == self.arena]
-        self.members = sorted([r for r in self.members if r not in leaving] + coming)
 
     def collect_tables(self, timeout_secs: float) -> dict[int, PopulationTable]:
         """Arena 0, at the end: every robot's final tables, as many as came in time."""

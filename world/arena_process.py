@@ -82,9 +82,7 @@ def arena_main(options: ArenaOptions, settings: PopulationSettings) -> int:
         began = time.perf_counter()
         try:
             node.play(pace_hz=options.pace_hz)
-        except TimeoutError as error:
-            if node.stopping.is_set():
-                return exit_now_if_stuck(bus, EXIT_INTERRUPTED)
+        except ValueError as error:  # a log to resume from that is not this population's
             log.error("[run %s arena %d] %s", options.run, options.arena, error)
             return exit_now_if_stuck(bus, EXIT_FAILED)
         if node.stopping.is_set():

@@ -109,8 +109,11 @@ def schemas(out: Path | None) -> None:
     """Export the JSON Schema of every bus message."""
     from schemas.export import SCHEMA_DIR, export
 
-    for path in export(out or SCHEMA_DIR):
+    written, removed = export(out or SCHEMA_DIR)
+    for path in written:
         click.echo(f"wrote {path}")
+    for path in removed:
+        click.echo(f"removed {path} (no such message any more)")
 
 
 @click.command()

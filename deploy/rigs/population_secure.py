@@ -48,8 +48,6 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
         grant(
             f"arena-{arena}",
             [
-                f"{own}/moves",
-                f"{own}/ask",
                 f"{own}/end",
                 f"{own}/log",
                 f"{own}/rounds",
@@ -59,8 +57,6 @@ def population_access_control(robots: int, arenas: int) -> dict[str, Any]:
             ],
             [
                 f"{own}/action/*",
-                f"{RUN}/arena/*/moves",
-                f"{RUN}/arena/*/ask",
                 f"{RUN}/member/*/recover",
                 f"{RUN}/member/*/table",
                 f"{RUN}/arena/*/log",

@@ -3,7 +3,7 @@ import json
 import pytest
 from pydantic import ValidationError
 
-from schemas.export import SCHEMA_DIR, rendered_schemas
+from schemas.export import SCHEMA_DIR, export, rendered_schemas
 from schemas.messages import (
     ALL_MESSAGES,
     Action,
@@ -151,6 +151,15 @@ def test_checked_in_json_schemas_are_current():
     rendered = rendered_schemas()
     on_disk = {p.name: p.read_text() for p in SCHEMA_DIR.glob("*.schema.json")}
     assert on_disk == rendered, "run `talkbots schemas` and commit schemas/json/"
+
+
+def test_exporting_removes_the_schemas_of_messages_that_are_gone(tmp_path):
+    (tmp_path / "arena_moves.schema.json").write_text("{}")
+    (tmp_path / "notes.txt").write_text("kept")
+    written, removed = export(tmp_path)
+    assert [p.name for p in removed] == ["arena_moves.schema.json"]
+    assert {p.name for p in tmp_path.glob("*.schema.json")} == set(rendered_schemas())
+    assert len(written) == len(rendered_schemas()) and (tmp_path / "notes.txt").exists()
 
 
 def test_a_stop_acknowledging_a_name_that_is_no_robot_id_is_rejected():

@@ -17,10 +17,11 @@ def test_a_robot_publishes_its_own_actions_and_radio_and_no_arena_key():
     assert not any(k.endswith("/action/2") for k in mine)
 
 
-def test_an_arena_publishes_turns_and_its_own_moves_never_an_action():
+def test_an_arena_publishes_turns_and_its_own_end_never_an_action():
     acl = population_access_control(robots=4, arenas=2)
     arena = publishes(acl, "arena-1")
-    assert "talkbots/*/arena/1/moves" in arena and "talkbots/*/arena/0/moves" not in arena
+    assert "talkbots/*/arena/1/end" in arena and "talkbots/*/arena/0/end" not in arena
+    assert "talkbots/*/member/*/turn" in arena
     assert not any("/action/" in k or "/radio" in k for k in arena)
     assert acl["default_permission"] == "deny"
     assert {p["id"] for p in acl["policies"]} == {

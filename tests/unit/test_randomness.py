@@ -1,6 +1,6 @@
 import numpy as np
 
-from agents.randomness import BatchedDecisionSource, DecisionSource, Purpose, uniform
+from agents.randomness import BatchedDecisionSource, DecisionSource, Purpose, RobotDraws, uniform
 
 
 def test_scalar_and_batched_uniforms_are_bit_identical():
@@ -30,3 +30,13 @@ def test_uniforms_look_uniform():
     assert draws.min() >= 0.0 and draws.max() < 1.0
     histogram, _ = np.histogram(draws, bins=10, range=(0, 1))
     assert np.all(np.abs(histogram - 2000) < 200)
+
+
+def test_draws_for_many_robots_are_the_scalar_draws():
+    seed, robots = 2**40 + 3, [0, 5, 0x100000, 0x100000 + 63]
+    draws = RobotDraws(seed, robots)
+    for iteration in (1, 2, 977):
+        keys = draws.round_keys(iteration)
+        for purpose, slot in ((Purpose.PAIRING, 0), (Purpose.MIGRATION, 0), (Purpose.MIGRATION, 1)):
+            scalar = [DecisionSource(seed).uniform(r, iteration, purpose, slot) for r in robots]
+            assert draws.uniforms(keys, purpose, slot).tolist() == scalar
