@@ -5,11 +5,14 @@ radio counters and status lines, and logs them: the arena, robots with headings 
 the robots' LCD lines, communicative success and topographic similarity, the lexicon's
 timeline, radio traffic and every learned table.
 
-What it sends a live viewer is bounded, whatever the run's rate: the robots' poses once a
-frame (FRAME_SECS), the series as columns, tables and counters only when they changed, the
-timeline a few times a second. A viewer drawing in software fell 10 s and more behind a run
-it was sent everything of. A recording saved to a file (`full_detail`) keeps every
-iteration's poses and radio line.
+What it sends a live viewer is bounded, whatever the run's rate, in messages a second (one
+per entity logged): the robots' poses once a frame (FRAME_SECS); every SLOW_FRAME_SECS the
+series (one point each), the counters, the LCD lines (one entity for all robots), the status
+and the timeline; a table when it changed, at most every TABLE_SECS. A viewer takes in at
+most 10 ms of messages a frame it draws, and a browser drawing in software draws about one
+frame a second: sent a dozen messages a second, it fell 20 s behind a run and stayed there.
+A recording saved to a file (`full_detail`) keeps every iteration's poses, success, radio
+and LCD line.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 import rerun as rr
 
@@ -32,7 +36,7 @@ from deploy.watch.arena_view import (
     send_robot_columns,
 )
 from deploy.watch.iteration_view import IterationView, views_of
-from deploy.watch.lexicon_view import LexiconTimeline
+from deploy.watch.lexicon_view import LexiconTimeline, radio_line
 from deploy.watch.tables import log_table
 from schemas.messages import (
     RadioStats,
@@ -45,11 +49,13 @@ from schemas.settings import GameSettings
 from world.convergence import ConvergenceWatch
 
 TIMELINE = "iteration"
-#: The robots are drawn this often; the series, the
-#: counters, the LCD lines, the status, the timeline, the convergence and the topographic
-#: similarity every SLOW_FRAME_SECS; a table when it changed, at most that often.
-FRAME_SECS = 0.25
-SLOW_FRAME_SECS = 2.0
+#: The robots are drawn this often; the series, the counters, the LCD lines, the status, the
+#: timeline, the convergence and the topographic similarity every SLOW_FRAME_SECS; a robot's
+#: table when it changed, at most every TABLE_SECS and TABLES_PER_FRAME a frame.
+FRAME_SECS = 1.0
+SLOW_FRAME_SECS = 4.0
+TABLE_SECS = 8.0
+TABLES_PER_FRAME = 1
 #: After the stop, wait this long for every robot's final table.
 FINAL_TABLES_WAIT_SECS = 5.0
 #: After the stop, how long to wait for iterations still on their way.
@@ -60,7 +66,8 @@ SUCCESS_WINDOW = 50
 TOPOGRAPHY_WINDOW = 50
 #: A live viewer gets at most this many radio lines a slow frame: faults first, then the newest.
 RADIO_LINES_PER_FRAME = 10
-LCD_ENTITIES_PER_FRAME = 4
+#: A live viewer gets the newest LCD lines of this many robots a slow frame, as one message.
+LCD_LINES_PER_FRAME = 8
 RADIO_COUNTERS = ("packets_delivered", "packets_dropped", "words_heard", "words_lost")
 
 
@@ -153,16 +160,6 @@ class Dashboard:
         pending.success.append(sum(self.recent) / len(self.recent))
         pending.clean.append(clean)
         self.last_iteration = view.iteration
-
-    def _radio_line(self, view: IterationView) -> str:
-        word, action = self.timeline.word_label, self.timeline.action_label
-        said = "nothing" if view.word is None else word(view.word)
-        heard = ", ".join(
-            f"{r} heard {'nothing' if w is None else word(w)}" for r, w in view.heard.items()
-        )
-        acts = ", ".join(f"{r} {'-' if a is None else action(a)}" for r, a in view.actions.items())
-        sign = "+" if view.reinforcement else "-"
-        return f"it {view.iteration}: cue {view.cue}, leader said {said}; {heard}; {acts}; {sign}"
 
     def on_table(self, snapshot: TableSnapshot) -> None:
         if snapshot.run != self.run or snapshot.robot not in self.ids:
@@ -264,11 +261,15 @@ class Dashboard:
                 indexes=times,
                 columns=rr.Scalars.columns(scalars=[float(v.reinforcement) for v in pending.views]),
             )
-        rec.send_columns(
-            "metrics/communicative_success",
-            indexes=times,
-            columns=rr.Scalars.columns(scalars=pending.success),
-        )
+        if self.full_detail:
+            rec.send_columns(
+                "metrics/communicative_success",
+                indexes=times,
+                columns=rr.Scalars.columns(scalars=pending.success),
+            )
+        else:  # a point a frame: what a plot of the whole run can show
+            rec.set_time(TIMELINE, sequence=pending.views[-1].iteration)
+            rec.log("metrics/communicative_success", rr.Scalars(pending.success[-1]))
         # Lines are written only for the views sent: a live viewer gets a few of them.
         chosen = list(zip(pending.views, pending.clean, strict=True))
         if not self.full_detail and len(chosen) > RADIO_LINES_PER_FRAME:
@@ -280,22 +281,31 @@ class Dashboard:
             "radio/log",
             indexes=[rr.TimeColumn(TIMELINE, sequence=[v.iteration for v, _ in chosen])],
             columns=rr.TextLog.columns(
-                text=[self._radio_line(v) for v, _ in chosen],
+                text=[radio_line(v, self.timeline) for v, _ in chosen],
                 level=["INFO" if clean else "WARN" for _, clean in chosen],
             ),
         )
 
     def _draw_tables(self) -> None:
+        """A table when it changed: to a file every one, to a live viewer the final ones and
+        one more a frame, the longest unshown first, each at most every TABLE_SECS."""
         now = time.monotonic()
-        for robot_id, snapshot in self.tables.items():
-            shown_at = self.tables_shown_at.get(robot_id, -SLOW_FRAME_SECS)
-            due = snapshot.final or self.full_detail or now - shown_at >= SLOW_FRAME_SECS
-            if self.tables_shown.get(robot_id) is not snapshot and due:
-                self.tables_shown_at[robot_id] = now
-                self.rec.set_time(TIMELINE, sequence=max(snapshot.iteration, 1))
-                tensors = self.full_detail or snapshot.final
-                log_table(self.rec, self.settings, snapshot, tensors=tensors)
-                self.tables_shown[robot_id] = snapshot
+        changed = [r for r, table in self.tables.items() if self.tables_shown.get(r) is not table]
+        if not self.full_detail:
+            finals = [r for r in changed if self.tables[r].final]
+            due = [
+                r
+                for r in changed
+                if r not in finals and now - self.tables_shown_at.get(r, -TABLE_SECS) >= TABLE_SECS
+            ]
+            due.sort(key=lambda r: self.tables_shown_at.get(r, -TABLE_SECS))
+            changed = finals + due[:TABLES_PER_FRAME]
+        for robot_id in changed:
+            snapshot = self.tables[robot_id]
+            self.tables_shown_at[robot_id] = now
+            self.rec.set_time(TIMELINE, sequence=max(snapshot.iteration, 1))
+            log_table(self.rec, self.settings, snapshot, tensors=self.full_detail or snapshot.final)
+            self.tables_shown[robot_id] = snapshot
 
     def _draw_counters(self) -> None:
         rec = self.rec
@@ -318,15 +328,26 @@ class Dashboard:
                 columns=rr.TextLog.columns(text=[line.text for line in lines]),
             )
             self.lcd_shown[robot_id] = lines[-1]
-        # Each robot's line into its own entity, the longest unshown first, a few a frame (a
-        # viewer pays per entity); the status panel shows every robot's newest line.
+        if not self.full_detail:
+            self._draw_live_lcd()
+
+    def _draw_live_lcd(self) -> None:
+        """The newest lines of the robots longest unshown, all in one entity (a viewer pays per
+        message, and a message is an entity's); the status panel shows every robot's newest."""
         unshown = [r for r, line in self.lcd.items() if self.lcd_shown.get(r) is not line]
         unshown.sort(key=lambda r: self.lcd_shown[r].iteration if r in self.lcd_shown else 0)
-        for robot_id in unshown if self.full_detail else unshown[:LCD_ENTITIES_PER_FRAME]:
-            line = self.lcd[robot_id]
-            rec.set_time(TIMELINE, sequence=line.iteration)
-            rec.log(f"robots/{robot_id}/lcd", rr.TextLog(line.text))
-            self.lcd_shown[robot_id] = line
+        lines = sorted(
+            (self.lcd[r] for r in unshown[:LCD_LINES_PER_FRAME]), key=attrgetter("iteration")
+        )
+        if not lines:
+            return
+        self.rec.send_columns(
+            "robots/lcd",
+            indexes=[rr.TimeColumn(TIMELINE, sequence=[line.iteration for line in lines])],
+            columns=rr.TextLog.columns(text=[line.text for line in lines]),
+        )
+        for line in lines:
+            self.lcd_shown[line.robot] = line
 
     def _draw_slow(self) -> None:
         rec = self.rec

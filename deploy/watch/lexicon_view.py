@@ -143,3 +143,15 @@ class LexiconTimeline:
             rr.LineStrips2D(strips, colors=colours, labels=labels, radii=radii),
             rr.Points2D(points, labels=names, colors=[WALL_COLOUR], radii=0.01),
         )
+
+
+def radio_line(view: IterationView, labels: LexiconTimeline) -> str:
+    """An iteration's radio log line: what the leader said, each follower heard and did."""
+    word, action = labels.word_label, labels.action_label
+    said = "nothing" if view.word is None else word(view.word)
+    heard = ", ".join(
+        f"{r} heard {'nothing' if w is None else word(w)}" for r, w in view.heard.items()
+    )
+    acts = ", ".join(f"{r} {'-' if a is None else action(a)}" for r, a in view.actions.items())
+    sign = "+" if view.reinforcement else "-"
+    return f"it {view.iteration}: cue {view.cue}, leader said {said}; {heard}; {acts}; {sign}"

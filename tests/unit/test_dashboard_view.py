@@ -10,6 +10,7 @@ from agents.telemetry import lcd_line
 from bus import keys
 from bus.fake import FakeNetwork
 from deploy.watch import arena_view
+from deploy.watch import dashboard as dashboard_module
 from deploy.watch.dashboard import Dashboard
 from deploy.watch.iteration_view import IterationView, RobotPose
 from deploy.watch.lexicon_view import (
@@ -17,9 +18,10 @@ from deploy.watch.lexicon_view import (
     TASK_CHANGE_COLOUR,
     LexiconTimeline,
     TimelineRow,
+    radio_line,
 )
 from deploy.watch.tables import table_markdown
-from schemas.messages import RobotLcd
+from schemas.messages import RobotLcd, TableSnapshot
 from schemas.settings import GameSettings
 from schemas.task import Task
 from tests.unit.test_nodes_on_fake_bus import RUN, build
@@ -74,8 +76,65 @@ def test_a_live_viewer_gets_one_pose_a_frame_and_a_file_gets_every_iteration(ful
     # However many iterations came, a live frame is a handful of messages.
     if not full_detail:
         assert sum(recording.sent.values()) <= 16, recording.sent
-    assert all(recording.sent[f"robots/{r}/lcd"] == 1 for r in settings.robot_ids)
+    if full_detail:
+        assert all(recording.sent[f"robots/{r}/lcd"] == 1 for r in settings.robot_ids)
+    else:  # every robot's newest line, in one message
+        assert recording.sent["robots/lcd"] == 1 and recording.rows["robots/lcd"] == 3
     assert recording.sent["lexicon"] == 1 and recording.sent["status"] == 1
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.mark.parametrize("robots", [3, 32])
+def test_a_live_viewer_gets_a_few_messages_a_second(monkeypatch, robots):
+    """A viewer takes in 10 ms of messages a frame it draws, and draws about one frame a
+    second in software: what a live run sends it is bounded in messages a second, however
+    many robots send tables and LCD lines, and however fast the run plays (before this bound,
+    12 a second at 3 robots and 24 at 32)."""
+    clock = Clock()
+    monkeypatch.setattr(dashboard_module.time, "monotonic", clock)
+    settings = GameSettings(robots=robots, words=2, seed=1)
+    recording = CountingRecording()
+    dashboard = Dashboard(run=RUN, settings=settings, recording=recording)
+    at_start = sum(recording.sent.values())  # the arena, drawn once
+    seconds, iteration = 40, 0
+    for _ in range(int(seconds / dashboard_module.FRAME_SECS)):
+        for _ in range(200):
+            iteration += 1
+            dashboard.observe(view(iteration, settings, cue=iteration % 2, word=iteration % 2))
+        for robot_id in settings.robot_ids:
+            dashboard.on_lcd(RobotLcd(run=RUN, iteration=iteration, robot=robot_id, text="x"))
+            dashboard.on_table(table(settings, robot_id, iteration))
+        dashboard.poll()
+        clock.now += dashboard_module.FRAME_SECS
+    per_second = (sum(recording.sent.values()) - at_start) / seconds
+    assert per_second <= 4, recording.sent
+    # Every robot's table and line is shown in turn, none starved by the others.
+    assert {r for r in settings.robot_ids if recording.sent[f"tables/{r}/cells"]} == set(
+        settings.robot_ids
+    )
+    assert recording.rows["robots/lcd"] >= len(settings.robot_ids)
+
+
+def table(settings: GameSettings, robot_id: str, iteration: int) -> TableSnapshot:
+    leader = robot_id == settings.robot_ids[0]
+    rows = settings.cues if leader else settings.follower_rows
+    columns = settings.leader_choices if leader else settings.n_actions
+    grid = tuple(tuple(0.0 for _ in range(columns)) for _ in range(rows))
+    return TableSnapshot(
+        run=RUN,
+        iteration=iteration,
+        robot=robot_id,
+        role="leader" if leader else "follower",
+        successes=grid,
+        tries=grid,
+    )
 
 
 def test_every_label_colour_reads_on_the_viewers_label_box():
@@ -197,7 +256,7 @@ def test_a_word_out_of_the_vocabulary_reads_in_the_radio_line_and_the_timeline()
         poses={r: RobotPose(1.0, 1.0, 0.0) for r in settings.robot_ids},
     )
     dashboard.observe(heard_wrong)
-    line = dashboard._radio_line(heard_wrong)
+    line = radio_line(heard_wrong, dashboard.timeline)
     assert "f1 heard w9" in line and line.endswith("; -")
 
 
