@@ -26,6 +26,25 @@ PREFIX = "talkbots-bench"
 WARM_UP_ITERATIONS = 20
 
 
+def wait_for_robots(session: zenoh.Session, alive: str, robots: int, *, who: str) -> None:
+    """Watch the robots' liveliness tokens on `alive`, say so on stdout, and wait until all
+    `robots` are present (SystemExit after 60 s)."""
+    ready = threading.Event()
+    present: set[str] = set()
+
+    def on_alive(sample: zenoh.Sample) -> None:
+        present.add(str(sample.key_expr))
+        if len(present) >= robots:
+            ready.set()
+
+    session.liveliness().declare_subscriber(alive, on_alive, history=True)
+    # Through a router, tokens of robots that came before this subscriber were not always
+    # seen (every other run of two robots): the robots start once this line is out.
+    print(json.dumps({"subscribed": True}), flush=True)
+    if not ready.wait(60):
+        raise SystemExit(f"{who}: robots did not come")
+
+
 def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> dict[str, float]:
     arrived = threading.Event()
     count = [0]
@@ -39,20 +58,7 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
 
     with zenoh.open(zenoh_config(transport)) as session:
         session.declare_subscriber(f"{PREFIX}/action/*", on_action)
-        ready = threading.Event()
-        present: set[str] = set()
-
-        def on_alive(sample: zenoh.Sample) -> None:
-            present.add(str(sample.key_expr))
-            if len(present) >= robots:
-                ready.set()
-
-        session.liveliness().declare_subscriber(f"{PREFIX}/alive/*", on_alive, history=True)
-        # Through a router, tokens of robots that came before this subscriber were not always
-        # seen (every other run of two robots): the robots start once this line is out.
-        print(json.dumps({"subscribed": True}), flush=True)
-        if not ready.wait(60):
-            raise SystemExit("bench chain: robots did not come")
+        wait_for_robots(session, f"{PREFIX}/alive/*", robots, who="bench chain")
         qos = publisher_qos(lossy=False)
         turns = [session.declare_publisher(f"{PREFIX}/turn/{key}", **qos) for key in ("0", "all")]
 

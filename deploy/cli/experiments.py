@@ -146,7 +146,9 @@ def bench(**flags: Any) -> None:
         click.echo(
             f"population of {row['robots']} in {row['arenas']} arenas, pair games: "
             f"{row['best']:,.0f} game-iterations/s (runs "
-            f"{', '.join(f'{r:,.0f}' for r in row['runs'])})"
+            f"{', '.join(f'{r:,.0f}' for r in row['runs'])}); bare zenoh population "
+            f"{row['bare']['game_iterations_per_second']:,.0f} (runs "
+            f"{', '.join(f'{r:,.0f}' for r in row['bare_runs'])}), ratio {row['ratio']:.2f}"
         )
     engines = measure.engines(seeds=10_000, iterations=200)
     click.echo(

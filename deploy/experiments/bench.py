@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any
@@ -12,12 +10,11 @@ from typing import Annotated, Any
 from pydantic import BaseModel, Field
 
 from deploy import launch
-from deploy.launch.children import child_command
+from deploy.experiments.bare import bare_chain, bare_population
 from schemas.base import CLOSED
 from schemas.flags import Flag
-from schemas.processes import DashboardChoice, RouterOptions, Topology, TroupeOptions
+from schemas.processes import DashboardChoice, Topology, TroupeOptions
 from schemas.settings import GameSettings
-from schemas.transport import TransportSettings
 
 #: The largest troupe whose full mesh of peers forms here in reasonable time (64 did not in 60 s).
 MESH_FORMS_UP_TO = 32
@@ -74,84 +71,6 @@ def distributed_rate(
     return float(summary.iterations_per_second)
 
 
-def bare_chain(*, robots: int, iterations: int, through_router: bool = False) -> dict[str, float]:
-    """The bare zenoh chain: one world and `robots` robot processes of bus/bare_chain.py, as
-    peers or (through_router) all clients of a router, as a talkbots troupe would be."""
-    port = launch.free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    command = [sys.executable, "-m", "bus.bare_chain"]
-    helpers: list[subprocess.Popen[Any]] = []
-    if through_router:
-        router = RouterOptions(transport=TransportSettings(listen=(endpoint,)))
-        helpers.append(
-            subprocess.Popen(
-                child_command(router, log_level="WARNING"),
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-        )
-        launch.wait_for_listener(port)
-    mode = ["--through-router"] if through_router else []
-    world = subprocess.Popen(
-        [
-            *command,
-            "world",
-            "--endpoint",
-            endpoint,
-            "--robots",
-            str(robots),
-            "--iterations",
-            str(iterations),
-            *mode,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    assert world.stdout is not None
-    world.stdout.readline()  # subscribed: the robots may come
-    children = [
-        subprocess.Popen(
-            [*command, "robot", "--endpoint", endpoint, "--index", str(i), *mode],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-        )
-        for i in range(robots)
-    ]
-    try:
-        out, err = world.communicate(timeout=600)
-        if world.returncode != 0:
-            raise RuntimeError(f"bare chain failed: {err.strip().splitlines()[-1:]}")
-        figures: dict[str, float] = json.loads(out.strip().splitlines()[-1])
-        robot_cpu = []
-        for child in children:
-            printed = child.communicate(timeout=30)[0].strip().splitlines()
-            if printed:
-                robot_cpu.append(json.loads(printed[-1])["cpu_seconds"])
-        if robot_cpu:
-            mean = sum(robot_cpu) / len(robot_cpu)
-            figures["robot_cpu_us_per_iteration_mean"] = 1e6 * mean / iterations
-        return figures
-    finally:
-        for child in [world, *children]:
-            _end(child)
-        for helper in helpers:
-            _end(helper, asked=True)
-
-
-def _end(process: subprocess.Popen[Any], *, asked: bool = False) -> None:
-    """End a process of the bare chain: it ends by itself (or, asked, on SIGTERM) within 10 s,
-    or is killed (a zenoh session can take 11-13 s to close)."""
-    if asked:
-        process.terminate()
-    try:
-        process.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-
-
 def talkbots_chain(
     *, robots: int, iterations: int, runs_dir: Path, topology: Topology = "peer"
 ) -> dict[str, Any]:
@@ -187,19 +106,31 @@ def population_rate(
     *, robots: int, arenas: int, rounds: int, runs_dir: Path, repeats: int = 1
 ) -> dict[str, Any]:
     """Game-iterations per second of a distributed population of pair games (a
-    game-iteration: one speaker and one hearer acting), the best of `repeats` runs."""
+    game-iteration: one speaker and one hearer acting), the best of `repeats` runs, each
+    beside a run of the bare zenoh population (bus/bare_population.py) of the same size."""
     from deploy.launch.population import play_population_distributed
     from schemas.population import PopulationSettings
 
     settings = PopulationSettings(robots=robots, arenas=arenas, migration=0.01, rounds=rounds)
     options = TroupeOptions(runs_dir=runs_dir, log_level="WARNING")
-    rates = []
+    rates, bares = [], []
     for _ in range(repeats):
+        bares.append(bare_population(robots=robots, arenas=arenas, rounds=rounds))
         played = play_population_distributed(settings, options)
         if played.summary is None or played.summary.outcome != "completed":
             raise RuntimeError(f"benchmark population {played.troupe.run_id} failed")
         rates.append(played.summary.game_iterations_per_second)
-    return {"robots": robots, "arenas": arenas, "rounds": rounds, "runs": rates, "best": max(rates)}
+    bare = max(bares, key=lambda run: run["game_iterations_per_second"])
+    return {
+        "robots": robots,
+        "arenas": arenas,
+        "rounds": rounds,
+        "runs": rates,
+        "best": max(rates),
+        "bare": bare,
+        "bare_runs": [run["game_iterations_per_second"] for run in bares],
+        "ratio": max(rates) / bare["game_iterations_per_second"],
+    }
 
 
 def engines(*, seeds: int, iterations: int) -> dict[str, float]:

@@ -33,5 +33,8 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert figures["engines"]["batched_game_iterations_per_second"] > 0
     (population,) = figures["populations"]
     assert (population["robots"], population["arenas"]) == (4, 2) and population["best"] > 0
+    assert population["bare"]["game_iterations_per_second"] > 0
+    assert len(population["bare_runs"]) == len(population["runs"]) == 2
+    assert "bare zenoh population" in result.output
     assert figures["dashboard"]["ratio"] > 0
     assert (tmp_path / "plot.png").stat().st_size > 5_000
