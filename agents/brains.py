@@ -121,7 +121,7 @@ class LeaderBrain:
         )
 
     def decide(self, iteration: int, cue: int) -> LeaderDecision:
-        noise = self.decisions.uniforms(
+        noise = self.decisions.uniform_list(
             LEADER_INDEX, iteration, Purpose.CHOICE, self.learner.noise_width
         )
         choice = self.learner.choose(cue, noise)
@@ -154,7 +154,7 @@ class FollowerBrain:
         return self.settings.follower_row(self.settings.utterance(heard), context)
 
     def decide(self, iteration: int, row: int) -> int:
-        noise = self.decisions.uniforms(
+        noise = self.decisions.uniform_list(
             self.index, iteration, Purpose.CHOICE, self.learner.noise_width
         )
         return self.learner.choose(row, noise)

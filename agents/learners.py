@@ -355,6 +355,8 @@ class TableLearner:
     def __init__(self, rule: Rule, *, rows: int, choices: int) -> None:
         self.rule = rule
         self.state = TableState.zeros(rows=rows, choices=choices)
+        #: Whether the rule learns by Rule.update's counting (decay, then one success and try).
+        self._counts_only = type(rule).update is Rule.update
 
     @property
     def successes(self) -> FloatArray:
@@ -368,14 +370,27 @@ class TableLearner:
     def noise_width(self) -> int:
         return self.rule.noise_width(self.state.choices)
 
-    def choose(self, row: int, noise: FloatArray) -> int:
+    def choose(self, row: int, noise: FloatArray | list[float]) -> int:
         state = self.state
+        values = noise if isinstance(noise, list) else noise.tolist()
         chosen = self.rule.choose_row(
-            state.successes[row].tolist(), state.tries[row].tolist(), noise.tolist()
+            state.successes[row].tolist(), state.tries[row].tolist(), values
         )
-        return int(self.rule.choose(state, (row,), noise)) if chosen is None else chosen
+        if chosen is None:
+            return int(self.rule.choose(state, (row,), np.asarray(noise, dtype=np.float64)))
+        return chosen
 
     def update(self, row: int, choice: int, reinforcement: int) -> None:
+        if self._counts_only:
+            # The rules' update on one cell, by numpy's scalar indexing: the same sums, without
+            # the fancy indexing by 0-d arrays that costs a robot ten times as much.
+            state, decay = self.state, self.rule.decay()
+            if decay != 1.0:
+                state.successes[row] *= decay
+                state.tries[row] *= decay
+            state.successes[row, choice] += float(reinforcement)
+            state.tries[row, choice] += 1.0
+            return
         # 0-d arrays: the rules' array arithmetic, on one row.
         self.rule.update(
             self.state, (row,), np.array(choice, dtype=np.int64), np.array(float(reinforcement))

@@ -3,8 +3,6 @@ life, whichever role each game gives it. Pure: no I/O, the randomness passed in.
 
 from __future__ import annotations
 
-import numpy as np
-
 from agents.brains import decode_pair, learned_choice, rule_for_robot
 from agents.learners import TableLearner
 from agents.randomness import DecisionSource, Purpose
@@ -53,9 +51,11 @@ class PopulationBrain:
         row = self.game.follower_row(word)
         return row, self.hearer.choose(row, self._noise(round_, self.hearer))
 
-    def _noise(self, round_: int, table: TableLearner) -> np.ndarray:
+    def _noise(self, round_: int, table: TableLearner) -> list[float]:
         # A robot plays one game a round: (robot, round) names its decision.
-        return self.decisions.uniforms(self.coordinate, round_, Purpose.CHOICE, table.noise_width)
+        return self.decisions.uniform_list(
+            self.coordinate, round_, Purpose.CHOICE, table.noise_width
+        )
 
     def learn_spoken(self, cue: int, choice: int, reinforcement: int) -> None:
         self.speaker.update(cue, choice, reinforcement)

@@ -96,10 +96,11 @@ class DecisionSource:
     def uniforms(
         self, robot: int, iteration: int, purpose: Purpose, count: int
     ) -> npt.NDArray[np.float64]:
-        return np.array(
-            [self.uniform(robot, iteration, purpose, slot) for slot in range(count)],
-            dtype=np.float64,
-        )
+        return np.array(self.uniform_list(robot, iteration, purpose, count), dtype=np.float64)
+
+    def uniform_list(self, robot: int, iteration: int, purpose: Purpose, count: int) -> list[float]:
+        """`uniforms` as plain floats, for one robot's one-row decisions."""
+        return [self.uniform(robot, iteration, purpose, slot) for slot in range(count)]
 
 
 class RobotDraws:
