@@ -29,6 +29,7 @@ from deploy.launch.local import (
     serve_until_closed,
     spawn_dashboard,
 )
+from deploy.launch.progress import LineCounter
 from deploy.launch.supervisor import POLL_SECS, Supervisor
 from schemas.population import PopulationSettings, PopulationSummary
 from schemas.population_processes import ArenaOptions, PopulationRobotOptions
@@ -120,7 +121,7 @@ def supervise_population(
     robot from its checkpoint) or ends them all ("never"), as a signal does."""
     supervisor = troupe.supervisor
     arenas = [c for c in troupe.children if c.role == "arena"]
-    first_log = troupe.run_dir / "arena-0.jsonl"
+    progress = LineCounter(troupe.run_dir / "arena-0.jsonl")
     while any(a.running() for a in arenas) or _restarted(
         troupe, arenas, restart_policy, max_restarts
     ):
@@ -128,8 +129,8 @@ def supervise_population(
             signal_children(troupe.children, signal.SIGTERM)
             break
         _restarted(troupe, troupe.children, restart_policy, max_restarts)
-        if on_progress is not None and first_log.exists():
-            on_progress(sum(1 for _ in first_log.open(encoding="utf-8")))
+        if on_progress is not None:
+            on_progress(progress.count())
         supervisor.wait_on(arenas, POLL_SECS)
 
 
