@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -355,8 +355,6 @@ class TableLearner:
     def __init__(self, rule: Rule, *, rows: int, choices: int) -> None:
         self.rule = rule
         self.state = TableState.zeros(rows=rows, choices=choices)
-        #: Whether the rule learns by Rule.update's counting (decay, then one success and try).
-        self._counts_only = type(rule).update is Rule.update
 
     @property
     def successes(self) -> FloatArray:
@@ -381,19 +379,13 @@ class TableLearner:
         return chosen
 
     def update(self, row: int, choice: int, reinforcement: int) -> None:
-        if self._counts_only:
-            # The rules' update on one cell, by numpy's scalar indexing: the same sums, without
-            # the fancy indexing by 0-d arrays that costs a robot ten times as much.
-            state, decay = self.state, self.rule.decay()
-            if decay != 1.0:
-                state.successes[row] *= decay
-                state.tries[row] *= decay
-            state.successes[row, choice] += float(reinforcement)
-            state.tries[row, choice] += 1.0
-            return
-        # 0-d arrays: the rules' array arithmetic, on one row.
+        # numpy scalars, not 0-d arrays: the rules' arithmetic reads one cell by basic indexing,
+        # where a 0-d array index takes numpy's fancy indexing, ten times the cost to a robot.
         self.rule.update(
-            self.state, (row,), np.array(choice, dtype=np.int64), np.array(float(reinforcement))
+            self.state,
+            (row,),
+            cast(IntArray, np.int64(choice)),
+            cast(FloatArray, np.float64(reinforcement)),
         )
 
     def table_bytes(self) -> int:
