@@ -380,7 +380,7 @@ class TableLearner:
 
     def update(self, row: int, choice: int, reinforcement: int) -> None:
         # numpy scalars, not 0-d arrays: the rules' arithmetic reads one cell by basic indexing,
-        # where a 0-d array index takes numpy's fancy indexing, ten times the cost to a robot.
+        # where a 0-d array index takes numpy's fancy indexing (3.7 against 5.2 us an update).
         self.rule.update(
             self.state,
             (row,),
