@@ -60,8 +60,9 @@ class FileModel(BaseModel):
 
 class LogEntry(FileModel):
     """One line of log.jsonl: the iteration's record, who was missing, when it ended (epoch
-    seconds), the bodies' poses (x m, y m, heading rad) after it, and a task changed by
-    control, on the first iteration it judged."""
+    seconds), the bodies' poses (x m, y m, heading rad) when its turns were dealt (where the
+    iteration before left them), and a task changed by control, on the first iteration it
+    judged."""
 
     iteration: int
     cue: int

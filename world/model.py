@@ -4,6 +4,12 @@ Each iteration: `begin` sets the scene (places bodies where the scenario says), 
 reads every robot's sensors; `conclude` drives the bodies with the robots' actions for the
 interval and says what the reinforcement is. Both are pure functions of the seed and of the
 actions received, so a distributed run and an in-process run see the same world.
+
+Where nothing the robots read or are judged by depends on the bodies, a model made with
+`defer_motion` judges at once and drives the bodies later, when `move_deferred` is called: the
+world process does it while the robots decide the next iteration. The bodies go through the
+same steps either way, so `stage` (where they stood when an iteration's turns were dealt, what
+the log keeps) is the same.
 """
 
 from __future__ import annotations
@@ -42,8 +48,21 @@ def needs_physics(settings: GameSettings) -> bool:
     )
 
 
+def motion_can_wait(settings: GameSettings) -> bool:
+    """Whether the bodies may be moved after an iteration is judged, as late as the next
+    iteration's turns: nothing judged, no cue and no reading depends on where they are."""
+    return not needs_physics(settings) and not settings.robots_read_sensors
+
+
 class WorldModel:
-    def __init__(self, settings: GameSettings, robot_ids: list[str], *, physics: bool) -> None:
+    def __init__(
+        self,
+        settings: GameSettings,
+        robot_ids: list[str],
+        *,
+        physics: bool,
+        defer_motion: bool = False,
+    ) -> None:
         self.settings = settings
         self.robot_ids = robot_ids
         self.decisions = DecisionSource(settings.seed)
@@ -52,7 +71,11 @@ class WorldModel:
             Arena(robot_ids, seed=settings.seed, interval_secs=interval) if physics else None
         )
         self.zone = "bright"
-        self._before: dict[str, Pose] = {}
+        #: Where the bodies stood when the current iteration's turns were dealt.
+        self.stage: dict[str, Pose] = {}
+        self.defers_motion = defer_motion and self.arena is not None and motion_can_wait(settings)
+        #: The actions of the iteration judged last, while the bodies wait to be driven by them.
+        self._deferred: dict[str, int | None] | None = None
         #: A task set by a change-task control message, in force from the next iteration.
         self.task_override: Task | None = None
         self.training_cues = settings.training_cues
@@ -75,8 +98,8 @@ class WorldModel:
         else:
             self._place_troupe(x_m=START_X_M[self.zone], heading_rad=START_HEADING_RAD[self.zone])
             cue = 0 if self.zone == "bright" else 1
-        if self.arena is not None:
-            self._before = self.arena.poses()
+        if self.arena is not None and self._deferred is None:
+            self.stage = self.arena.poses()
         if not readings:
             return cue, {}
         infrared = self.arena.infrared_counts() if self.arena is not None else {}
@@ -117,7 +140,9 @@ class WorldModel:
     def conclude(self, iteration: int, cue: int, chosen: dict[str, int | None]) -> int:
         """Move the bodies with the chosen actions and judge the iteration: 1 or 0."""
         arena = self.arena
-        if arena is not None:
+        if self.defers_motion:
+            self._deferred = chosen
+        elif arena is not None:
             self._drive(arena, chosen)
         if self.settings.scenario == "bright-dark-warm":
             assert arena is not None
@@ -132,11 +157,18 @@ class WorldModel:
                 None
                 if chosen[r] is None
                 else observed_action(
-                    self._before[r], arena.pose(r), interval_secs=arena.interval_secs
+                    self.stage[r], arena.pose(r), interval_secs=arena.interval_secs
                 )
                 for r in self.robot_ids
             ]
         return task_reinforcement(task, cue, actions)
+
+    def move_deferred(self) -> None:
+        """Drive the bodies with the actions judged last, if they wait: the iteration's stage."""
+        chosen, self._deferred = self._deferred, None
+        if chosen is not None and self.arena is not None:
+            self._drive(self.arena, chosen)
+            self.stage = self.arena.poses()
 
     def _drive(self, arena: Arena, chosen: dict[str, int | None]) -> None:
         composition = self.settings.composition
@@ -150,12 +182,22 @@ class WorldModel:
         arena.apply(motions, speeds=speeds)
 
     def restore(self, entries: list[LogEntry]) -> None:
-        """Take up a run from its log: the bodies where the last iteration left them, and the
-        zone the troupe is in (bright-dark-warm moves on from bright after each success...)."""
+        """Take up a run from its log: the bodies where the last iteration left them (where
+        they stood at its turns, driven by its actions), and the zone the troupe is in
+        (bright-dark-warm moves on from bright after each success...)."""
         if self.arena is not None and entries:
-            for robot_id, (x_m, y_m, heading_rad) in entries[-1].poses.items():
+            last = entries[-1]
+            for robot_id, (x_m, y_m, heading_rad) in last.poses.items():
                 if robot_id in self.robot_ids:
                     self.arena.place(robot_id, Pose(x_m, y_m, heading_rad))
+            acted = (last.leader_action, *last.follower_actions)
+            chosen = {
+                r: (a if a >= 0 else None) for r, a in zip(self.robot_ids, acted, strict=False)
+            }
+            if self.defers_motion:
+                self._deferred = chosen
+            else:
+                self._drive(self.arena, chosen)
         for entry in entries:
             # A task changed by control mid-run is in the log from the iteration it first
             # judged: a resumed world judges by it too.
@@ -169,7 +211,3 @@ class WorldModel:
 
     def pose(self, robot_id: str) -> Pose | None:
         return None if self.arena is None else self.arena.pose(robot_id)
-
-    def poses(self) -> dict[str, Pose]:
-        """Every robot's pose (none without physics)."""
-        return {} if self.arena is None else self.arena.poses()

@@ -3,10 +3,12 @@
 Like the robot node it is driven through a BusPort, and it reads time only from the clock it is
 given. It waits for the whole troupe (world/membership.py), then for each iteration sends every
 robot its turn (readings, the leader's cue, the reinforcement of the iteration before), waits
-for every robot's action (a robot that is late counts as acting wrongly), moves the bodies, and
-logs the iteration; its reinforcement goes out with the next turn, or on its own when no turn
-follows at once (the end, a pause). What it collects for the summary is world/finals.py's; what
-it shows dashboards, world/feed.py's.
+for every robot's action (a robot that is late counts as acting wrongly), moves the bodies (while
+the robots decide the next iteration, where nothing they read or are judged by depends on the
+bodies), and logs the iteration with where the bodies stood at its turns; its reinforcement
+goes out with the next turn, or on its own when no turn follows at once (the end, a pause).
+What it collects for the summary is world/finals.py's; what it shows dashboards,
+world/feed.py's.
 """
 
 from __future__ import annotations
@@ -87,7 +89,10 @@ class WorldNode:
         self.troupe = Troupe(expected=settings.robot_ids)
         self.finals = Finals(self.troupe.expected)
         # The world process always moves the bodies: the log and the dashboard show them.
-        self.model = WorldModel(settings, self.troupe.expected, physics=True)
+        # The bodies wait to be moved by an iteration's actions until the next turns are out,
+        # where the game allows: the physics then runs while the robots decide (A/B in
+        # docs/benchmarks.md).
+        self.model = WorldModel(settings, self.troupe.expected, physics=True, defer_motion=True)
         self.counters: Counter[str] = Counter()
         #: Seconds each iteration took.
         self.latencies: list[float] = []
@@ -318,6 +323,7 @@ class WorldNode:
             self._actions = {}
             self.troupe.returned_in = set()
         cue = self._begin(iteration)
+        self.model.move_deferred()
         actions = self._collect_actions(iteration)
         expected = self.troupe.expected
         missing = tuple(r for r in expected if r not in actions)
@@ -340,8 +346,7 @@ class WorldNode:
             heard=tuple(heard.values()),
         )
         watched = self.feed.watched()
-        # Read once for the log and the dashboards (a batch read of every body).
-        poses = self.model.poses() if watched or self.run_log is not None else {}
+        poses = self.model.stage
         if watched:
             self.feed.add(record, chosen=chosen, poses=poses)
         if self.run_log is not None:

@@ -48,7 +48,8 @@ class GameResult:
     settings: GameSettings
     troupe: Troupe
     records: list[IterationRecord] = field(default_factory=list)
-    #: Per iteration, each robot's pose after it (empty where the bodies were not moved).
+    #: Per iteration, each robot's pose when its turns were dealt, where the iteration before
+    #: left it (empty where the bodies were not moved), as the world's log keeps it.
     poses: list[dict[str, Pose]] = field(default_factory=list)
 
     @property
@@ -128,8 +129,7 @@ def play(settings: GameSettings, *, physics: bool | None = None) -> GameResult:
     result = GameResult(settings=settings, troupe=troupe)
     for iteration in range(1, settings.iterations + 1):
         result.records.append(play_iteration(troupe, world, iteration))
-        poses = {r: world.pose(r) for r in ids}
-        result.poses.append({r: p for r, p in poses.items() if p is not None})
+        result.poses.append(dict(world.stage))
     return result
 
 
