@@ -83,13 +83,18 @@ def bound_word_map(
 
 def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
     """The choice a table has learned for one row: the best success rate among tried choices,
-    more successes breaking ties; None while nothing in the row has ever succeeded."""
-    if not np.any(successes > 0):
+    more successes breaking ties (the first of equals); None while nothing in the row has ever
+    succeeded."""
+    # On plain floats, the same IEEE arithmetic: a row holds a few choices, and numpy's cost
+    # per call was 50 us a row here against 4 (a population's summary measures every robot's
+    # rows after every round: 13 of 17 s for 2,000 rounds of 32 robots).
+    scores, counts = successes.tolist(), tries.tolist()
+    if not any(x > 0 for x in scores):
         return None
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.where(tries > 0, successes / tries, -1.0)
-    best = np.flatnonzero(rate >= rate.max() - 1e-12)
-    return int(best[np.argmax(successes[best])])
+    rate = [x / n if n > 0 else -1.0 for x, n in zip(scores, counts, strict=True)]
+    top = max(rate) - 1e-12
+    best = [i for i, r in enumerate(rate) if r >= top]
+    return max(best, key=scores.__getitem__)
 
 
 def robot_table(settings: GameSettings, index: int, *, rows: int) -> TableLearner:

@@ -4,11 +4,16 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import settings as examples
+from hypothesis import strategies as st
 
+from agents.brains import learned_choice
+from agents.learners import TableState
 from deploy.experiments.population_sweep import convergence_rounds
 from schemas.population import PopulationSettings
 from tests.helpers import invoke
-from world.engines.batched_population import play_population_batched
+from world.engines.batched_population import learned_choices, play_population_batched
 from world.engines.population import play_population
 from world.population import convergence_round
 
@@ -111,3 +116,16 @@ def test_mutually_intelligible_robots_form_one_language_whatever_their_synonyms(
     does = np.array([[[0, 1, 0], [0, 1, 0], [1, 1, 1]]])
     assert _languages(appropriate, said_action, said_word, does).tolist() == [2]
     assert _dialects(said_word)[0].tolist() == [2]
+
+
+@examples(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6)), min_size=1, max_size=6))
+def test_a_row_learned_one_at_a_time_is_the_batched_engines_learned_choice(cells):
+    """Counts of successes and tries (small integers, so that rates tie exactly): the choice of
+    one row, worked out on plain floats, is the batched engine's, ties and all."""
+    counts = [(min(pair), max(pair)) for pair in cells]
+    state = TableState.zeros(rows=1, choices=len(counts))
+    state.successes[0] = [s for s, _ in counts]
+    state.tries[0] = [t for _, t in counts]
+    one = learned_choice(state.successes[0], state.tries[0])
+    assert (-1 if one is None else one) == int(learned_choices(state)[0])
