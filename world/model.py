@@ -140,7 +140,9 @@ class WorldModel:
     def conclude(self, iteration: int, cue: int, chosen: dict[str, int | None]) -> int:
         """Move the bodies with the chosen actions and judge the iteration: 1 or 0."""
         arena = self.arena
-        if self.defers_motion:
+        task = self.task_override or self.settings.task_at(iteration)
+        # A task changed by control mid-run may judge by motion: then the bodies move now.
+        if self.defers_motion and task.judge != "motion":
             self._deferred = chosen
         elif arena is not None:
             self._drive(arena, chosen)
@@ -150,7 +152,6 @@ class WorldModel:
             reached = all(arena.zone_of(r) == goal for r in self.robot_ids)
             self.zone = "dark" if reached and self.zone == "bright" else "bright"
             return int(reached)
-        task = self.task_override or self.settings.task_at(iteration)
         actions = [chosen[r] for r in self.robot_ids]
         if task.judge == "motion" and arena is not None:
             actions = [

@@ -22,11 +22,11 @@ def some_actions(iterations: int, seed: int = 3) -> list[dict[str, int | None]]:
     ]
 
 
-def play(model: WorldModel, actions: list[dict[str, int | None]]):
+def play(model: WorldModel, actions: list[dict[str, int | None]], start: int = 1):
     """Each iteration's reinforcement and stage, the world process's way: begin (its turns go
     out), then the waiting motion, then the actions judged."""
     judged, stages = [], []
-    for iteration, chosen in enumerate(actions, start=1):
+    for iteration, chosen in enumerate(actions, start=start):
         cue, _ = model.begin(iteration, readings=False)
         model.move_deferred()
         stages.append(dict(model.stage))
@@ -85,3 +85,19 @@ def test_a_resumed_world_puts_the_bodies_where_the_last_iteration_left_them(defe
         here, there, before = resumed.stage[robot_id], stages[20][robot_id], stages[19][robot_id]
         assert np.allclose(astuple(here), astuple(there), atol=0.02)
         assert not np.allclose(astuple(before), astuple(there), atol=0.02)
+
+
+def test_a_task_changed_mid_run_to_one_judged_by_motion_moves_the_bodies_at_once():
+    pair = ["leader", "f1"]
+    settings = GameSettings(robots=2, words=2, seed=5, iterations=40)
+    by_motion = Task(appropriate=((0, 0), (1, 1)), judge="motion")
+    # Both robots spin in place: the motion judged is a spin, appropriate to cue 0.
+    actions = [dict.fromkeys(pair, 0) for _ in range(40)]
+    now = WorldModel(settings, pair, physics=True)
+    later = WorldModel(settings, pair, physics=True, defer_motion=True)
+    first_now, first_later = play(now, actions[:20]), play(later, actions[:20])
+    now.task_override = later.task_override = by_motion
+    assert first_later == first_now
+    judged, _ = then = play(later, actions[20:], 21)
+    assert then == play(now, actions[20:], 21)
+    assert 1 in judged
