@@ -18,7 +18,7 @@ import pymunk
 import pymunk.batch
 
 from agents.randomness import WORLD, DecisionSource, Purpose
-from world.steering import Driven, steering
+from world.steering import Driven, steering, stepping
 
 INCH_M = 0.0254
 ROBOT_LENGTH_M = 9 * INCH_M
@@ -256,28 +256,34 @@ class Arena:
             self.motion[robot_id] = Motion(
                 encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
             )
-        steer = steering(self.space, driven)
+        steer = steering(driven)
         pressed: set[tuple[str, str]] = set()
-        for step in range(steps):
-            steer()
-            self.space.step(TIME_STEP_SECS)
-            if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
-                pressed.update(self.pressing)
+        with stepping(self.space) as advance:
+            for step in range(steps):
+                steer()
+                advance(TIME_STEP_SECS)
+                if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
+                    pressed.update(self.pressing)
         for robot_id, side in pressed:
             setattr(self.motion[robot_id], side, True)
 
     def _on_touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         """A robot's switch closes when a contact begins; it stays closed until it separates."""
+        # The arbiter's shapes and points read once: each read builds new pymunk objects, and
+        # 32 robots in a crowd begin about 15 contacts an interval.
+        shapes = arbiter.shapes
+        points: list[pymunk.Vec2d] | None = None
         sides = []
-        for shape in arbiter.shapes:
+        for shape in shapes:
             robot_id = self.robot_of_shape.get(shape)
             if robot_id is None:
                 continue
-            body = self.bodies[robot_id]
-            for point in arbiter.contact_point_set.points:
-                sides.append((robot_id, bump_side(body.world_to_local(point.point_a))))
-        self._release(arbiter.shapes)
-        self.touching[arbiter.shapes] = sides
+            if points is None:
+                points = [point.point_a for point in arbiter.contact_point_set.points]
+            to_local = self.bodies[robot_id].world_to_local
+            sides += [(robot_id, bump_side(to_local(point))) for point in points]
+        self._release(shapes)
+        self.touching[shapes] = sides
         self.pressing.update(sides)
 
     def _on_part(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:

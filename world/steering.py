@@ -1,68 +1,56 @@
-"""Steering the driven robots at every physics step: each one's wheels (its kinematic control
-body) move it along its heading, which walls and other robots may have turned.
+"""What runs at every physics step of an interval: each driven robot's wheels (its kinematic
+control body) steered along its heading, which walls and other robots may have turned, then
+chipmunk's step.
 
-One pymunk attribute set per robot and step is what the world of 32 robots spent most of its
-time on (640 Python setter calls an iteration, about 1.7 ms); pymunk.batch reads and writes every
-body's velocity in two calls instead. For a few robots the setters are cheaper than numpy's
-fixed cost, so both ways are kept: they give the same velocities.
+Both call chipmunk through pymunk's own cffi library, not through pymunk's Python API: the
+interval's steps were more than half of the world's CPU, and most of that was pymunk's Python
+around each call (a Vec2d built for every heading read, a `__setattr__` hook and an assert for
+every velocity set, the wrapper's bookkeeping around every step). The same calls in the same
+order, so the bodies move exactly as through pymunk's API (`tests/unit/test_physics.py`). An
+interval of 3 robots took 424 -> 231 us and one of 32 2,964 -> 2,215 (in-process, interleaved
+blocks, medians; docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
-import numpy as np
 import pymunk
-import pymunk.batch
-
-#: From this many driven robots on, steer them in bulk.
-BULK_FROM = 8
-#: A batch record of ANGLE | VELOCITY: angle, vx, vy.
-_READ = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.VELOCITY
-_WRITE = pymunk.batch.BodyFields.VELOCITY
+from pymunk._chipmunk import lib
 
 #: A driven robot: its body, its control body, and its forward speed (m/s).
 Driven = tuple[pymunk.Body, pymunk.Body, float]
 
 
-def steering(space: pymunk.Space, driven: list[Driven]) -> Callable[[], None]:
+def steering(driven: list[Driven]) -> Callable[[], None]:
     """What to call before each step of this interval to keep every driven robot on its
-    heading."""
-    if len(driven) < BULK_FROM:
-        return lambda: _steer_one_by_one(driven)
-    return _bulk_steering(space, driven)
-
-
-def _steer_one_by_one(driven: list[Driven]) -> None:
-    # The same products as Vec2d's `*`, without its isinstance check against numbers.Real
-    # (an abstract class): a quarter of a 3-robot interval's physics.
-    for body, control, forward_m_per_s in driven:
-        x, y = body.rotation_vector
-        control.velocity = (x * forward_m_per_s, y * forward_m_per_s)
-
-
-def _bulk_steering(space: pymunk.Space, driven: list[Driven]) -> Callable[[], None]:
-    ids = pymunk.batch.Buffer()
-    pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, ids)
-    # Records come in the space's own order of bodies, which only adding or removing one
-    # changes: within an interval it holds.
-    row_of = {
-        int(body_id): row for row, body_id in enumerate(np.frombuffer(ids.int_buf(), np.int64))
-    }
-    bodies = np.array([row_of[body.id] for body, _, _ in driven])
-    controls = np.array([row_of[control.id] for _, control, _ in driven])
-    speeds = np.array([forward for _, _, forward in driven])
-    read, write = pymunk.batch.Buffer(), pymunk.batch.Buffer()
+    heading: its control body's velocity set to its forward speed along the body's heading."""
+    cells = [(body._body, control._body, forward) for body, control, forward in driven]
+    rotation_of, set_velocity = lib.cpBodyGetRotation, lib.cpBodySetVelocity
 
     def steer() -> None:
-        read.clear()
-        pymunk.batch.get_space_bodies(space, _READ, read)
-        records = np.frombuffer(read.float_buf(), np.float64).reshape(-1, 3)
-        velocities = records[:, 1:].copy()
-        angles = records[bodies, 0]
-        velocities[controls, 0] = np.cos(angles) * speeds
-        velocities[controls, 1] = np.sin(angles) * speeds
-        write.set_float_buf(velocities.ravel())
-        pymunk.batch.set_space_bodies(space, _WRITE, write)
+        for body, control, forward in cells:
+            rotation = rotation_of(body)
+            set_velocity(control, (rotation.x * forward, rotation.y * forward))
 
     return steer
+
+
+@contextmanager
+def stepping(space: pymunk.Space) -> Iterator[Callable[[float], None]]:
+    """A step function for one interval, chipmunk's own. What pymunk's `Space.step` does
+    around it is done once for the interval: bodies added since the last step are checked by
+    one step of pymunk's, the space is locked (a callback that adds or removes something has it
+    deferred, as pymunk defers it), and nothing may be left deferred at the end: the arena's
+    callbacks only read."""
+    if space._bodies_to_check:
+        space.step(0.0)  # pymunk's checks of the bodies added; chipmunk skips a step of 0
+    cp_space, step = space._space, lib.cpSpaceStep
+    space._locked = True
+    try:
+        yield lambda dt: step(cp_space, dt)
+    finally:
+        space._locked = False
+    if space._add_later or space._remove_later or space._post_step_callbacks:
+        raise RuntimeError("a physics callback changed the space during an interval")

@@ -1,0 +1,80 @@
+"""The arena's steps call chipmunk directly (world/steering.py): the bodies must move exactly as
+they do through pymunk's own Python API, contacts and bump switches included."""
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import numpy as np
+import pymunk
+import pytest
+
+import world.physics
+from world.physics import Arena, bump_side
+from world.steering import Driven, stepping
+
+
+def steering_by_pymunk(driven: list[Driven]) -> Callable[[], None]:
+    def steer() -> None:
+        for body, control, forward in driven:
+            heading = body.rotation_vector
+            control.velocity = (heading.x * forward, heading.y * forward)
+
+    return steer
+
+
+@contextmanager
+def stepping_by_pymunk(space: pymunk.Space) -> Iterator[Callable[[float], None]]:
+    yield space.step
+
+
+class ArenaByPymunk(Arena):
+    """The arena as it was written against pymunk's API alone."""
+
+    def _on_touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        sides = []
+        for shape in arbiter.shapes:
+            robot_id = self.robot_of_shape.get(shape)
+            if robot_id is None:
+                continue
+            body = self.bodies[robot_id]
+            for point in arbiter.contact_point_set.points:
+                sides.append((robot_id, bump_side(body.world_to_local(point.point_a))))
+        self._release(arbiter.shapes)
+        self.touching[arbiter.shapes] = sides
+        self.pressing.update(sides)
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("robots", [3, 32])
+def test_chipmunk_called_directly_moves_the_bodies_as_pymunks_api_does(robots, monkeypatch):
+    ids = [f"r{i}" for i in range(robots)]
+    draws = np.random.default_rng(robots)
+    intervals = [
+        dict(zip(ids, draws.integers(0, 6, robots).tolist(), strict=True)) for _ in range(40)
+    ]
+    direct = Arena(ids, seed=3)
+    with monkeypatch.context() as patched:
+        patched.setattr(world.physics, "steering", steering_by_pymunk)
+        patched.setattr(world.physics, "stepping", stepping_by_pymunk)
+        reference = ArenaByPymunk(ids, seed=3)
+        reference_runs = []
+        for actions in intervals:
+            reference.apply(actions)
+            reference_runs.append((reference.poses(), dict(reference.motion)))
+    bumped = 0
+    for actions, (poses, motion) in zip(intervals, reference_runs, strict=True):
+        direct.apply(actions)
+        assert direct.poses() == poses
+        assert direct.motion == motion
+        bumped += sum(
+            m.bump_front or m.bump_rear or m.bump_left or m.bump_right for m in motion.values()
+        )
+    assert bumped > 0  # the contact callbacks ran
+
+
+@pytest.mark.timeout(10)
+def test_a_callback_that_changes_the_space_during_an_interval_is_an_error():
+    arena = Arena(["r0"], seed=0)
+    with pytest.raises(RuntimeError, match="changed the space"), stepping(arena.space) as advance:
+        advance(0.05)
+        arena.space.add(pymunk.Body(1.0, 1.0))  # what a callback adding a body would do
