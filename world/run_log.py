@@ -35,8 +35,8 @@ class RunLog:
             for robot_id, pose in poses.items()
         }
         # at: epoch seconds the iteration ended.
-        entry = LogEntry.of(
+        line = LogEntry.line_of(
             record, missing=missing, at=round(time.time(), 4), poses=rounded, task_override=changed
         )
-        self.file.write(entry.line() + "\n")
+        self.file.write(line + "\n")
         self.file.flush()
