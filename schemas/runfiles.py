@@ -59,6 +59,23 @@ class FileModel(BaseModel):
     model_config = CLOSED
 
 
+def _entry_values(
+    record: IterationRecord,
+    missing: tuple[str, ...],
+    at: float,
+    poses: dict[str, tuple[float, float, float]],
+    task_override: Task | None,
+) -> dict[str, Any]:
+    """A log line's fields by name, as LogEntry declares them."""
+    return {
+        **{f.name: getattr(record, f.name) for f in fields(record)},
+        "missing": missing,
+        "at": at,
+        "poses": poses,
+        "task_override": None if task_override is None else task_override.model_dump(mode="json"),
+    }
+
+
 class LogEntry(FileModel):
     """One line of log.jsonl: the iteration's record, who was missing, when it ended (epoch
     seconds), the bodies' poses (x m, y m, heading rad) when its turns were dealt (where the
@@ -89,19 +106,14 @@ class LogEntry(FileModel):
         task_override: Task | None = None,
     ) -> LogEntry:
         # Built by the world every iteration from fields it just checked: no validation.
-        return cls.model_construct(
-            **{f.name: getattr(record, f.name) for f in fields(record)},
-            missing=missing,
-            at=at,
-            poses=poses,
-            task_override=None if task_override is None else task_override.model_dump(mode="json"),
-        )
+        return cls.model_construct(**_entry_values(record, missing, at, poses, task_override))
 
     def line(self) -> str:
         return self.model_dump_json(exclude_none=True)
 
-    @staticmethod
+    @classmethod
     def line_of(
+        cls,
         record: IterationRecord,
         *,
         missing: tuple[str, ...],
@@ -111,22 +123,10 @@ class LogEntry(FileModel):
     ) -> str:
         """`of(...).line()`, the same text, in one call of pydantic's serializer: the world
         writes a line every iteration, and building the model first made it five times as
-        slow (21 against 4.3 us, warm)."""
-        line: dict[str, Any] = {
-            "iteration": record.iteration,
-            "cue": record.cue,
-            "leader_action": record.leader_action,
-            "word": record.word,
-            "follower_actions": record.follower_actions,
-            "heard": record.heard,
-            "reinforcement": record.reinforcement,
-            "missing": missing,
-            "at": at,
-            "poses": poses,
-        }
-        if task_override is not None:
-            line["task_override"] = task_override.model_dump(mode="json")
-        return to_json(line).decode()
+        slow (21 against 7 us, warm)."""
+        values = _entry_values(record, missing, at, poses, task_override)
+        ordered = {name: values[name] for name in cls.model_fields if values[name] is not None}
+        return to_json(ordered).decode()
 
     @property
     def record(self) -> IterationRecord:

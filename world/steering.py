@@ -7,8 +7,8 @@ interval's steps were more than half of the world's CPU, and most of that was py
 around each call (a Vec2d built for every heading read, a `__setattr__` hook and an assert for
 every velocity set, the wrapper's bookkeeping around every step). The same calls in the same
 order, so the bodies move exactly as through pymunk's API (`tests/unit/test_physics.py`). An
-interval of 3 robots took 424 -> 231 us and one of 32 2,964 -> 2,215 (in-process, interleaved
-blocks, medians; docs/benchmarks.md).
+interval of 3 robots took about 180 -> 112 us, of 32 1,760 -> 1,250 and of 64 4,300 -> 3,460
+(in-process, the trees before and after alternated; docs/benchmarks.md).
 """
 
 from __future__ import annotations
