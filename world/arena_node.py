@@ -36,8 +36,9 @@ from schemas.population_messages import (
     PopulationTable,
     PopulationTurn,
 )
+from world.arena_bodies import ArenaBodies
 from world.itinerary import Itinerary
-from world.population import cue_of_game, games_played, judged, round_line
+from world.population import actions_of, cue_of_game, games_played, judged, round_line
 
 log = logging.getLogger("talkbots.arena")
 #: A robot that came from another arena may wait on that arena's round before it acts here:
@@ -76,6 +77,9 @@ class ArenaNode:
         )
         #: The robots that came here after the round before.
         self.arrived: set[int] = set()
+        self.bodies = ArenaBodies(
+            self.decisions, arena, self.itinerary.members(arena), robots=settings.robots
+        )
         self.counters: Counter[str] = Counter()
         self.present: set[str] = set()
         self.tables: dict[int, PopulationTable] = {}
@@ -229,6 +233,7 @@ class ArenaNode:
         said again; the last round logged (0: none)."""
         if not self.logged:
             return 0
+        moves: list[tuple[int, int, int]] = []
         for line in self.logged:
             round_ = int(line["round"])
             held = [int(robot) for robot in line["members"]]
@@ -240,8 +245,13 @@ class ArenaNode:
                 )
             games = [GameRecord.model_validate(g, strict=False) for g in line["games"]]
             self.history.append((round_, games))
-            self._advance()
+            moves = self._advance()
+        last = self.logged[-1]
+        if len(last.get("poses", ())) != len(last["members"]):
+            raise ValueError(f"arena {self.arena}: its log's round {last['round']} has no poses")
+        self.bodies.put(dict(zip(last["members"], last["poses"], strict=True)))
         round_, games = self.history[-1]
+        self.bodies.played(round_, actions_of(games), moves)
         log.warning("[run %s arena %d] resuming after round %d", self.run, self.arena, round_)
         with self._changed:
             self._round = round_
@@ -249,10 +259,10 @@ class ArenaNode:
         return round_
 
     def _advance(self) -> list[tuple[int, int, int]]:
-        """The round ends: every robot's moves; this arena's own (those it logs)."""
+        """The round ends: every robot's moves."""
         moves = self.itinerary.advance()
         self.arrived = {robot for robot, _, to in moves if to == self.arena}
-        return [move for move in moves if move[1] == self.arena]
+        return moves
 
     def play_round(self, round_: int) -> None:
         itinerary = self.itinerary
@@ -275,6 +285,9 @@ class ArenaNode:
             self._awaited = set(turns)
         for robot, turn in turns.items():
             self._send(keys.member(self.run, robot, "turn"), turn)
+        # While the robots decide: the bodies move as the round before said.
+        self.bodies.move()
+        stage = self.bodies.stage()
         waiting = self.action_timeout_secs
         if self.arrived & self._awaited:
             waiting *= ARRIVAL_WAIT_FACTOR
@@ -295,7 +308,9 @@ class ArenaNode:
             for game, cue in zip(games, cues, strict=True)
         ]
         moves = self._advance()
-        self._log(round_, held, played, moves)
+        self.bodies.played(round_, actions_of(played), moves)
+        own_moves = [move for move in moves if move[1] == self.arena]
+        self._log(round_, held, stage, played, own_moves)
         self._reinforce(round_, played, carry=round_ < self.settings.rounds)
 
     def _turn(self, round_: int, robot: int, **part: Any) -> PopulationTurn:
@@ -310,6 +325,7 @@ class ArenaNode:
         self,
         round_: int,
         held: list[int],
+        stage: list[list[float]],
         games: list[GameRecord],
         moves: list[tuple[int, int, int]],
     ) -> None:
@@ -318,7 +334,7 @@ class ArenaNode:
             self.history.append((round_, games))
         if self.log_file is None and not self.observers:
             return
-        text = round_line(round_, self.arena, held, games, moves)
+        text = round_line(round_, self.arena, held, games, moves, stage)
         if self.observers:
             watched = ArenaLog(run=self.run, arena=self.arena, lines=(text,))
             self._send(keys.arena(self.run, self.arena, "rounds"), watched)

@@ -55,6 +55,11 @@ WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
 _POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
 
 
+#: What one robot puts in the space: its body, its shape, its wheels' control body, and the
+#: two joints between them.
+RobotParts = tuple[pymunk.Body, pymunk.Shape, pymunk.Body, pymunk.Constraint, pymunk.Constraint]
+
+
 def wheel_command(action: int | None) -> tuple[float, float]:
     if action is None or action >= len(WHEEL_COMMANDS):
         return (0.0, 0.0)
@@ -121,27 +126,41 @@ def column_poses(count: int, *, x_m: float, heading_rad: float) -> list[Pose]:
 
 
 class Arena:
+    """The floor of the troupe's world (`furnished`: the bookcase, where the zones are), or a
+    bare walled floor of another size (a population's arena)."""
+
     def __init__(
-        self, robot_ids: list[str], *, seed: int, interval_secs: float = INTERVAL_SECS
+        self,
+        robot_ids: list[str],
+        *,
+        seed: int,
+        interval_secs: float = INTERVAL_SECS,
+        width_m: float = ARENA_WIDTH_M,
+        height_m: float = ARENA_HEIGHT_M,
+        furnished: bool = True,
     ) -> None:
         self.interval_secs = interval_secs
+        self.width_m, self.height_m = width_m, height_m
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
-        corners = [(0, 0), (ARENA_WIDTH_M, 0), (ARENA_WIDTH_M, ARENA_HEIGHT_M), (0, ARENA_HEIGHT_M)]
+        corners = [(0, 0), (width_m, 0), (width_m, height_m), (0, height_m)]
         for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
             wall = pymunk.Segment(self.space.static_body, a, b, WALL_RADIUS_M)
             wall.friction = 0.8
             self.space.add(wall)
-        bookcase = pymunk.Poly.create_box(self.space.static_body, BOOKCASE_SIZE_M)
-        bookcase_body_offset = pymunk.Transform.translation(*BOOKCASE_CENTRE_M)
-        bookcase = pymunk.Poly(
-            self.space.static_body, bookcase.get_vertices(), transform=bookcase_body_offset
-        )
-        bookcase.friction = 0.8
-        self.space.add(bookcase)
+        if furnished:
+            bookcase = pymunk.Poly.create_box(self.space.static_body, BOOKCASE_SIZE_M)
+            bookcase_body_offset = pymunk.Transform.translation(*BOOKCASE_CENTRE_M)
+            bookcase = pymunk.Poly(
+                self.space.static_body, bookcase.get_vertices(), transform=bookcase_body_offset
+            )
+            bookcase.friction = 0.8
+            self.space.add(bookcase)
         self.bodies: dict[str, pymunk.Body] = {}
         self._body_ids: dict[str, int] = {}
         self.controls: dict[str, pymunk.Body] = {}
+        #: What each robot added to the space, to take out again when it leaves.
+        self._parts: dict[str, RobotParts] = {}
         self.robot_of_shape: dict[pymunk.Shape, str] = {}
         #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
         self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
@@ -152,34 +171,48 @@ class Arena:
         self.space.on_collision(
             ROBOT_COLLISION_TYPE, None, begin=self._on_touch, separate=self._on_part
         )
-        self.motion: dict[str, Motion] = {robot_id: Motion() for robot_id in robot_ids}
+        self.motion: dict[str, Motion] = {}
         decisions = DecisionSource(seed)
         columns = max(1, math.ceil(math.sqrt(len(robot_ids) * 1.5)))
         rows = math.ceil(len(robot_ids) / columns)
         for index, robot_id in enumerate(robot_ids):
-            body = pymunk.Body(1.0, pymunk.moment_for_box(1.0, (ROBOT_LENGTH_M, ROBOT_WIDTH_M)))
             column, row = index % columns, index // columns
-            body.position = (
-                ARENA_WIDTH_M * (column + 0.5) / columns,
-                ARENA_HEIGHT_M * (row + 0.5) / rows,
-            )
-            body.angle = 2 * math.pi * decisions.uniform(WORLD, index, Purpose.PLACEMENT)
-            shape = pymunk.Poly.create_box(body, (ROBOT_LENGTH_M, ROBOT_WIDTH_M))
-            shape.friction = 0.8
-            shape.collision_type = ROBOT_COLLISION_TYPE
-            self.robot_of_shape[shape] = robot_id
-            # The wheels: a kinematic control body drags the robot through velocity-only
-            # joints of bounded force (pymunk's tank example), so walls can stop it.
-            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            control.position = body.position
-            pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
-            pivot.max_bias, pivot.max_force = 0.0, WHEEL_FORCE_N
-            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
-            gear.error_bias, gear.max_bias, gear.max_force = 0.0, 0.0, WHEEL_TORQUE_NM
-            self.space.add(body, shape, control, pivot, gear)
-            self.bodies[robot_id] = body
-            self._body_ids[robot_id] = body.id
-            self.controls[robot_id] = control
+            x_m, y_m = width_m * (column + 0.5) / columns, height_m * (row + 0.5) / rows
+            angle = 2 * math.pi * decisions.uniform(WORLD, index, Purpose.PLACEMENT)
+            self.add_robot(robot_id, Pose(x_m, y_m, angle))
+
+    def add_robot(self, robot_id: str, pose: Pose) -> None:
+        """A robot's body at `pose`, at rest, its wheels still."""
+        body = pymunk.Body(1.0, pymunk.moment_for_box(1.0, (ROBOT_LENGTH_M, ROBOT_WIDTH_M)))
+        body.position = (pose.x_m, pose.y_m)
+        body.angle = pose.heading_rad
+        shape = pymunk.Poly.create_box(body, (ROBOT_LENGTH_M, ROBOT_WIDTH_M))
+        shape.friction = 0.8
+        shape.collision_type = ROBOT_COLLISION_TYPE
+        self.robot_of_shape[shape] = robot_id
+        # The wheels: a kinematic control body drags the robot through velocity-only
+        # joints of bounded force (pymunk's tank example), so walls can stop it.
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = body.position
+        pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+        pivot.max_bias, pivot.max_force = 0.0, WHEEL_FORCE_N
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.error_bias, gear.max_bias, gear.max_force = 0.0, 0.0, WHEEL_TORQUE_NM
+        self.space.add(body, shape, control, pivot, gear)
+        self.bodies[robot_id] = body
+        self._body_ids[robot_id] = body.id
+        self.controls[robot_id] = control
+        self._parts[robot_id] = (body, shape, control, pivot, gear)
+        self.motion[robot_id] = Motion()
+
+    def remove_robot(self, robot_id: str) -> None:
+        """A robot leaves the floor: its body, and the switches its contacts pressed."""
+        body, shape, control, pivot, gear = self._parts.pop(robot_id)
+        for contact in [pair for pair in self.touching if shape in pair]:
+            self._release(contact)
+        self.space.remove(body, shape, control, pivot, gear)
+        del self.robot_of_shape[shape], self.bodies[robot_id], self._body_ids[robot_id]
+        del self.controls[robot_id], self.motion[robot_id]
 
     def pose(self, robot_id: str) -> Pose:
         body = self.bodies[robot_id]

@@ -14,7 +14,7 @@ such (s, h, c) that succeed, over the whole population or the robots of one aren
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 from pydantic_core import to_json
 
@@ -171,17 +171,33 @@ def round_line(
     held: Sequence[int],
     games: Sequence[GameRecord],
     moves: Sequence[tuple[int, int, int]],
+    poses: Sequence[Sequence[float]],
 ) -> str:
-    """An arena's log line of a round (what it sends a dashboard too). pydantic's serializer
-    writes it in one call: json.dumps of the games' dumps took four times as long."""
+    """An arena's log line of a round (what it sends a dashboard too): where the robots it
+    held stood when the round's turns were dealt (`poses`, in the order of `members`), the
+    games, the moves after it. pydantic's serializer writes it in one call: json.dumps of the
+    games' dumps took four times as long."""
     line = {
         "round": round_,
         "arena": arena,
         "members": list(held),
+        "poses": list(poses),
         "games": list(games),
         "migrations": [list(move) for move in moves],
     }
     return to_json(line).decode()
+
+
+def actions_of(games: Iterable[GameRecord]) -> dict[int, int]:
+    """What each player of these games did (a robot that did not act is left out)."""
+    done = {}
+    for game in games:
+        for robot, action in zip(
+            (game.speaker, *game.hearers), (game.action, *game.hearer_actions), strict=True
+        ):
+            if action >= 0:
+                done[robot] = action
+    return done
 
 
 def games_played(

@@ -75,6 +75,8 @@ def population(in_process: bool, json_path: Path | None, **flags: Any) -> None:
             {
                 "summary": summary.model_dump(mode="json"),
                 "rounds": [record.model_dump(mode="json") for record in result.records],
+                # Per round, per arena: where its robots stood as the round began.
+                "stages": result.stages,
             },
         )
 

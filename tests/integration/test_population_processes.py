@@ -50,6 +50,8 @@ def test_a_distributed_population_plays_the_in_process_one(tmp_path, flags):
     settings = PopulationSettings.model_validate(document["summary"]["settings"])
     expected = play_population(settings)
     assert document["rounds"] == [r.model_dump(mode="json") for r in expected.records]
+    # The arenas' bodies stood where the in-process engine's did, every round.
+    assert document["stages"] == expected.stages
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["outcome"] == "completed"
     assert summary["rounds"] == settings.rounds and summary["games"] > 0

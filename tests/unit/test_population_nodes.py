@@ -147,6 +147,9 @@ def test_two_arenas_at_their_own_pace_play_the_in_process_population():
     replay = replayed(settings, [list(pair) for pair in zip(*lines, strict=True)])
     expected = play_population(settings)
     assert [r.as_json() for r in replay.records] == [r.as_json() for r in expected.records]
+    # Each arena's bodies, migrants coming and going, where the in-process engine has them.
+    logged_stages = [[line["poses"] for line in pair] for pair in zip(*lines, strict=True)]
+    assert logged_stages == expected.stages
     assert all(robot.stopped.is_set() for robot in robots)
     assert all(arena.counters == {} for arena in arenas)
 

@@ -14,7 +14,9 @@ from agents.population import PopulationBrain
 from agents.randomness import DecisionSource
 from schemas.population import GameRecord, PopulationSettings, PopulationSummary, RoundRecord
 from schemas.settings import GameSettings
+from world.arena_bodies import ArenaBodies
 from world.population import (
+    actions_of,
     convergence_round,
     cue_of_game,
     dialects,
@@ -55,6 +57,9 @@ class PopulationResult:
     settings: PopulationSettings
     population: Population
     records: list[RoundRecord] = field(default_factory=list)
+    #: Per round, per arena, where the robots it held stood when the round began (in robot
+    #: order): what each arena's log line says (`world.arena_bodies`).
+    stages: list[list[list[list[float]]]] = field(default_factory=list)
     wall_seconds: float = 0.0
 
     def summary(self) -> PopulationSummary:
@@ -82,7 +87,14 @@ class PopulationResult:
         )
 
 
-def play_round(population: Population, decisions: DecisionSource, round_: int) -> RoundRecord:
+def play_round(
+    population: Population,
+    decisions: DecisionSource,
+    round_: int,
+    bodies: list[ArenaBodies] | None = None,
+) -> RoundRecord:
+    """One round of every arena; the arenas' bodies, if given, driven by what their robots
+    did, and moved from arena to arena with them."""
     settings = population.settings
     game = population.game
     task = game.first_task
@@ -106,6 +118,9 @@ def play_round(population: Population, decisions: DecisionSource, round_: int) -
     )
     for robot, _, to in moves:
         population.arena_of[robot] = to
+    for arena_bodies in bodies or ():
+        arena_bodies.played(round_, actions_of(played), moves)
+        arena_bodies.move()
     return measured(population, round_, tuple(played), tuple(moves))
 
 
@@ -181,6 +196,7 @@ class Replay:
             population.arena_of[robot] = to
         record = measured(population, len(self.result.records) + 1, games, tuple(moves))
         self.result.records.append(record)
+        self.result.stages.append([line.get("poses", []) for line in lines])
         return record
 
 
@@ -199,9 +215,14 @@ def play_population(
     population = Population.build(settings)
     decisions = DecisionSource(settings.seed)
     result = PopulationResult(settings, population)
+    bodies = [
+        ArenaBodies(decisions, arena, population.members(arena), robots=settings.robots)
+        for arena in range(settings.arenas)
+    ]
     started = time.perf_counter()
     for round_ in range(1, settings.rounds + 1):
-        record = play_round(population, decisions, round_)
+        result.stages.append([arena_bodies.stage() for arena_bodies in bodies])
+        record = play_round(population, decisions, round_, bodies)
         result.records.append(record)
         if on_round is not None:
             on_round(record)
