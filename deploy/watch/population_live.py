@@ -65,7 +65,7 @@ class PopulationWatcher:
         while len(self.lines.get(self.next_round, {})) == self.settings.arenas:
             lines = list(self.lines.pop(self.next_round).values())
             record = self.replay.take(lines)
-            self.view.observe(record, self.replay.population)
+            self.view.observe(record, self.replay.population, self.replay.result.stages[-1])
         self._finish_if_complete()
 
     def on_end(self, end: PopulationEnd) -> None:

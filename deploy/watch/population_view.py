@@ -1,7 +1,8 @@
-"""A population in the dashboard: its arenas side by side, each robot in the arena it is in,
-coloured by its dialect (the cue -> word map it speaks; grey until it has one for every cue),
-a migrant's move drawn as an arrow from its old place to its new one, and per round the
-all-pairs success (overall and per arena) and the number of dialects.
+"""A population in the dashboard: its arenas side by side, each robot where its body stands on
+its arena's floor as the round begins (in a grid, for a log without poses), coloured by its
+dialect (the cue -> word map it speaks; grey until it has one for every cue), a migrant's move
+drawn as an arrow from its old place to its new one, and per round the all-pairs success
+(overall and per arena) and the number of dialects.
 
 It draws from a round's record and the population it left (`world.engines.population`): the
 in-process engine's, or a replay of the arenas' round lines (a live run's, a finished run's
@@ -19,13 +20,17 @@ import rerun.blueprint as rrb
 
 from deploy.watch.arena_view import LABEL_INK, WALL_COLOUR, Colour, body_colour
 from schemas.population import PopulationSettings, RoundRecord
+from world.arena_bodies import floor_size
 from world.engines.population import Population
+from world.physics import ROBOT_LENGTH_M
 from world.population import first_arenas, lexicon_of
 
 TIMELINE = "round"
 CELL = 1.0
 GAP = 1.0
 UNSETTLED: Colour = (200, 200, 200)
+#: A robot's dot in a grid (a log without poses).
+GRID_RADIUS = CELL * 0.3
 #: A replayed population's series are sent this many rounds at a time.
 SERIES_ROUNDS = 50
 
@@ -43,18 +48,27 @@ class PopulationView:
         self.full_detail = full_detail
         self.columns = math.ceil(math.sqrt(settings.robots))
         self.width = self.columns * CELL
+        floor_width_m, floor_height_m = floor_size(settings.robots)
+        #: A floor drawn as a box of the grid's width: metres to the drawing's units.
+        self.scale = self.width / floor_width_m
+        self.height = floor_height_m * self.scale
         self.dialect_index: dict[tuple[int, ...], int] = {}
         self.pending: list[RoundRecord] = []
         self.latest: tuple[RoundRecord, list[tuple[float, float]], list[Colour]] | None = None
         self.moved: dict[int, tuple[tuple[float, float], tuple[float, float]]] = {}
         dealt = first_arenas(settings.robots, settings.arenas)
-        self.places = self.placed(
-            [[r for r, a in enumerate(dealt) if a == arena] for arena in range(settings.arenas)]
-        )
+        #: The robots each arena holds as the next round begins.
+        self.held = [
+            [r for r, a in enumerate(dealt) if a == arena] for arena in range(settings.arenas)
+        ]
+        #: Where each robot was at the last stage drawn.
+        self.stage_arena_of = list(dealt)
+        self.places = self.placed(self.held)
+        self.radius = GRID_RADIUS
         self.log_static()
 
     def log_static(self) -> None:
-        arenas, height = self.settings.arenas, self.width
+        arenas, height = self.settings.arenas, self.height
         self.rec.log(
             "population/arenas",
             rr.Boxes2D(
@@ -79,7 +93,11 @@ class PopulationView:
 
     def place(self, arena: int, slot: int) -> tuple[float, float]:
         row, column = divmod(slot, self.columns)
-        return (arena * (self.width + GAP) + (column + 0.5) * CELL, (row + 0.5) * CELL)
+        rows = (self.settings.robots + self.columns - 1) // self.columns
+        return (
+            arena * (self.width + GAP) + (column + 0.5) * CELL,
+            (row + 0.5) * self.height / max(rows, self.columns),
+        )
 
     def colour(self, lexicon: tuple[int, ...] | None) -> Colour:
         if lexicon is None:
@@ -95,11 +113,44 @@ class PopulationView:
                 places[robot] = self.place(arena, slot)
         return places
 
-    def observe(self, record: RoundRecord, population: Population) -> None:
-        """Take a round (the population as the round left it)."""
-        places = self.placed([population.members(a) for a in range(self.settings.arenas)])
+    def on_floor(self, arena: int, x_m: float, y_m: float) -> tuple[float, float]:
+        return (arena * (self.width + GAP) + x_m * self.scale, y_m * self.scale)
+
+    def standing(self, stage: list[list[list[float]]]) -> list[tuple[float, float]] | None:
+        """Each robot where its body stood as the round began (None: the stage does not say
+        where every robot held then stood: a log without poses)."""
+        if [len(poses) for poses in stage] != [len(held) for held in self.held]:
+            return None
+        places: list[tuple[float, float]] = [(0.0, 0.0)] * self.settings.robots
+        for arena, (held, poses) in enumerate(zip(self.held, stage, strict=True)):
+            for robot, (x_m, y_m, _) in zip(held, poses, strict=True):
+                places[robot] = self.on_floor(arena, x_m, y_m)
+        return places
+
+    def observe(
+        self,
+        record: RoundRecord,
+        population: Population,
+        stage: list[list[list[float]]] | None = None,
+    ) -> None:
+        """Take a round: the population as the round left it, its bodies as it began."""
+        places = None if stage is None else self.standing(stage)
+        began_in = [0] * self.settings.robots
+        for arena, held in enumerate(self.held):
+            for robot in held:
+                began_in[robot] = arena
+        self.held = [population.members(a) for a in range(self.settings.arenas)]
+        if places is None:
+            places = self.placed(self.held)
+            moved = [robot for robot, _, _ in record.migrations]
+            self.radius = GRID_RADIUS
+        else:
+            self.radius = ROBOT_LENGTH_M / 2 * self.scale
+            # Drawn as the round began: a migrant's arrow ends where it entered its arena.
+            moved = [r for r, arena in enumerate(began_in) if arena != self.stage_arena_of[r]]
+            self.stage_arena_of = began_in
         colours = [self.colour(lexicon_of(brain.says())) for brain in population.brains]
-        for robot, _, _ in record.migrations:
+        for robot in moved:
             self.moved[robot] = (self.places[robot], places[robot])
         self.places = places
         self.latest = (record, places, colours)
@@ -115,9 +166,9 @@ class PopulationView:
         moves = list(self.moved.values())
         self.moved = {}
         parts: list[rr.AsComponents] = [
-            rr.Points2D(places, colors=colours, radii=CELL * 0.3),
+            rr.Points2D(places, colors=colours, radii=self.radius),
             rr.Boxes2D(
-                centers=np.array(places) - np.array([0.0, CELL * 0.42]),
+                centers=np.array(places) - np.array([0.0, self.radius * 1.4]),
                 sizes=np.zeros((len(places), 2)),
                 labels=[f"r{robot}" for robot in range(len(places))],
                 colors=[LABEL_INK],
@@ -185,7 +236,7 @@ def replay_population(run_dir: Path, recording: rr.RecordingStream) -> int:
     view = PopulationView(settings, recording, full_detail=True)
     for lines in arena_rounds(run_dir, settings):
         record = replay.take(lines)
-        view.observe(record, replay.population)
+        view.observe(record, replay.population, replay.result.stages[-1])
         if record.round % SERIES_ROUNDS == 0:
             view.draw_series()
     view.draw_series()
