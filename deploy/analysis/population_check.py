@@ -4,6 +4,7 @@ tables:
 - every arena logged every round 1..R once, and no robot played two games in one round;
 - every game was played where its players were (the moves logged say where each robot is);
 - each game's reinforcement is what the task says of the actions logged (a missing one wrong);
+- every robot an arena held stood on its floor as each round began (a pose for each);
 - learning the logged games again gives every robot's final tables: tries = updates.
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from deploy.analysis.check import Audit
 from schemas.population import GameRecord, PopulationSettings
+from world.arena_bodies import floor_size
 from world.engines.population import arena_rounds, replayed
 from world.population import first_arenas
 from world.task import task_reinforcement
@@ -39,7 +41,8 @@ def audit_population(run_dir: Path) -> Audit:
     )
     task = settings.game.first_task
     arena_of = first_arenas(settings.robots, settings.arenas)
-    twice = misplaced = wrong = 0
+    twice = misplaced = wrong = off_floor = 0
+    width_m, height_m = floor_size(settings.robots)
     for lines in rounds:
         games = [
             GameRecord.model_validate(g, strict=False) for line in lines for g in line["games"]
@@ -51,12 +54,18 @@ def audit_population(run_dir: Path) -> Audit:
             chosen = [None if a < 0 else a for a in (game.action, *game.hearer_actions)]
             wrong += task_reinforcement(task, game.cue, chosen) != game.reinforcement
         for line in lines:
+            poses = line.get("poses", [])
+            off_floor += abs(len(line["members"]) - len(poses))
+            off_floor += sum(not (0 < x < width_m and 0 < y < height_m) for x, y, _ in poses)
             for robot, here, to in line["migrations"]:
                 misplaced += arena_of[robot] != here
                 arena_of[robot] = to
     audit.expect(twice == 0, "no robot played two games in a round", f"{twice} did")
     audit.expect(misplaced == 0, "every game played where its players were", f"{misplaced} not")
     audit.expect(wrong == 0, "reinforcement as the task says", f"{wrong} games differ")
+    audit.expect(
+        off_floor == 0, "every robot held stood on its arena's floor", f"{off_floor} did not"
+    )
     _tables(audit, run_dir, settings, rounds)
     return audit
 

@@ -84,3 +84,26 @@ def test_a_resumed_arena_puts_the_bodies_where_its_log_left_them():
     without = [{**line, "poses": []} for line in lines[:2]]
     with pytest.raises(ValueError, match="round 2 has no poses"):
         ArenaNode(FakeBus(FakeNetwork()), settings, run="r", arena=0, logged=without).play()
+
+
+def test_the_audit_finds_a_body_off_its_floor_or_without_a_pose(tmp_path):
+    from deploy.analysis.population_check import audit_population
+    from tests.unit.test_population_nodes import one_arena
+
+    settings = PopulationSettings(robots=4, rounds=6, seed=2)
+    _, arena, _, log = one_arena(settings)
+    assert arena.wait_for_everyone(timeout_secs=1.0)
+    arena.play()
+    (tmp_path / "population.json").write_text(settings.model_dump_json())
+    lines = [json.loads(line) for line in log.getvalue().splitlines()]
+
+    def audited(lines):
+        text = "".join(json.dumps(line) + "\n" for line in lines)
+        (tmp_path / "arena-0.jsonl").write_text(text)
+        return audit_population(tmp_path)
+
+    assert audited(lines).ok
+    lines[2]["poses"][1][0] = floor_size(4)[0] + 0.5
+    del lines[4]["poses"][0]
+    (failed,) = audited(lines).failed
+    assert failed == "every robot held stood on its arena's floor: 2 did not"
