@@ -42,5 +42,6 @@ def test_a_population_over_two_hosts_equals_the_in_process_one(tmp_path, secure)
     played = replayed(settings, rounds)
     expected = play_population(settings)
     assert [r.as_json() for r in played.records] == [r.as_json() for r in expected.records]
+    assert played.stages == expected.stages  # each host's arena moved its bodies alike
     migrations = [move for record in played.records for move in record.migrations]
     assert {(here, to) for _, here, to in migrations} == {(0, 1), (1, 0)}
