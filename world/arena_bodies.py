@@ -66,7 +66,12 @@ class ArenaBodies:
         self.decisions, self.arena, self.robots = decisions, arena, robots
         width_m, height_m = floor_size(robots)
         self.floor = Arena(
-            [], seed=decisions.seed, width_m=width_m, height_m=height_m, furnished=False
+            [],
+            seed=decisions.seed,
+            width_m=width_m,
+            height_m=height_m,
+            furnished=False,
+            bump_switches=False,  # a population's robots read no sensors
         )
         self._held: set[int] = set()
         for robot in sorted(members):

@@ -68,7 +68,14 @@ class WorldModel:
         self.decisions = DecisionSource(settings.seed)
         interval = ZONE_INTERVAL_SECS if settings.scenario == "bright-dark-warm" else INTERVAL_SECS
         self.arena = (
-            Arena(robot_ids, seed=settings.seed, interval_secs=interval) if physics else None
+            Arena(
+                robot_ids,
+                seed=settings.seed,
+                interval_secs=interval,
+                bump_switches=settings.robots_read_sensors,
+            )
+            if physics
+            else None
         )
         self.zone = "bright"
         #: Where the bodies stood when the current iteration's turns were dealt.

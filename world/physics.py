@@ -127,7 +127,9 @@ def column_poses(count: int, *, x_m: float, heading_rad: float) -> list[Pose]:
 
 class Arena:
     """The floor of the troupe's world (`furnished`: the bookcase, where the zones are), or a
-    bare walled floor of another size (a population's arena)."""
+    bare walled floor of another size (a population's arena). Without `bump_switches` the
+    robots' contacts are not read (the bodies move the same): only a robot's readings report
+    them, and a game whose turns carry no readings need not pay for them."""
 
     def __init__(
         self,
@@ -138,6 +140,7 @@ class Arena:
         width_m: float = ARENA_WIDTH_M,
         height_m: float = ARENA_HEIGHT_M,
         furnished: bool = True,
+        bump_switches: bool = True,
     ) -> None:
         self.interval_secs = interval_secs
         self.width_m, self.height_m = width_m, height_m
@@ -167,10 +170,13 @@ class Arena:
         #: How many of those contacts press each (robot, switch): the ones above 0 are pressed.
         self.pressing: Counter[tuple[str, str]] = Counter()
         # Contacts are read when they begin and end, not every step: callbacks per step cost
-        # more than the step itself in a crowded arena.
-        self.space.on_collision(
-            ROBOT_COLLISION_TYPE, None, begin=self._on_touch, separate=self._on_part
-        )
+        # more than the step itself in a crowded arena. Without bump switches, not at all: the
+        # callbacks were a quarter of an interval of 32 robots.
+        self.bump_switches = bump_switches
+        if bump_switches:
+            self.space.on_collision(
+                ROBOT_COLLISION_TYPE, None, begin=self._on_touch, separate=self._on_part
+            )
         self.motion: dict[str, Motion] = {}
         decisions = DecisionSource(seed)
         columns = max(1, math.ceil(math.sqrt(len(robot_ids) * 1.5)))

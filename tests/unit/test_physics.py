@@ -78,3 +78,19 @@ def test_a_callback_that_changes_the_space_during_an_interval_is_an_error():
     with pytest.raises(RuntimeError, match="changed the space"), stepping(arena.space) as advance:
         advance(0.05)
         arena.space.add(pymunk.Body(1.0, 1.0))  # what a callback adding a body would do
+
+
+@pytest.mark.timeout(60)
+def test_without_bump_switches_the_bodies_move_exactly_as_with_them():
+    ids = [f"r{i}" for i in range(32)]
+    draws = np.random.default_rng(7)
+    switched, bare = Arena(ids, seed=5), Arena(ids, seed=5, bump_switches=False)
+    bumped = 0
+    for _ in range(40):
+        actions = dict(zip(ids, draws.integers(0, 6, len(ids)).tolist(), strict=True))
+        switched.apply(actions)
+        bare.apply(actions)
+        assert bare.poses() == switched.poses()
+        bumped += sum(m.bump_front or m.bump_rear for m in switched.motion.values())
+        assert not any(m.bump_front or m.bump_rear for m in bare.motion.values())
+    assert bumped > 0  # the robots did touch
