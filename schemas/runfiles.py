@@ -59,14 +59,16 @@ class FileModel(BaseModel):
     model_config = CLOSED
 
 
-def _entry_values(
+def entry_values(
     record: IterationRecord,
+    *,
     missing: tuple[str, ...],
     at: float,
     poses: dict[str, tuple[float, float, float]],
-    task_override: Task | None,
+    task_override: Task | None = None,
 ) -> dict[str, Any]:
-    """A log line's fields by name, as LogEntry declares them."""
+    """A log line's fields by name, as LogEntry declares them: what `LogEntry.of` and
+    `LogEntry.line_of` take."""
     return {
         **{f.name: getattr(record, f.name) for f in fields(record)},
         "missing": missing,
@@ -96,35 +98,19 @@ class LogEntry(FileModel):
     task_override: dict[str, Any] | None = None
 
     @classmethod
-    def of(
-        cls,
-        record: IterationRecord,
-        *,
-        missing: tuple[str, ...],
-        at: float,
-        poses: dict[str, tuple[float, float, float]],
-        task_override: Task | None = None,
-    ) -> LogEntry:
+    def of(cls, values: dict[str, Any]) -> LogEntry:
+        """The entry of `entry_values(...)`."""
         # Built by the world every iteration from fields it just checked: no validation.
-        return cls.model_construct(**_entry_values(record, missing, at, poses, task_override))
+        return cls.model_construct(**values)
 
     def line(self) -> str:
         return self.model_dump_json(exclude_none=True)
 
     @classmethod
-    def line_of(
-        cls,
-        record: IterationRecord,
-        *,
-        missing: tuple[str, ...],
-        at: float,
-        poses: dict[str, tuple[float, float, float]],
-        task_override: Task | None = None,
-    ) -> str:
-        """`of(...).line()`, the same text, in one call of pydantic's serializer: the world
+    def line_of(cls, values: dict[str, Any]) -> str:
+        """`of(values).line()`, the same text, in one call of pydantic's serializer: the world
         writes a line every iteration, and building the model first made it five times as
         slow (21 against 7 us, warm)."""
-        values = _entry_values(record, missing, at, poses, task_override)
         ordered = {name: values[name] for name in cls.model_fields if values[name] is not None}
         return to_json(ordered).decode()
 

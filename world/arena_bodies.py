@@ -22,8 +22,6 @@ from world.physics import ARENA_HEIGHT_M, ARENA_WIDTH_M, ROBOT_LENGTH_M, Arena, 
 #: Robots a floor of the troupe's size holds at a density the robots can move in; a larger
 #: population gets a floor scaled to hold all its robots at that density.
 ROBOTS_PER_TROUPE_FLOOR = 32
-#: Poses go to the log (and to dashboards) with this many decimals: 0.1 mm and 0.1 mrad.
-POSE_DECIMALS = 4
 #: A move after a round: (robot, from arena, to arena).
 Move = tuple[int, int, int]
 
@@ -52,11 +50,6 @@ def entry_pose(decisions: DecisionSource, robot: int, round_: int, robots: int) 
 
 def body_name(robot: int) -> str:
     return f"{ROBOT_PREFIX}{robot}"
-
-
-def pose_row(pose: Pose) -> list[float]:
-    """A pose as the log writes it: [x, y, heading], rounded."""
-    return [round(value, POSE_DECIMALS) for value in (pose.x_m, pose.y_m, pose.heading_rad)]
 
 
 class ArenaBodies:
@@ -95,7 +88,7 @@ class ArenaBodies:
         """Where the robots held stand now (in robot order, rounded): a round's stage, once
         the motion of the round before is done."""
         poses = self.floor.poses()
-        return [pose_row(poses[body_name(robot)]) for robot in self.held()]
+        return [list(poses[body_name(robot)].rounded()) for robot in self.held()]
 
     def played(self, round_: int, actions: Mapping[int, int], moves: Sequence[Move]) -> None:
         """A round is over: its players' actions and the moves after it, done at `move`."""

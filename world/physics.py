@@ -40,6 +40,8 @@ WHEEL_TORQUE_NM = 5.0
 INTERVAL_SECS = 1.0
 TIME_STEP_SECS = 1.0 / 20.0
 WHEEL_SPEED_M_PER_S = 0.15
+#: Poses go to the logs (and to dashboards) with this many decimals.
+POSE_DECIMALS = 4
 
 #: (left, right) wheel speeds as fractions of WHEEL_SPEED_M_PER_S, by action index.
 WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
@@ -71,6 +73,14 @@ class Pose:
     x_m: float
     y_m: float
     heading_rad: float
+
+    def rounded(self) -> tuple[float, float, float]:
+        """As logs and dashboards are sent it: to 0.1 mm and 0.1 mrad."""
+        return (
+            round(self.x_m, POSE_DECIMALS),
+            round(self.y_m, POSE_DECIMALS),
+            round(self.heading_rad, POSE_DECIMALS),
+        )
 
 
 @dataclass
@@ -143,7 +153,6 @@ class Arena:
         bump_switches: bool = True,
     ) -> None:
         self.interval_secs = interval_secs
-        self.width_m, self.height_m = width_m, height_m
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
         corners = [(0, 0), (width_m, 0), (width_m, height_m), (0, height_m)]
@@ -301,7 +310,8 @@ class Arena:
             for step in range(steps):
                 steer()
                 advance(TIME_STEP_SECS)
-                if step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1:
+                sampled = step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1
+                if sampled and self.bump_switches:
                     pressed.update(self.pressing)
         for robot_id, side in pressed:
             setattr(self.motion[robot_id], side, True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from typing import IO
 
-from schemas.runfiles import IterationRecord, LogEntry
+from schemas.runfiles import IterationRecord, LogEntry, entry_values
 from schemas.task import Task
 from world.model import WorldModel
 from world.physics import Pose
@@ -30,13 +30,11 @@ class RunLog:
         override = model.task_override
         changed = override if override is not self.logged_override else None
         self.logged_override = override
-        rounded = {
-            robot_id: (round(pose.x_m, 4), round(pose.y_m, 4), round(pose.heading_rad, 4))
-            for robot_id, pose in poses.items()
-        }
+        rounded = {robot_id: pose.rounded() for robot_id, pose in poses.items()}
         # at: epoch seconds the iteration ended.
-        line = LogEntry.line_of(
+        values = entry_values(
             record, missing=missing, at=round(time.time(), 4), poses=rounded, task_override=changed
         )
+        line = LogEntry.line_of(values)
         self.file.write(line + "\n")
         self.file.flush()

@@ -7,7 +7,7 @@ from dataclasses import astuple
 import numpy as np
 import pytest
 
-from schemas.runfiles import IterationRecord, LogEntry
+from schemas.runfiles import IterationRecord, LogEntry, entry_values
 from schemas.settings import GameSettings
 from schemas.task import Task
 from world.model import WorldModel, motion_can_wait
@@ -61,18 +61,20 @@ def test_a_resumed_world_puts_the_bodies_where_the_last_iteration_left_them(defe
     _, stages = play(whole, actions)
     entries = [
         LogEntry.of(
-            IterationRecord(
-                i,
-                0,
-                chosen["leader"] if chosen["leader"] is not None else -1,
-                0,
-                tuple(-1 if chosen[r] is None else chosen[r] for r in IDS[1:]),
-                0,
-                (),
-            ),
-            missing=(),
-            at=0.0,
-            poses={r: (p.x_m, p.y_m, p.heading_rad) for r, p in stages[i - 1].items()},
+            entry_values(
+                IterationRecord(
+                    i,
+                    0,
+                    chosen["leader"] if chosen["leader"] is not None else -1,
+                    0,
+                    tuple(-1 if chosen[r] is None else chosen[r] for r in IDS[1:]),
+                    0,
+                    (),
+                ),
+                missing=(),
+                at=0.0,
+                poses={r: (p.x_m, p.y_m, p.heading_rad) for r, p in stages[i - 1].items()},
+            )
         )
         for i, chosen in enumerate(actions[:20], start=1)
     ]

@@ -1,11 +1,11 @@
 """The world writes its log line in one serializer call (`LogEntry.line_of`): the text must be
-the model's own (`LogEntry.of(...).line()`), which every reader of log.jsonl parses."""
+the model's own (`LogEntry.of(values).line()`), which every reader of log.jsonl parses."""
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from schemas.runfiles import IterationRecord, LogEntry
+from schemas.runfiles import IterationRecord, LogEntry, entry_values
 from schemas.task import Task
 
 small = st.integers(min_value=-1, max_value=20)
@@ -40,4 +40,5 @@ def log_lines(draw: st.DrawFn) -> dict:
 @settings(max_examples=300, deadline=None)
 @given(log_lines())
 def test_the_line_written_in_one_call_is_the_models_own(line):
-    assert LogEntry.line_of(**line) == LogEntry.of(**line).line()
+    values = entry_values(line.pop("record"), **line)
+    assert LogEntry.line_of(values) == LogEntry.of(values).line()

@@ -118,8 +118,9 @@ def play_round(
     )
     for robot, _, to in moves:
         population.arena_of[robot] = to
+    done = actions_of(played)
     for arena_bodies in bodies or ():
-        arena_bodies.played(round_, actions_of(played), moves)
+        arena_bodies.played(round_, done, moves)
         arena_bodies.move()
     return measured(population, round_, tuple(played), tuple(moves))
 
