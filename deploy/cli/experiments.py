@@ -115,6 +115,18 @@ def bench(**flags: Any) -> None:
             runs_dir=Path(folder),
             repeats=repeats,
         )
+        # Once for the whole bench (each population played `repeats` times beside its bare
+        # twin), not once for each troupe size.
+        populations = [
+            measure.population_rate(
+                robots=robots,
+                arenas=options.population_arenas,
+                rounds=iterations,
+                runs_dir=Path(folder),
+                repeats=repeats,
+            )
+            for robots in options.populations
+        ]
     click.echo(
         f"best of {repeats}: robots | bare it/s | talkbots it/s | ratio | talkbots p50 / p99 ms "
         "| start-up s | robot peak RSS MiB | CPU us/iteration world, robot (bare: world, robot)"
@@ -132,16 +144,6 @@ def bench(**flags: Any) -> None:
             f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f} "
             f"({bare['world_cpu_us_per_iteration']:,.0f}, {bare_robot_cpu:,.0f})"
         )
-        populations = [
-            measure.population_rate(
-                robots=robots,
-                arenas=options.population_arenas,
-                rounds=iterations,
-                runs_dir=Path(folder),
-                repeats=repeats,
-            )
-            for robots in options.populations
-        ]
     for row in populations:
         click.echo(
             f"population of {row['robots']} in {row['arenas']} arenas, pair games: "
