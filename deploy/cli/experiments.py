@@ -158,6 +158,13 @@ def bench(**flags: Any) -> None:
         f"game-iterations/s, scalar {engines['scalar_game_iterations_per_second']:,.0f} "
         f"(x{engines['ratio']:.0f})"
     )
+    callbacks = measure.cold_callbacks()
+    click.echo(
+        f"a population robot's callbacks in one process ({callbacks['games']} games "
+        f"replayed): {callbacks['warm_us_per_game']:,.0f} us a game warm, "
+        f"{callbacks['cold_us_per_game']:,.0f} with the caches cold ({callbacks['flush_mib']} "
+        f"MiB written before each message), x{callbacks['cold_over_warm']:.1f}"
+    )
     dashboard_repeats = options.dashboard_repeats
     played = max(iterations, measure.DASHBOARD_MIN_ITERATIONS)
     cost = measure.dashboard_cost(robots=3, iterations=played, repeats=dashboard_repeats)
@@ -168,7 +175,13 @@ def bench(**flags: Any) -> None:
         f"pairs {', '.join(f'{r:.2f}' for r in cost['pair_ratios'])} "
         f"(worst {cost['worst_pair_ratio']:.2f})"
     )
-    figures = {"chains": rows, "populations": populations, "engines": engines, "dashboard": cost}
+    figures = {
+        "chains": rows,
+        "populations": populations,
+        "engines": engines,
+        "callbacks": callbacks,
+        "dashboard": cost,
+    }
     if options.json_path is not None:
         measure.write(options.json_path, figures)
     if options.plot_path is not None:

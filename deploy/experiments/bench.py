@@ -159,6 +159,15 @@ def engines(*, seeds: int, iterations: int) -> dict[str, float]:
     }
 
 
+def cold_callbacks() -> dict[str, Any]:
+    """A population robot's callbacks in one process, warm and with the caches cold
+    (deploy/experiments/cold.py): what the same work costs hot and as a distributed robot
+    finds it after every wake-up."""
+    from deploy.experiments.cold import callback_costs
+
+    return callback_costs()
+
+
 #: The dashboard's cost is measured over runs at least this long: 500 iterations are over in
 #: under a second, where the dashboard's first frames (its blueprint, the arena) weigh as
 #: much as the rest of the run.

@@ -36,5 +36,8 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert population["bare"]["game_iterations_per_second"] > 0
     assert len(population["bare_runs"]) == len(population["runs"]) == 2
     assert "bare zenoh population" in result.output
+    callbacks = figures["callbacks"]
+    assert callbacks["games"] > 0 and callbacks["cold_us_per_game"] > 0
+    assert callbacks["warm_us_per_game"] > 0
     assert figures["dashboard"]["ratio"] > 0
     assert (tmp_path / "plot.png").stat().st_size > 5_000

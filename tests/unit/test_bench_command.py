@@ -62,10 +62,21 @@ def test_each_population_is_measured_once_however_many_troupe_sizes(monkeypatch,
             "worst_pair_ratio": 1.0,
         },
     )
+    callbacks = {
+        "games": 10,
+        "warm_us_per_game": 50.0,
+        "cold_us_per_game": 250.0,
+        "flush_mib": 64,
+        "cold_over_warm": 5.0,
+    }
+    monkeypatch.setattr(measure, "cold_callbacks", lambda: callbacks)
     path = tmp_path / "bench.json"
     argv = flags(robots=2, iterations=50, repeats=2, population=4, json=path)
     result = invoke("bench", *argv, "--robots", "3", "--robots", "8", "--population", "6")
     assert result.exit_code == 0, result.output
     assert played == [(4, 4, 50, 2), (6, 4, 50, 2)]
     assert result.output.count("population of 4 in 4 arenas") == 1
-    assert [p["robots"] for p in json.loads(path.read_text())["populations"]] == [4, 6]
+    figures = json.loads(path.read_text())
+    assert [p["robots"] for p in figures["populations"]] == [4, 6]
+    assert figures["callbacks"] == callbacks
+    assert "250 with the caches cold" in result.output
