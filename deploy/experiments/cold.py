@@ -5,9 +5,9 @@ In a distributed run every robot process wakes for a message after the 30-odd ot
 two cores have run, and finds its code and data evicted from the caches. This replays the
 messages one robot of a population received (recorded on the in-memory bus) into a fresh
 robot, once back to back and once writing a buffer larger than the caches before each message,
-and times each callback (decoding included, sends serialized and dropped). The cold figure is
-what a distributed robot's callback costs (docs/benchmarks.md); the warm one what the same
-work costs hot.
+and times its callbacks (decoding included, sends serialized and dropped). The cold figure comes
+close to what a distributed robot's callbacks cost (docs/benchmarks.md, "A robot's callbacks,
+cold, in one process"); the warm one is what the same work costs hot.
 """
 
 from __future__ import annotations
