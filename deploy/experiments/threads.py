@@ -1,0 +1,173 @@
+"""CPU and context switches a game, by role and kind of thread, of a running population:
+talkbots' or the bench's bare zenoh one.
+
+    python -m deploy.experiments.threads talkbots|bare [--robots 32] [--arenas 4] [--window 5]
+
+It starts the population, lets it settle, reads every thread of its robots, arenas and router
+from /proc twice, a window apart, and divides by the games played in the window (the run's
+rate times the window). Threads are grouped by name, digits dropped: zenoh's runtimes (rx-N,
+tx-N, app-N, acc-N, net-N) and the Python threads ("python", callbacks and main alike). The
+figures of docs/benchmarks.md, "A robot's callbacks, cold, in one process".
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+PROC = Path("/proc")
+TICKS_PER_SECOND = os.sysconf("SC_CLK_TCK")
+
+
+@dataclass(frozen=True)
+class ThreadTime:
+    name: str
+    voluntary: int
+    forced: int
+    cpu_seconds: float
+
+
+def thread_times(pid: int, proc: Path = PROC) -> dict[int, ThreadTime]:
+    """Every thread of a process now; a thread or process gone meanwhile is left out."""
+    threads = {}
+    try:
+        tids = [int(tid) for tid in os.listdir(proc / str(pid) / "task")]
+    except OSError:
+        return {}
+    for tid in tids:
+        folder = proc / str(pid) / "task" / str(tid)
+        try:
+            status = (folder / "status").read_text()
+            name = (folder / "comm").read_text().strip()
+            fields = (folder / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        switches = dict(re.findall(r"^(\w*ctxt_switches):\s+(\d+)", status, re.MULTILINE))
+        threads[tid] = ThreadTime(
+            name=name,
+            voluntary=int(switches["voluntary_ctxt_switches"]),
+            forced=int(switches["nonvoluntary_ctxt_switches"]),
+            cpu_seconds=(int(fields[11]) + int(fields[12])) / TICKS_PER_SECOND,
+        )
+    return threads
+
+
+def role_of(command_line: str) -> str | None:
+    """robot, arena or router, from a process's command line; None for anything else (the
+    launcher, the robot starter)."""
+    words = command_line.split()
+    bare = "bus.bare_population" in words
+    if ("population-robot" in words and "--index" in words) or (bare and "robot" in words):
+        return "robot"
+    if ("arena" in words and "--arena" in words) or (bare and "arena" in words):
+        return "arena"
+    if "router" in words:
+        return "router"
+    return None
+
+
+def population_processes(proc: Path = PROC) -> dict[int, str]:
+    roles = {}
+    for entry in os.listdir(proc):
+        if not entry.isdigit():
+            continue
+        try:
+            command_line = (proc / entry / "cmdline").read_text().replace("\0", " ")
+        except OSError:
+            continue
+        role = role_of(command_line)
+        if role is not None:
+            roles[int(entry)] = role
+    return roles
+
+
+Snapshot = dict[int, dict[int, ThreadTime]]
+
+
+def per_game(
+    before: Snapshot, after: Snapshot, roles: dict[int, str], games: float
+) -> dict[tuple[str, str], tuple[float, float, float]]:
+    """(role, thread kind) -> (voluntary switches, forced switches, CPU us) a game, over the
+    threads present in both snapshots."""
+    sums: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
+    for pid, threads in after.items():
+        for tid, now in threads.items():
+            then = before.get(pid, {}).get(tid)
+            if then is None:
+                continue
+            row = sums[(roles[pid], re.sub(r"\d+", "N", now.name))]
+            row[0] += now.voluntary - then.voluntary
+            row[1] += now.forced - then.forced
+            row[2] += now.cpu_seconds - then.cpu_seconds
+    return {
+        key: (voluntary / games, forced / games, 1e6 * cpu / games)
+        for key, (voluntary, forced, cpu) in sorted(sums.items())
+    }
+
+
+def started_population(
+    which: str, *, robots: int, arenas: int, rounds: int
+) -> subprocess.Popen[str]:
+    if which == "talkbots":
+        command = [sys.executable, "-m", "deploy.cli", "population", "--robots", str(robots)]
+        command += ["--arenas", str(arenas), "--migration", "0.01", "--rounds", str(rounds)]
+        command += ["--runs-dir", tempfile.mkdtemp(prefix="threads-")]
+    else:
+        code = (
+            "import json; from deploy.experiments.bare import bare_population as b; "
+            f"print(json.dumps(b(robots={robots}, arenas={arenas}, rounds={rounds})))"
+        )
+        command = [sys.executable, "-c", code]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def games_per_second(which: str, output: str) -> float:
+    pattern = (
+        r"\(([\d,]+) games/s\)"
+        if which == "talkbots"
+        else r'"game_iterations_per_second": ([\d.]+)'
+    )
+    found = re.search(pattern, output)
+    if found is None:
+        raise SystemExit(f"threads: no rate in the {which} population's output:\n{output[-500:]}")
+    return float(found.group(1).replace(",", ""))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("which", choices=["talkbots", "bare"])
+    parser.add_argument("--robots", type=int, default=32)
+    parser.add_argument("--arenas", type=int, default=4)
+    parser.add_argument("--settle", type=float, default=12.0, help="Seconds before the window.")
+    parser.add_argument("--window", type=float, default=5.0, help="Seconds between the reads.")
+    args = parser.parse_args()
+    rounds = 4000 if args.which == "talkbots" else 12000
+    run = started_population(args.which, robots=args.robots, arenas=args.arenas, rounds=rounds)
+    time.sleep(args.settle)  # a measurement window, not a wait for an event
+    roles = population_processes()
+    before = {pid: thread_times(pid) for pid in roles}
+    time.sleep(args.window)
+    after = {pid: thread_times(pid) for pid in roles}
+    output, _ = run.communicate()
+    if run.returncode != 0:
+        raise SystemExit(f"threads: the {args.which} population failed:\n{output[-500:]}")
+    rate = games_per_second(args.which, output)
+    print(f"{args.which}: {rate:,.0f} games/s; a game, by role and thread:")
+    for (role, kind), (voluntary, forced, cpu_us) in per_game(
+        before, after, roles, rate * args.window
+    ).items():
+        print(
+            f"{role:7} {kind:10} {cpu_us:7,.0f} us CPU, switches {voluntary:5.2f} + {forced:5.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
