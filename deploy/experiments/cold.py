@@ -12,7 +12,6 @@ cold, in one process"); the warm one is what the same work costs hot.
 
 from __future__ import annotations
 
-import functools
 import io
 import time
 from collections.abc import Callable
@@ -24,8 +23,6 @@ import numpy as np
 from agents.population_node import PopulationRobotNode
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork, key_matches
-from bus.port import BusCounters, Decoder, M, Sender
-from schemas.messages import Message
 from schemas.population import PopulationSettings
 from world.arena_node import ArenaNode
 
@@ -65,66 +62,40 @@ def received_by_one_robot(settings: PopulationSettings) -> list[tuple[str, bytes
     return network.received
 
 
-class DroppingSender:
-    def __init__(self, counters: BusCounters) -> None:
-        self.counters = counters
+@dataclass
+class ReplayNetwork(FakeNetwork):
+    """The in-memory bus with each key's subscriptions looked up once (the replayed robot
+    declares all of them before its first message), so that the replay times the robot and
+    not the lookup. What the robot sends is serialized and goes to nobody."""
 
-    def __call__(self, message: Message, /) -> None:
-        message.model_dump_json()
-        self.counters.count_sent(message.kind)  # type: ignore[attr-defined]
+    matched: dict[str, list[Callable[[str, bytes], None]]] = field(default_factory=dict)
 
-    def listened(self) -> bool:
-        return True
+    def callbacks(self, key: str) -> list[Callable[[str, bytes], None]]:
+        found = self.matched.get(key)
+        if found is None:
+            found = self.matched[key] = [c for e, c in self.subscriptions if key_matches(e, key)]
+        return found
 
-
-class ReplayBus:
-    """A bus whose sends are serialized and dropped; `deliver` hands a payload to the
-    subscription its key matches, as a zenoh callback thread does."""
-
-    def __init__(self) -> None:
-        self.counters = BusCounters()
-        self.subscriptions: list[tuple[str, Callable[[bytes, Callable[[], str]], None]]] = []
-
-    def sender(self, key: str, *, lossy: bool = False) -> Sender:
-        return DroppingSender(self.counters)
-
-    def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> None:
-        decode = Decoder(self.counters, model)
-
-        def on_payload(payload: bytes, key_of: Callable[[], str]) -> None:
-            message = decode(payload, key_of)
-            if message is not None:
-                callback(message)
-
-        self.subscriptions.append((key, on_payload))
-
-    def declare_presence(self, key: str) -> None:
-        pass
-
-    def watch_presence(self, key: str, callback: Callable[[str, bool], None]) -> None:
-        pass
-
-    def handler(self, key: str) -> Callable[[bytes, Callable[[], str]], None] | None:
-        return next((h for e, h in self.subscriptions if key_matches(e, key)), None)
+    def deliver(self, key: str, payload: bytes) -> None:
+        for callback in self.callbacks(key):
+            callback(key, payload)
 
 
 def replay(
     settings: PopulationSettings, inbox: list[tuple[str, bytes]], flush: np.ndarray | None
 ) -> tuple[float, int]:
     """Microseconds of all the robot's callbacks, and the games it played."""
-    bus = ReplayBus()
-    robot = PopulationRobotNode(bus, settings, run=RUN, index=ROBOT, instance="replayed")
-    robot.connect()
-    handlers = {key: bus.handler(key) for key in {key for key, _ in inbox}}
+    network = ReplayNetwork()
+    bus = FakeBus(network)
+    PopulationRobotNode(bus, settings, run=RUN, index=ROBOT, instance="replayed").connect()
+    # What it sent itself (its recover asks, its table) was recorded too: nobody hears it.
+    heard = [(key, payload) for key, payload in inbox if network.callbacks(key)]
     took = 0
-    for key, payload in inbox:
-        handler = handlers[key]
-        if handler is None:
-            continue
+    for key, payload in heard:
         if flush is not None:
             np.add(flush, 1, out=flush)
         started = time.perf_counter_ns()
-        handler(payload, functools.partial(str, key))
+        network.deliver(key, payload)
         took += time.perf_counter_ns() - started
     return took / 1000, bus.counters.sent["population_action"]
 
