@@ -13,6 +13,7 @@ figures of docs/benchmarks.md, "A robot's callbacks, cold, in one process".
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -74,19 +75,27 @@ def role_of(command_line: str) -> str | None:
     return None
 
 
-def population_processes(proc: Path = PROC) -> dict[int, str]:
-    roles = {}
+def population_processes(root: int, proc: Path = PROC) -> dict[int, str]:
+    """The robots, arenas and router among the descendants of `root` (another run on the
+    machine is not counted), with their roles."""
+    parents, command_lines = {}, {}
     for entry in os.listdir(proc):
         if not entry.isdigit():
             continue
         try:
-            command_line = (proc / entry / "cmdline").read_text().replace("\0", " ")
-        except OSError:
+            parents[int(entry)] = int(
+                (proc / entry / "stat").read_text().rsplit(")", 1)[1].split()[1]
+            )
+            command_lines[int(entry)] = (proc / entry / "cmdline").read_text().replace("\0", " ")
+        except (OSError, IndexError, ValueError):
             continue
-        role = role_of(command_line)
-        if role is not None:
-            roles[int(entry)] = role
-    return roles
+    descendants: set[int] = set()
+    frontier = {root}
+    while frontier:
+        frontier = {pid for pid, parent in parents.items() if parent in frontier} - descendants
+        descendants |= frontier
+    roles = {pid: role_of(command_lines[pid]) for pid in descendants}
+    return {pid: role for pid, role in roles.items() if role is not None}
 
 
 Snapshot = dict[int, dict[int, ThreadTime]]
@@ -114,12 +123,12 @@ def per_game(
 
 
 def started_population(
-    which: str, *, robots: int, arenas: int, rounds: int
+    which: str, *, robots: int, arenas: int, rounds: int, runs_dir: Path
 ) -> subprocess.Popen[str]:
     if which == "talkbots":
         command = [sys.executable, "-m", "deploy.cli", "population", "--robots", str(robots)]
         command += ["--arenas", str(arenas), "--migration", "0.01", "--rounds", str(rounds)]
-        command += ["--runs-dir", tempfile.mkdtemp(prefix="threads-")]
+        command += ["--runs-dir", str(runs_dir)]
     else:
         code = (
             "import json; from deploy.experiments.bare import bare_population as b; "
@@ -129,16 +138,13 @@ def started_population(
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def games_per_second(which: str, output: str) -> float:
-    pattern = (
-        r"\(([\d,]+) games/s\)"
-        if which == "talkbots"
-        else r'"game_iterations_per_second": ([\d.]+)'
-    )
-    found = re.search(pattern, output)
-    if found is None:
-        raise SystemExit(f"threads: no rate in the {which} population's output:\n{output[-500:]}")
-    return float(found.group(1).replace(",", ""))
+def games_per_second(which: str, output: str, runs_dir: Path) -> float:
+    """The run's rate: from its summary.json (talkbots), or the figures the bare population
+    prints last."""
+    if which == "talkbots":
+        (summary,) = runs_dir.glob("*/summary.json")
+        return float(json.loads(summary.read_text())["game_iterations_per_second"])
+    return float(json.loads(output.strip().splitlines()[-1])["game_iterations_per_second"])
 
 
 def main() -> None:
@@ -150,16 +156,20 @@ def main() -> None:
     parser.add_argument("--window", type=float, default=5.0, help="Seconds between the reads.")
     args = parser.parse_args()
     rounds = 4000 if args.which == "talkbots" else 12000
-    run = started_population(args.which, robots=args.robots, arenas=args.arenas, rounds=rounds)
-    time.sleep(args.settle)  # a measurement window, not a wait for an event
-    roles = population_processes()
-    before = {pid: thread_times(pid) for pid in roles}
-    time.sleep(args.window)
-    after = {pid: thread_times(pid) for pid in roles}
-    output, _ = run.communicate()
-    if run.returncode != 0:
-        raise SystemExit(f"threads: the {args.which} population failed:\n{output[-500:]}")
-    rate = games_per_second(args.which, output)
+    with tempfile.TemporaryDirectory(prefix="threads-") as folder:
+        runs_dir = Path(folder)
+        run = started_population(
+            args.which, robots=args.robots, arenas=args.arenas, rounds=rounds, runs_dir=runs_dir
+        )
+        time.sleep(args.settle)  # a measurement window, not a wait for an event
+        roles = population_processes(run.pid)
+        before = {pid: thread_times(pid) for pid in roles}
+        time.sleep(args.window)
+        after = {pid: thread_times(pid) for pid in roles}
+        output, _ = run.communicate()
+        if run.returncode != 0:
+            raise SystemExit(f"threads: the {args.which} population failed:\n{output[-500:]}")
+        rate = games_per_second(args.which, output, runs_dir)
     print(f"{args.which}: {rate:,.0f} games/s; a game, by role and thread:")
     for (role, kind), (voluntary, forced, cpu_us) in per_game(
         before, after, roles, rate * args.window

@@ -1,6 +1,12 @@
 """deploy/experiments/threads.py: whose threads, and their CPU and switches a game."""
 
-from deploy.experiments.threads import ThreadTime, per_game, role_of, thread_times
+from deploy.experiments.threads import (
+    ThreadTime,
+    per_game,
+    population_processes,
+    role_of,
+    thread_times,
+)
 
 PYTHON = "/venv/bin/python"
 
@@ -55,3 +61,19 @@ def test_a_game_costs_the_difference_over_the_games_summed_by_role_and_kind():
     assert rows[("robot", "python")] == (0.2, 0.04, 5000.0)  # the thread born in between: out
     voluntary, forced, cpu_us = rows[("robot", "rx-N")]
     assert (voluntary, forced) == (0.2, 0.02) and round(cpu_us) == 2000
+
+
+def fake_process(proc, pid, parent, command_line):
+    (proc / str(pid)).mkdir()
+    (proc / str(pid) / "stat").write_text(f"{pid} (python) S {parent} 0 0\n")
+    (proc / str(pid) / "cmdline").write_text(command_line.replace(" ", "\0") + "\0")
+
+
+def test_only_the_runs_own_robots_arenas_and_router_are_counted(tmp_path):
+    fake_process(tmp_path, 10, 1, f"{PYTHON} talkbots population --arenas 4")
+    fake_process(tmp_path, 11, 10, f"{PYTHON} -m world arena --run R --arena 0")
+    fake_process(tmp_path, 12, 10, f"{PYTHON} -m agents.starter population-robot")
+    fake_process(tmp_path, 13, 12, f"{PYTHON} -m agents population-robot --run R --index 0")
+    fake_process(tmp_path, 14, 10, f"{PYTHON} -m deploy.cli router --listen x")
+    fake_process(tmp_path, 20, 1, f"{PYTHON} -m agents population-robot --run S --index 0")
+    assert population_processes(10, proc=tmp_path) == {11: "arena", 13: "robot", 14: "router"}
