@@ -13,9 +13,8 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-import numpy as np
 import pymunk
-import pymunk.batch
+from pymunk._chipmunk import lib
 
 from agents.randomness import WORLD, DecisionSource, Purpose
 from world.steering import Driven, steering, stepping
@@ -52,10 +51,6 @@ WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
     (-1.0, -1.0),  # back-up
     (0.0, 0.0),  # stop
 )
-
-#: A batch record of a body's pose: angle, x, y.
-_POSE_FIELDS = pymunk.batch.BodyFields.ANGLE | pymunk.batch.BodyFields.POSITION
-
 
 #: What one robot puts in the space: its body, its shape, its wheels' control body, and the
 #: two joints between them.
@@ -169,7 +164,6 @@ class Arena:
             bookcase.friction = 0.8
             self.space.add(bookcase)
         self.bodies: dict[str, pymunk.Body] = {}
-        self._body_ids: dict[str, int] = {}
         self.controls: dict[str, pymunk.Body] = {}
         #: What each robot added to the space, to take out again when it leaves.
         self._parts: dict[str, RobotParts] = {}
@@ -215,7 +209,6 @@ class Arena:
         gear.error_bias, gear.max_bias, gear.max_force = 0.0, 0.0, WHEEL_TORQUE_NM
         self.space.add(body, shape, control, pivot, gear)
         self.bodies[robot_id] = body
-        self._body_ids[robot_id] = body.id
         self.controls[robot_id] = control
         self._parts[robot_id] = (body, shape, control, pivot, gear)
         self.motion[robot_id] = Motion()
@@ -226,26 +219,23 @@ class Arena:
         for contact in [pair for pair in self.touching if shape in pair]:
             self._release(contact)
         self.space.remove(body, shape, control, pivot, gear)
-        del self.robot_of_shape[shape], self.bodies[robot_id], self._body_ids[robot_id]
+        del self.robot_of_shape[shape], self.bodies[robot_id]
         del self.controls[robot_id], self.motion[robot_id]
 
     def pose(self, robot_id: str) -> Pose:
-        body = self.bodies[robot_id]
-        x, y = body.position
-        return Pose(float(x), float(y), float(body.angle))
+        body = self.bodies[robot_id]._body
+        position = lib.cpBodyGetPosition(body)
+        return Pose(position.x, position.y, lib.cpBodyGetAngle(body))
 
     def poses(self) -> dict[str, Pose]:
-        """Every robot's pose, read in one batch (one body at a time was 64 pymunk property
-        reads an iteration for 32 robots)."""
-        ids, records = pymunk.batch.Buffer(), pymunk.batch.Buffer()
-        pymunk.batch.get_space_bodies(self.space, pymunk.batch.BodyFields.BODY_ID, ids)
-        pymunk.batch.get_space_bodies(self.space, _POSE_FIELDS, records)
-        rows = {body: row for row, body in enumerate(np.frombuffer(ids.int_buf(), np.int64))}
-        values = np.frombuffer(records.float_buf(), np.float64).reshape(-1, 3).tolist()
+        """Every robot's pose, through chipmunk's getters: pymunk's properties build a Vec2d
+        for every position read, and its batch reads cost more than these calls at any troupe
+        size (3 robots 14 -> 4 us, 32 robots 54 -> 39, in-process; docs/benchmarks.md)."""
+        position_of, angle_of = lib.cpBodyGetPosition, lib.cpBodyGetAngle
         poses = {}
-        for robot_id, body_id in self._body_ids.items():
-            angle, x, y = values[rows[body_id]]
-            poses[robot_id] = Pose(x, y, angle)
+        for robot_id, body in self.bodies.items():
+            position = position_of(body._body)
+            poses[robot_id] = Pose(position.x, position.y, angle_of(body._body))
         return poses
 
     def place(self, robot_id: str, pose: Pose) -> None:
@@ -291,13 +281,15 @@ class Arena:
         # speed follows changes from step to step (the world steps every iteration, so the
         # Python work per step is what the world spends most of its time on).
         driven: list[Driven] = []
+        # Chipmunk's setters, as pymunk's properties call them, without their Python around.
+        set_velocity, set_spin = lib.cpBodySetVelocity, lib.cpBodySetAngularVelocity
         for robot_id, body in self.bodies.items():
             left, right = wheel_command(actions.get(robot_id))
             left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
             right *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
             control = self.controls[robot_id]
-            control.velocity = (0.0, 0.0)
-            control.angular_velocity = (right - left) / WHEEL_BASE_M
+            set_velocity(control._body, (0.0, 0.0))
+            set_spin(control._body, (right - left) / WHEEL_BASE_M)
             if left + right != 0:
                 driven.append((body, control, (left + right) / 2))
             travelled = steps * TIME_STEP_SECS
