@@ -1,0 +1,126 @@
+"""Half the robots of one population changed, half as they are: their CPU compared.
+
+    python -m deploy.experiments.halves [--tree PATH] [--toggle NAME] [--runs 3] [--robots 32]
+
+A lever's effect on a robot is a few percent, and the machine's rate moves by a third from one
+run to the next: two runs, one with the lever and one without, cannot tell them apart. Both
+halves of one run see the same moment of the machine. The lever is a scratch change in a copy
+of the tree (`--tree`) that applies when the environment variable `--toggle` is set, to the
+odd robots only (`index % 2`); this starts the population from that tree with the variable set,
+reads every robot's CPU (all its threads) twice, a window apart, and prints the odd robots'
+CPU over the even ones', run by run. Without a toggle in the tree it measures the spread of the
+method itself (0.997-1.022 in docs/benchmarks.md, "What a population robot's CPU is made of").
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from deploy.experiments.threads import PROC, population_processes, thread_times
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def robot_index(command_line: str) -> int | None:
+    words = command_line.split()
+    if "--index" not in words[:-1]:
+        return None
+    try:
+        return int(words[words.index("--index") + 1])
+    except ValueError:
+        return None
+
+
+def robots_by_index(root: int, proc: Path = PROC) -> dict[int, int]:
+    """pid -> robot index, for the robots among `root`'s descendants."""
+    robots = {}
+    for pid, role in population_processes(root, proc).items():
+        if role != "robot":
+            continue
+        try:
+            command_line = (proc / str(pid) / "cmdline").read_text().replace("\0", " ")
+        except OSError:
+            continue
+        index = robot_index(command_line)
+        if index is not None:
+            robots[pid] = index
+    return robots
+
+
+def process_cpu_seconds(pid: int, proc: Path = PROC) -> float | None:
+    threads = thread_times(pid, proc)
+    return sum(t.cpu_seconds for t in threads.values()) if threads else None
+
+
+def odd_over_even(
+    before: dict[int, float], after: dict[int, float], indices: dict[int, int]
+) -> tuple[float, float, float]:
+    """(odd robots' mean CPU seconds, even robots', odd over even) between two reads, over
+    the robots read both times."""
+    halves: dict[int, list[float]] = {0: [], 1: []}
+    for pid, index in indices.items():
+        if pid in before and pid in after:
+            halves[index % 2].append(after[pid] - before[pid])
+    if not halves[0] or not halves[1]:
+        raise ValueError("halves: need robots of both parities read twice")
+    odd, even = (sum(halves[p]) / len(halves[p]) for p in (1, 0))
+    return odd, even, odd / even
+
+
+def one_run(args: argparse.Namespace) -> str:
+    env = dict(os.environ, PYTHONPATH=str(args.tree))
+    if args.toggle:
+        env[args.toggle] = "1"
+    with tempfile.TemporaryDirectory(prefix="halves-") as folder:
+        command = [sys.executable, "-m", "deploy.cli", "population", "--robots", str(args.robots)]
+        command += ["--arenas", str(args.arenas), "--migration", "0.01"]
+        command += ["--rounds", str(args.rounds), "--runs-dir", folder]
+        run = subprocess.Popen(
+            command, cwd=args.tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+        )
+        time.sleep(args.settle)  # a measurement window, not a wait for an event
+        indices = robots_by_index(run.pid)
+        before = {pid: process_cpu_seconds(pid) for pid in indices}
+        time.sleep(args.window)
+        after = {pid: process_cpu_seconds(pid) for pid in indices}
+        output, _ = run.communicate()
+    if run.returncode != 0:
+        raise SystemExit(f"halves: the population failed:\n{output.decode()[-500:]}")
+    read = {pid: cpu for pid, cpu in before.items() if cpu is not None}
+    then = {pid: cpu for pid, cpu in after.items() if cpu is not None}
+    odd, even, ratio = odd_over_even(read, then, indices)
+    rates = re.findall(r"\(([\d,]+) games/s\)", output.decode())
+    rate = rates[-1] if rates else "?"
+    window = args.window
+    return (
+        f"{rate} games/s; a robot's CPU, odd {1000 * odd / window:.1f} ms/s, "
+        f"even {1000 * even / window:.1f}; odd / even {ratio:.3f}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tree", type=Path, default=ROOT, help="The tree to run from.")
+    parser.add_argument("--toggle", default="", help="The variable the scratch change reads.")
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--robots", type=int, default=32)
+    parser.add_argument("--arenas", type=int, default=4)
+    parser.add_argument("--rounds", type=int, default=4000)
+    parser.add_argument("--settle", type=float, default=12.0, help="Seconds before the window.")
+    parser.add_argument("--window", type=float, default=6.0, help="Seconds between the reads.")
+    args = parser.parse_args()
+    if not (args.tree / "agents").is_dir():
+        parser.error(f"--tree {args.tree}: not a talkbots tree")
+    for number in range(1, args.runs + 1):
+        print(f"run {number}: {one_run(args)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

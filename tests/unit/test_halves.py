@@ -1,0 +1,46 @@
+"""deploy/experiments/halves.py: which robots are odd, and their CPU over the even ones'."""
+
+import pytest
+
+from deploy.experiments.halves import (
+    odd_over_even,
+    process_cpu_seconds,
+    robot_index,
+    robots_by_index,
+)
+from tests.unit.test_thread_times import PYTHON, fake_process, fake_thread
+
+
+def test_a_robots_index_comes_from_its_command_line():
+    assert robot_index(f"{PYTHON} -m agents population-robot --run R --index 13 --settings s") == 13
+    assert robot_index(f"{PYTHON} -m agents population-robot --run R --index") is None
+    assert robot_index(f"{PYTHON} -m agents population-robot --index x") is None
+
+
+def test_only_the_runs_robots_are_counted_with_their_indices(tmp_path):
+    fake_process(tmp_path, 10, 1, f"{PYTHON} talkbots population --arenas 4")
+    fake_process(tmp_path, 11, 10, f"{PYTHON} -m world arena --run R --arena 1")
+    fake_process(tmp_path, 12, 10, f"{PYTHON} -m agents.starter population-robot")
+    fake_process(tmp_path, 13, 12, f"{PYTHON} -m agents population-robot --run R --index 4")
+    fake_process(tmp_path, 14, 12, f"{PYTHON} -m agents population-robot --run R --index 7")
+    fake_process(tmp_path, 20, 1, f"{PYTHON} -m agents population-robot --run S --index 5")
+    assert robots_by_index(10, proc=tmp_path) == {13: 4, 14: 7}
+
+
+def test_a_processs_cpu_is_all_its_threads(tmp_path, monkeypatch):
+    monkeypatch.setattr("deploy.experiments.threads.TICKS_PER_SECOND", 100)
+    fake_thread(tmp_path, 7, 7, "python", voluntary=0, forced=0, user=30, system=20)
+    fake_thread(tmp_path, 7, 9, "rx-1", voluntary=0, forced=0, user=3, system=7)
+    assert process_cpu_seconds(7, proc=tmp_path) == pytest.approx(0.6)
+    assert process_cpu_seconds(8, proc=tmp_path) is None
+
+
+def test_odd_over_even_counts_the_robots_read_both_times():
+    indices = {1: 0, 2: 1, 3: 2, 4: 3, 5: 5}
+    before = {1: 1.0, 2: 1.0, 3: 2.0, 4: 0.0, 5: 0.0}
+    after = {1: 1.4, 2: 1.3, 3: 2.2, 4: 0.1}  # robot 5 ended in between: left out
+    odd, even, ratio = odd_over_even(before, after, indices)
+    assert (odd, even) == pytest.approx((0.2, 0.3))
+    assert ratio == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="both parities"):
+        odd_over_even(before, after, {1: 0, 3: 2})
