@@ -20,10 +20,9 @@ import re
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-from deploy.experiments.threads import PROC, population_processes, thread_times
+from deploy.experiments.threads import PROC, population_processes, read_twice, thread_times
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -85,11 +84,9 @@ def one_run(args: argparse.Namespace) -> str:
         run = subprocess.Popen(
             command, cwd=args.tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
         )
-        time.sleep(args.settle)  # a measurement window, not a wait for an event
-        indices = robots_by_index(run.pid)
-        before = {pid: process_cpu_seconds(pid) for pid in indices}
-        time.sleep(args.window)
-        after = {pid: process_cpu_seconds(pid) for pid in indices}
+        indices, before, after = read_twice(
+            run.pid, robots_by_index, process_cpu_seconds, settle=args.settle, window=args.window
+        )
         output, _ = run.communicate()
     if run.returncode != 0:
         raise SystemExit(f"halves: the population failed:\n{output.decode()[-500:]}")

@@ -21,8 +21,10 @@ import sys
 import tempfile
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 PROC = Path("/proc")
 TICKS_PER_SECOND = os.sysconf("SC_CLK_TCK")
@@ -99,6 +101,25 @@ def population_processes(root: int, proc: Path = PROC) -> dict[int, str]:
 
 
 Snapshot = dict[int, dict[int, ThreadTime]]
+K = TypeVar("K")
+V = TypeVar("V")
+
+
+def read_twice(
+    root: int,
+    picked: Callable[[int], dict[int, K]],
+    read: Callable[[int], V],
+    *,
+    settle: float,
+    window: float,
+) -> tuple[dict[int, K], dict[int, V], dict[int, V]]:
+    """A running population's processes (`picked` among `root`'s descendants, once it has
+    settled), and `read` of each, a window apart."""
+    time.sleep(settle)  # a measurement window, not a wait for an event
+    processes = picked(root)
+    before = {pid: read(pid) for pid in processes}
+    time.sleep(window)
+    return processes, before, {pid: read(pid) for pid in processes}
 
 
 def per_game(
@@ -161,11 +182,9 @@ def main() -> None:
         run = started_population(
             args.which, robots=args.robots, arenas=args.arenas, rounds=rounds, runs_dir=runs_dir
         )
-        time.sleep(args.settle)  # a measurement window, not a wait for an event
-        roles = population_processes(run.pid)
-        before = {pid: thread_times(pid) for pid in roles}
-        time.sleep(args.window)
-        after = {pid: thread_times(pid) for pid in roles}
+        roles, before, after = read_twice(
+            run.pid, population_processes, thread_times, settle=args.settle, window=args.window
+        )
         output, _ = run.communicate()
         if run.returncode != 0:
             raise SystemExit(f"threads: the {args.which} population failed:\n{output[-500:]}")
