@@ -57,6 +57,13 @@ WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
 RobotParts = tuple[pymunk.Body, pymunk.Shape, pymunk.Body, pymunk.Constraint, pymunk.Constraint]
 
 
+def pose_of(body: pymunk.Body) -> Pose:
+    """A body's pose through chipmunk's getters: pymunk's properties build a Vec2d for every
+    position read."""
+    position = lib.cpBodyGetPosition(body._body)
+    return Pose(position.x, position.y, lib.cpBodyGetAngle(body._body))
+
+
 def wheel_command(action: int | None) -> tuple[float, float]:
     if action is None or action >= len(WHEEL_COMMANDS):
         return (0.0, 0.0)
@@ -223,20 +230,12 @@ class Arena:
         del self.controls[robot_id], self.motion[robot_id]
 
     def pose(self, robot_id: str) -> Pose:
-        body = self.bodies[robot_id]._body
-        position = lib.cpBodyGetPosition(body)
-        return Pose(position.x, position.y, lib.cpBodyGetAngle(body))
+        return pose_of(self.bodies[robot_id])
 
     def poses(self) -> dict[str, Pose]:
-        """Every robot's pose, through chipmunk's getters: pymunk's properties build a Vec2d
-        for every position read, and its batch reads cost more than these calls at any troupe
-        size (3 robots 14 -> 4 us, 32 robots 54 -> 39, in-process; docs/benchmarks.md)."""
-        position_of, angle_of = lib.cpBodyGetPosition, lib.cpBodyGetAngle
-        poses = {}
-        for robot_id, body in self.bodies.items():
-            position = position_of(body._body)
-            poses[robot_id] = Pose(position.x, position.y, angle_of(body._body))
-        return poses
+        """Every robot's pose (pymunk's batch read cost more than single getters at any troupe
+        size: 3 robots 14 -> 4.4 us, 32 robots 54 -> 42, in-process; docs/benchmarks.md)."""
+        return {robot_id: pose_of(body) for robot_id, body in self.bodies.items()}
 
     def place(self, robot_id: str, pose: Pose) -> None:
         body = self.bodies[robot_id]

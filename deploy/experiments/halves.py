@@ -9,20 +9,26 @@ of the tree (`--tree`) that applies when the environment variable `--toggle` is 
 odd robots only (`index % 2`); this starts the population from that tree with the variable set,
 reads every robot's CPU (all its threads) twice, a window apart, and prints the odd robots'
 CPU over the even ones', run by run. Without a toggle in the tree it measures the spread of the
-method itself (0.997-1.022 in docs/benchmarks.md, "What a population robot's CPU is made of").
+method itself (0.97-1.05 over 7 runs in docs/benchmarks.md, "What a population robot's CPU is
+made of").
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import re
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from deploy.experiments.threads import PROC, population_processes, read_twice, thread_times
+from deploy.experiments.threads import (
+    PROC,
+    descendants,
+    games_per_second,
+    read_twice,
+    role_of,
+    started_population,
+    thread_times,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -39,18 +45,12 @@ def robot_index(command_line: str) -> int | None:
 
 def robots_by_index(root: int, proc: Path = PROC) -> dict[int, int]:
     """pid -> robot index, for the robots among `root`'s descendants."""
-    robots = {}
-    for pid, role in population_processes(root, proc).items():
-        if role != "robot":
-            continue
-        try:
-            command_line = (proc / str(pid) / "cmdline").read_text().replace("\0", " ")
-        except OSError:
-            continue
-        index = robot_index(command_line)
-        if index is not None:
-            robots[pid] = index
-    return robots
+    indices = {
+        pid: robot_index(line)
+        for pid, line in descendants(root, proc).items()
+        if role_of(line) == "robot"
+    }
+    return {pid: index for pid, index in indices.items() if index is not None}
 
 
 def process_cpu_seconds(pid: int, proc: Path = PROC) -> float | None:
@@ -74,31 +74,31 @@ def odd_over_even(
 
 
 def one_run(args: argparse.Namespace) -> str:
-    env = dict(os.environ, PYTHONPATH=str(args.tree))
-    if args.toggle:
-        env[args.toggle] = "1"
+    env = dict(os.environ, **({args.toggle: "1"} if args.toggle else {}))
     with tempfile.TemporaryDirectory(prefix="halves-") as folder:
-        command = [sys.executable, "-m", "deploy.cli", "population", "--robots", str(args.robots)]
-        command += ["--arenas", str(args.arenas), "--migration", "0.01"]
-        command += ["--rounds", str(args.rounds), "--runs-dir", folder]
-        run = subprocess.Popen(
-            command, cwd=args.tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+        runs_dir = Path(folder)
+        run = started_population(
+            "talkbots",
+            robots=args.robots,
+            arenas=args.arenas,
+            rounds=args.rounds,
+            runs_dir=runs_dir,
+            tree=args.tree,
+            env=env,
         )
         indices, before, after = read_twice(
             run.pid, robots_by_index, process_cpu_seconds, settle=args.settle, window=args.window
         )
         output, _ = run.communicate()
-    if run.returncode != 0:
-        raise SystemExit(f"halves: the population failed:\n{output.decode()[-500:]}")
+        if run.returncode != 0:
+            raise SystemExit(f"halves: the population failed:\n{output[-500:]}")
+        rate = games_per_second("talkbots", output, runs_dir)
     read = {pid: cpu for pid, cpu in before.items() if cpu is not None}
     then = {pid: cpu for pid, cpu in after.items() if cpu is not None}
     odd, even, ratio = odd_over_even(read, then, indices)
-    rates = re.findall(r"\(([\d,]+) games/s\)", output.decode())
-    rate = rates[-1] if rates else "?"
-    window = args.window
     return (
-        f"{rate} games/s; a robot's CPU, odd {1000 * odd / window:.1f} ms/s, "
-        f"even {1000 * even / window:.1f}; odd / even {ratio:.3f}"
+        f"{rate:,.0f} games/s; a robot's CPU, odd {1000 * odd / args.window:.1f} ms/s, "
+        f"even {1000 * even / args.window:.1f}; odd / even {ratio:.3f}"
     )
 
 

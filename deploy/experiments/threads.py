@@ -77,9 +77,9 @@ def role_of(command_line: str) -> str | None:
     return None
 
 
-def population_processes(root: int, proc: Path = PROC) -> dict[int, str]:
-    """The robots, arenas and router among the descendants of `root` (another run on the
-    machine is not counted), with their roles."""
+def descendants(root: int, proc: Path = PROC) -> dict[int, str]:
+    """The processes descended from `root` (another run on the machine is not one), with their
+    command lines."""
     parents, command_lines = {}, {}
     for entry in os.listdir(proc):
         if not entry.isdigit():
@@ -91,12 +91,17 @@ def population_processes(root: int, proc: Path = PROC) -> dict[int, str]:
             command_lines[int(entry)] = (proc / entry / "cmdline").read_text().replace("\0", " ")
         except (OSError, IndexError, ValueError):
             continue
-    descendants: set[int] = set()
+    found: set[int] = set()
     frontier = {root}
     while frontier:
-        frontier = {pid for pid, parent in parents.items() if parent in frontier} - descendants
-        descendants |= frontier
-    roles = {pid: role_of(command_lines[pid]) for pid in descendants}
+        frontier = {pid for pid, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return {pid: command_lines[pid] for pid in found}
+
+
+def population_processes(root: int, proc: Path = PROC) -> dict[int, str]:
+    """The robots, arenas and router among the descendants of `root`, with their roles."""
+    roles = {pid: role_of(line) for pid, line in descendants(root, proc).items()}
     return {pid: role for pid, role in roles.items() if role is not None}
 
 
@@ -144,8 +149,16 @@ def per_game(
 
 
 def started_population(
-    which: str, *, robots: int, arenas: int, rounds: int, runs_dir: Path
+    which: str,
+    *,
+    robots: int,
+    arenas: int,
+    rounds: int,
+    runs_dir: Path,
+    tree: Path | None = None,
+    env: dict[str, str] | None = None,
 ) -> subprocess.Popen[str]:
+    """The population, run from `tree` (this checkout's code when None)."""
     if which == "talkbots":
         command = [sys.executable, "-m", "deploy.cli", "population", "--robots", str(robots)]
         command += ["--arenas", str(arenas), "--migration", "0.01", "--rounds", str(rounds)]
@@ -156,7 +169,11 @@ def started_population(
             f"print(json.dumps(b(robots={robots}, arenas={arenas}, rounds={rounds})))"
         )
         command = [sys.executable, "-c", code]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if tree is not None:
+        env = dict(env if env is not None else os.environ, PYTHONPATH=str(tree))
+    return subprocess.Popen(
+        command, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def games_per_second(which: str, output: str, runs_dir: Path) -> float:

@@ -8,7 +8,7 @@ from deploy.experiments.halves import (
     robot_index,
     robots_by_index,
 )
-from tests.unit.test_thread_times import PYTHON, fake_process, fake_thread
+from tests.unit.test_thread_times import PYTHON, fake_process, fake_run, fake_thread
 
 
 def test_a_robots_index_comes_from_its_command_line():
@@ -18,13 +18,9 @@ def test_a_robots_index_comes_from_its_command_line():
 
 
 def test_only_the_runs_robots_are_counted_with_their_indices(tmp_path):
-    fake_process(tmp_path, 10, 1, f"{PYTHON} talkbots population --arenas 4")
-    fake_process(tmp_path, 11, 10, f"{PYTHON} -m world arena --run R --arena 1")
-    fake_process(tmp_path, 12, 10, f"{PYTHON} -m agents.starter population-robot")
-    fake_process(tmp_path, 13, 12, f"{PYTHON} -m agents population-robot --run R --index 4")
-    fake_process(tmp_path, 14, 12, f"{PYTHON} -m agents population-robot --run R --index 7")
-    fake_process(tmp_path, 20, 1, f"{PYTHON} -m agents population-robot --run S --index 5")
-    assert robots_by_index(10, proc=tmp_path) == {13: 4, 14: 7}
+    fake_run(tmp_path)
+    fake_process(tmp_path, 15, 12, f"{PYTHON} -m agents population-robot --run R --index 7")
+    assert robots_by_index(10, proc=tmp_path) == {13: 0, 15: 7}
 
 
 def test_a_processs_cpu_is_all_its_threads(tmp_path, monkeypatch):

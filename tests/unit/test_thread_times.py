@@ -69,11 +69,17 @@ def fake_process(proc, pid, parent, command_line):
     (proc / str(pid) / "cmdline").write_text(command_line.replace(" ", "\0") + "\0")
 
 
+def fake_run(proc):
+    """A launcher (10) with an arena, the robot starter and its robot r0, and a router; and
+    a robot of another run, not its descendant (20)."""
+    fake_process(proc, 10, 1, f"{PYTHON} talkbots population --arenas 4")
+    fake_process(proc, 11, 10, f"{PYTHON} -m world arena --run R --arena 0")
+    fake_process(proc, 12, 10, f"{PYTHON} -m agents.starter population-robot")
+    fake_process(proc, 13, 12, f"{PYTHON} -m agents population-robot --run R --index 0")
+    fake_process(proc, 14, 10, f"{PYTHON} -m deploy.cli router --listen x")
+    fake_process(proc, 20, 1, f"{PYTHON} -m agents population-robot --run S --index 0")
+
+
 def test_only_the_runs_own_robots_arenas_and_router_are_counted(tmp_path):
-    fake_process(tmp_path, 10, 1, f"{PYTHON} talkbots population --arenas 4")
-    fake_process(tmp_path, 11, 10, f"{PYTHON} -m world arena --run R --arena 0")
-    fake_process(tmp_path, 12, 10, f"{PYTHON} -m agents.starter population-robot")
-    fake_process(tmp_path, 13, 12, f"{PYTHON} -m agents population-robot --run R --index 0")
-    fake_process(tmp_path, 14, 10, f"{PYTHON} -m deploy.cli router --listen x")
-    fake_process(tmp_path, 20, 1, f"{PYTHON} -m agents population-robot --run S --index 0")
+    fake_run(tmp_path)
     assert population_processes(10, proc=tmp_path) == {11: "arena", 13: "robot", 14: "router"}
