@@ -3,6 +3,7 @@
 import pytest
 
 from deploy.experiments.halves import (
+    main,
     odd_over_even,
     process_cpu_seconds,
     robot_index,
@@ -40,3 +41,11 @@ def test_odd_over_even_counts_the_robots_read_both_times():
     assert ratio == pytest.approx(2 / 3)
     with pytest.raises(ValueError, match="both parities"):
         odd_over_even(before, after, {1: 0, 3: 2})
+
+
+def test_a_tree_that_is_not_talkbots_gets_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["halves", "--tree", str(tmp_path), "--runs", "1"])
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().endswith(f"--tree {tmp_path}: not a talkbots tree")
