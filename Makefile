@@ -4,7 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest report bench clean browser-deps network-deps bytecode
+.PHONY: run test lint typecheck pytest report bench clean browser-deps network-deps bytecode \
+	c-compiler
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -17,8 +18,17 @@ $(STAMP): pyproject.toml
 # Every robot, world and router is a Python process of its own: without cached bytecode each
 # one compiled our modules at start (80 of its 490 ms of start-up CPU; 64 robots start at
 # once). Written here, since environments such as this machine's set PYTHONDONTWRITEBYTECODE.
-bytecode: $(STAMP)
+bytecode: $(STAMP) world/_steering.so
 	$(BIN)/python -m compileall -q agents world bus schemas deploy
+
+# An arena interval's steps in C (world/steering.py; without it they run in Python, slower).
+# -ffp-contract=off: no fused multiply-adds, so every product rounds as Python's does.
+world/_steering.so: world/steering.c | c-compiler
+	cc -O2 -shared -fPIC -ffp-contract=off -o $@ $<
+
+c-compiler:
+	@command -v cc >/dev/null || [ "$$(id -u)" != 0 ] || { apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -qq gcc libc6-dev >/dev/null; }
 
 run: bytecode
 	$(BIN)/talkbots run --robots 3 --words 2 --seed 7 --iterations 100 --dashboard save
@@ -62,4 +72,4 @@ bench: bytecode
 		--json docs/benchmarks.json --plot docs/images/iterations_vs_robots.png
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache world/_steering.so

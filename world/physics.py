@@ -17,7 +17,7 @@ import pymunk
 from pymunk._chipmunk import lib
 
 from agents.randomness import WORLD, DecisionSource, Purpose
-from world.steering import Driven, steering, stepping
+from world.steering import Driven, stepping
 
 INCH_M = 0.0254
 ROBOT_LENGTH_M = 9 * INCH_M
@@ -295,15 +295,14 @@ class Arena:
             self.motion[robot_id] = Motion(
                 encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
             )
-        steer = steering(driven)
         pressed: set[tuple[str, str]] = set()
-        with stepping(self.space) as advance:
-            for step in range(steps):
-                steer()
-                advance(TIME_STEP_SECS)
-                sampled = step % BUMP_SAMPLE_STEPS == BUMP_SAMPLE_STEPS - 1 or step == steps - 1
-                if sampled and self.bump_switches:
+        with stepping(self.space, driven) as advance:
+            if self.bump_switches:  # read after every BUMP_SAMPLE_STEPS steps, and the last
+                for first in range(0, steps, BUMP_SAMPLE_STEPS):
+                    advance(min(BUMP_SAMPLE_STEPS, steps - first), TIME_STEP_SECS)
                     pressed.update(self.pressing)
+            else:
+                advance(steps, TIME_STEP_SECS)
         for robot_id, side in pressed:
             setattr(self.motion[robot_id], side, True)
 

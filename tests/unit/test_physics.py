@@ -1,5 +1,6 @@
-"""The arena's steps call chipmunk directly (world/steering.py): the bodies must move exactly as
-they do through pymunk's own Python API, contacts and bump switches included."""
+"""The arena's steps call chipmunk directly (world/steering.py), in C where `make` built its
+loop and in Python otherwise: the bodies must move exactly as they do through pymunk's own
+Python API, contacts and bump switches included."""
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -9,22 +10,23 @@ import pymunk
 import pytest
 
 import world.physics
+import world.steering
 from world.physics import Arena, bump_side
-from world.steering import Driven, stepping
-
-
-def steering_by_pymunk(driven: list[Driven]) -> Callable[[], None]:
-    def steer() -> None:
-        for body, control, forward in driven:
-            heading = body.rotation_vector
-            control.velocity = (heading.x * forward, heading.y * forward)
-
-    return steer
+from world.steering import NATIVE_LIBRARY, Driven, stepping
 
 
 @contextmanager
-def stepping_by_pymunk(space: pymunk.Space) -> Iterator[Callable[[float], None]]:
-    yield space.step
+def stepping_by_pymunk(
+    space: pymunk.Space, driven: list[Driven]
+) -> Iterator[Callable[[int, float], None]]:
+    def advance(steps: int, dt: float) -> None:
+        for _ in range(steps):
+            for body, control, forward in driven:
+                heading = body.rotation_vector
+                control.velocity = (heading.x * forward, heading.y * forward)
+            space.step(dt)
+
+    yield advance
 
 
 class ArenaByPymunk(Arena):
@@ -44,9 +46,20 @@ class ArenaByPymunk(Arena):
         self.pressing.update(sides)
 
 
+@pytest.mark.timeout(10)
+def test_make_built_the_arenas_c_loop_and_the_arena_steps_with_it():
+    assert NATIVE_LIBRARY.exists(), "make builds world/_steering.so from world/steering.c"
+    assert world.steering.native_steps is not None
+
+
 @pytest.mark.timeout(60)
+@pytest.mark.parametrize("loop", ["c", "python"])
 @pytest.mark.parametrize("robots", [3, 32])
-def test_chipmunk_called_directly_moves_the_bodies_as_pymunks_api_does(robots, monkeypatch):
+def test_chipmunk_called_directly_moves_the_bodies_as_pymunks_api_does(robots, loop, monkeypatch):
+    if loop == "python":
+        monkeypatch.setattr(world.steering, "native_steps", None)
+    else:
+        assert world.steering.native_steps is not None
     ids = [f"r{i}" for i in range(robots)]
     draws = np.random.default_rng(robots)
     intervals = [
@@ -54,7 +67,6 @@ def test_chipmunk_called_directly_moves_the_bodies_as_pymunks_api_does(robots, m
     ]
     direct = Arena(ids, seed=3)
     with monkeypatch.context() as patched:
-        patched.setattr(world.physics, "steering", steering_by_pymunk)
         patched.setattr(world.physics, "stepping", stepping_by_pymunk)
         reference = ArenaByPymunk(ids, seed=3)
         reference_runs = []
@@ -75,13 +87,19 @@ def test_chipmunk_called_directly_moves_the_bodies_as_pymunks_api_does(robots, m
 @pytest.mark.timeout(10)
 def test_a_callback_that_changes_the_space_during_an_interval_is_an_error():
     arena = Arena(["r0"], seed=0)
-    with pytest.raises(RuntimeError, match="changed the space"), stepping(arena.space) as advance:
-        advance(0.05)
+    with (
+        pytest.raises(RuntimeError, match="changed the space"),
+        stepping(arena.space, []) as advance,
+    ):
+        advance(1, 0.05)
         arena.space.add(pymunk.Body(1.0, 1.0))  # what a callback adding a body would do
 
 
 @pytest.mark.timeout(60)
-def test_without_bump_switches_the_bodies_move_exactly_as_with_them():
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_without_bump_switches_the_bodies_move_exactly_as_with_them(loop, monkeypatch):
+    if loop == "python":
+        monkeypatch.setattr(world.steering, "native_steps", None)
     ids = [f"r{i}" for i in range(32)]
     draws = np.random.default_rng(7)
     switched, bare = Arena(ids, seed=5), Arena(ids, seed=5, bump_switches=False)
