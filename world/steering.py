@@ -61,18 +61,16 @@ class NativeSteps:
         self.set_velocity = self._function("cpBodySetVelocity", "velocity_fn")
 
     def _function(self, name: str, kind: str) -> Any:
-        return self.ffi.cast(kind, self.address(chipmunk_ffi.addressof(lib, name)))
-
-    def address(self, pointer: Any) -> Any:
-        return self.ffi.cast("void *", int(chipmunk_ffi.cast("uintptr_t", pointer)))
+        return self.ffi.cast(kind, chipmunk_ffi.addressof(lib, name))
 
     def advance(self, space: pymunk.Space, driven: list[Driven]) -> Advance:
-        new, address = self.ffi.new, self.address
-        # cffi refuses an empty array: one unused cell when nobody drives.
-        bodies = new("void *[]", [address(body._body) for body, _, _ in driven] or 1)
-        controls = new("void *[]", [address(control._body) for _, control, _ in driven] or 1)
+        # pymunk's pointers go in as they are (a `void *` takes any); cffi refuses an empty
+        # array: one unused cell when nobody drives.
+        new = self.ffi.new
+        bodies = new("void *[]", [body._body for body, _, _ in driven] or 1)
+        controls = new("void *[]", [control._body for _, control, _ in driven] or 1)
         forward = new("double[]", [speed for _, _, speed in driven] or 1)
-        run, cp_space = self.lib.talkbots_steer_and_step, address(space._space)
+        run, cp_space = self.lib.talkbots_steer_and_step, space._space
         chipmunk = (self.step, self.rotation_of, self.set_velocity)
         cells = (bodies, controls, forward, len(driven))
 
