@@ -100,11 +100,13 @@ class RobotOptions(ProcessOptions):
         ),
     ] = None
     checkpoint_every: Annotated[int, Field(ge=1), Flag(help="Checkpoint every N iterations.")] = 10
-    #: A fast troupe would otherwise spend more on its checkpoints than on learning (a tenth
-    #: of a robot's CPU at 400 iterations/s).
+    #: As a population robot's. A checkpoint holds the GIL for its archive (about 0.25 ms
+    #: warm): twice a second, 32 robots put one in most iterations, which doubled p99 there
+    #: (docs/benchmarks.md); a fast troupe would otherwise spend more on its checkpoints than
+    #: on learning (a tenth of a robot's CPU at 400 iterations/s).
     checkpoint_min_secs: Annotated[
-        float, Field(ge=0.0), Flag(help="... and no more often than this.")
-    ] = 0.5
+        float, Field(ge=0.0), Flag(help="... and no more often than this (seconds).")
+    ] = 5.0
 
     @model_validator(mode="after")
     def _role_fits_id(self) -> Self:
