@@ -277,8 +277,7 @@ class Arena:
         factors = speeds or {}
         steps = round(self.interval_secs / TIME_STEP_SECS)
         # The wheel speeds hold for the whole interval: only the heading that the forward
-        # speed follows changes from step to step (the world steps every iteration, so the
-        # Python work per step is what the world spends most of its time on).
+        # speed follows changes from step to step, and `stepping` keeps each robot on it.
         driven: list[Driven] = []
         # Chipmunk's setters, as pymunk's properties call them, without their Python around.
         set_velocity, set_spin = lib.cpBodySetVelocity, lib.cpBodySetAngularVelocity
