@@ -23,7 +23,7 @@ bytecode: $(STAMP) world/_steering.so
 
 # An arena interval's steps in C (world/steering.py; without it they run in Python, slower).
 # -ffp-contract=off: no fused multiply-adds, so every product rounds as Python's does.
-world/_steering.so: world/steering.c | c-compiler
+world/_steering.so: world/steering.c world/steering.h | c-compiler
 	cc -O2 -shared -fPIC -ffp-contract=off -o $@ $<
 
 c-compiler:

@@ -5,13 +5,7 @@
  * (pymunk's own), so nothing here links against chipmunk. Built with -ffp-contract=off: each
  * product rounds as Python's does. */
 
-typedef struct {
-    double x, y;
-} vect;
-
-typedef vect (*rotation_fn)(const void *body);
-typedef void (*velocity_fn)(void *body, vect velocity);
-typedef void (*step_fn)(void *space, double dt);
+#include "steering.h"
 
 void talkbots_steer_and_step(void *space, step_fn step, rotation_fn rotation_of,
                              velocity_fn set_velocity, void *const *bodies,

@@ -35,16 +35,8 @@ Driven = tuple[pymunk.Body, pymunk.Body, float]
 Advance = Callable[[int, float], None]
 
 NATIVE_LIBRARY = Path(__file__).with_name("_steering.so")
-NATIVE_DECLARATIONS = """
-typedef struct { double x, y; } vect;
-typedef vect (*rotation_fn)(const void *body);
-typedef void (*velocity_fn)(void *body, vect velocity);
-typedef void (*step_fn)(void *space, double dt);
-void talkbots_steer_and_step(void *space, step_fn step, rotation_fn rotation_of,
-                             velocity_fn set_velocity, void *const *bodies,
-                             void *const *controls, const double *forward, int driven, int steps,
-                             double dt);
-"""
+#: Its declarations, which steering.c includes: cffi reads the same text.
+NATIVE_DECLARATIONS = Path(__file__).with_name("steering.h")
 
 
 class NativeSteps:
@@ -54,8 +46,8 @@ class NativeSteps:
         if chipmunk_ffi.sizeof("cpVect") != 16:
             raise OSError("chipmunk's cpVect is not two doubles")
         self.ffi = ffi = cffi.FFI()
-        ffi.cdef(NATIVE_DECLARATIONS)
-        self.lib = ffi.dlopen(str(path))
+        ffi.cdef(NATIVE_DECLARATIONS.read_text(encoding="utf-8"))
+        self.run = ffi.dlopen(str(path)).talkbots_steer_and_step
         self.step = self._function("cpSpaceStep", "step_fn")
         self.rotation_of = self._function("cpBodyGetRotation", "rotation_fn")
         self.set_velocity = self._function("cpBodySetVelocity", "velocity_fn")
@@ -70,7 +62,7 @@ class NativeSteps:
         bodies = new("void *[]", [body._body for body, _, _ in driven] or 1)
         controls = new("void *[]", [control._body for _, control, _ in driven] or 1)
         forward = new("double[]", [speed for _, _, speed in driven] or 1)
-        run, cp_space = self.lib.talkbots_steer_and_step, space._space
+        run, cp_space = self.run, space._space
         chipmunk = (self.step, self.rotation_of, self.set_velocity)
         cells = (bodies, controls, forward, len(driven))
 
@@ -86,7 +78,7 @@ def load_native_steps(path: Path = NATIVE_LIBRARY) -> NativeSteps | None:
         return None
     try:
         return NativeSteps(path)
-    except (OSError, AttributeError) as error:
+    except (OSError, AttributeError, cffi.CDefError) as error:
         log.warning("%s cannot be used (%s): the arena steps in Python", path.name, error)
         return None
 
