@@ -4,15 +4,17 @@ Python API, contacts and bump switches included."""
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pymunk
+import pymunk._chipmunk
 import pytest
 
 import world.physics
 import world.steering
 from world.physics import Arena, bump_side
-from world.steering import NATIVE_LIBRARY, Driven, stepping
+from world.steering import NATIVE_LIBRARY, Driven, load_native_steps, stepping
 
 
 @contextmanager
@@ -50,6 +52,13 @@ class ArenaByPymunk(Arena):
 def test_make_built_the_arenas_c_loop_and_the_arena_steps_with_it():
     assert NATIVE_LIBRARY.exists(), "make builds world/_steering.so from world/steering.c"
     assert world.steering.native_steps is not None
+
+
+@pytest.mark.timeout(10)
+def test_a_library_missing_or_without_the_loop_leaves_the_arena_stepping_in_python(tmp_path):
+    assert load_native_steps(tmp_path / "_steering.so") is None
+    # A shared library that loads but holds no such loop: pymunk's own.
+    assert load_native_steps(Path(pymunk._chipmunk.__file__)) is None
 
 
 @pytest.mark.timeout(60)
