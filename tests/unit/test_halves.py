@@ -3,6 +3,8 @@
 import pytest
 
 from deploy.experiments.halves import (
+    follower_index,
+    followers_by_index,
     main,
     odd_over_even,
     process_cpu_seconds,
@@ -22,6 +24,24 @@ def test_only_the_runs_robots_are_counted_with_their_indices(tmp_path):
     fake_run(tmp_path)
     fake_process(tmp_path, 15, 12, f"{PYTHON} -m agents population-robot --run R --index 7")
     assert robots_by_index(10, proc=tmp_path) == {13: 0, 15: 7}
+
+
+def test_a_troupe_followers_number_comes_from_its_command_line():
+    line = f"{PYTHON} -m agents --log-level INFO robot --id f13 --role follower --run R"
+    assert follower_index(line) == 13
+    assert follower_index(f"{PYTHON} -m agents robot --id leader --role leader --run R") is None
+    assert follower_index(f"{PYTHON} -m agents robot --role follower --id") is None
+    assert follower_index(f"{PYTHON} -m agents robot --id scout --role follower") is None
+
+
+def test_only_the_troupes_followers_are_counted(tmp_path):
+    fake_process(tmp_path, 10, 1, f"{PYTHON} talkbots run --robots 3")
+    fake_process(tmp_path, 11, 10, f"{PYTHON} -m agents.starter robot")
+    fake_process(tmp_path, 12, 11, f"{PYTHON} -m agents robot --id leader --role leader")
+    fake_process(tmp_path, 13, 11, f"{PYTHON} -m agents robot --id f1 --role follower")
+    fake_process(tmp_path, 14, 11, f"{PYTHON} -m agents robot --id f2 --role follower")
+    fake_process(tmp_path, 20, 1, f"{PYTHON} -m agents robot --id f3 --role follower")
+    assert followers_by_index(10, proc=tmp_path) == {13: 1, 14: 2}
 
 
 def test_a_processs_cpu_is_all_its_threads(tmp_path, monkeypatch):
