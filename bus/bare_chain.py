@@ -45,7 +45,11 @@ def wait_for_robots(session: zenoh.Session, alive: str, robots: int, *, who: str
         raise SystemExit(f"{who}: robots did not come")
 
 
-def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> dict[str, float]:
+def run_world(
+    transport: TransportSettings, *, robots: int, iterations: int, pace_hz: float | None = None
+) -> dict[str, float]:
+    """The world's side; pace_hz: begin the timed iterations at most this often (the chain
+    otherwise runs as fast as it goes), to see what zenoh costs a robot at another rate."""
     arrived = threading.Event()
     count = [0]
     lock = threading.Lock()
@@ -81,6 +85,9 @@ def run_world(transport: TransportSettings, *, robots: int, iterations: int) -> 
         cpu_started = time.process_time()
         started = time.perf_counter()
         for iteration in range(iterations):
+            if pace_hz:
+                # Pacing a benchmark, not waiting for an event: the next iteration's slot.
+                time.sleep(max(0.0, started + iteration / pace_hz - time.perf_counter()))
             begun = time.perf_counter()
             if not one_iteration(iteration, 10.0):
                 raise SystemExit(f"bench chain: iteration {iteration} timed out")
@@ -154,6 +161,7 @@ def main() -> None:
     parser.add_argument(
         "--through-router", action="store_true", help="Be a client of a router at --endpoint."
     )
+    parser.add_argument("--pace", type=float, default=None, help="Iterations/s at most.")
     args = parser.parse_args()
     client = TransportSettings(mode="client", connect=(args.endpoint,))
     if args.role == "world":
@@ -161,6 +169,7 @@ def main() -> None:
             client if args.through_router else TransportSettings(listen=(args.endpoint,)),
             robots=args.robots,
             iterations=args.iterations,
+            pace_hz=args.pace,
         )
         print(json.dumps(figures), flush=True)
     else:

@@ -15,9 +15,12 @@ from schemas.processes import RouterOptions
 from schemas.transport import TransportSettings
 
 
-def bare_chain(*, robots: int, iterations: int, through_router: bool = False) -> dict[str, float]:
+def bare_chain(
+    *, robots: int, iterations: int, through_router: bool = False, pace_hz: float | None = None
+) -> dict[str, float]:
     """The bare zenoh chain: one world and `robots` robot processes of bus/bare_chain.py, as
-    peers or (through_router) all clients of a router, as a talkbots troupe would be."""
+    peers or (through_router) all clients of a router, as a talkbots troupe would be; pace_hz:
+    held to at most that many iterations a second."""
     port = launch.free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     command = [sys.executable, "-m", "bus.bare_chain"]
@@ -33,6 +36,7 @@ def bare_chain(*, robots: int, iterations: int, through_router: bool = False) ->
         )
         launch.wait_for_listener(port)
     mode = ["--through-router"] if through_router else []
+    pace = ["--pace", str(pace_hz)] if pace_hz else []
     world = subprocess.Popen(
         [
             *command,
@@ -44,6 +48,7 @@ def bare_chain(*, robots: int, iterations: int, through_router: bool = False) ->
             "--iterations",
             str(iterations),
             *mode,
+            *pace,
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -242,11 +242,20 @@ def chains(
         bare = max(bares, key=lambda run: run["iterations_per_second"])
         best = dict(max(ours, key=lambda run: run["iterations_per_second"]))
         best["robot_peak_rss_mib_max"] = max(run["robot_peak_rss_mib_max"] or 0 for run in ours)
+        # zenoh alone at talkbots' rate: a process woken less often costs more an iteration,
+        # so the bare chain's CPU at its own rate is not what zenoh costs our robots.
+        paced = bare_chain(
+            robots=robots,
+            iterations=iterations,
+            through_router=topology == "router",
+            pace_hz=best["iterations_per_second"],
+        )
         rows.append(
             {
                 "robots": robots,
                 "topology": topology,
                 "bare": bare,
+                "bare_at_talkbots_rate": paced,
                 "talkbots": best,
                 "ratio": best["iterations_per_second"] / bare["iterations_per_second"],
                 "runs": {

@@ -28,6 +28,11 @@ def test_bench_prints_and_writes_every_figure(tmp_path):
     assert row["talkbots"]["iterations_per_second"] > 0
     assert row["talkbots"]["robot_peak_rss_mib_max"] > 0
     assert len(row["runs"]["bare"]) == len(row["runs"]["talkbots"]) == 2
+    # zenoh alone held to talkbots' rate: 20 iterations in slots 1/rate apart, so at most
+    # 20/19 of it (the slots hold whatever the machine does).
+    paced, rate = row["bare_at_talkbots_rate"], row["talkbots"]["iterations_per_second"]
+    assert 0 < paced["iterations_per_second"] <= rate * 20 / 19 * 1.001
+    assert paced["robot_cpu_us_per_iteration_mean"] > 0
     assert row["talkbots"]["world_cpu_us_per_iteration"] > 0
     assert row["talkbots"]["robot_cpu_us_per_iteration_mean"] > 0
     assert figures["engines"]["batched_game_iterations_per_second"] > 0

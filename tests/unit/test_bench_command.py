@@ -18,7 +18,19 @@ def chain_row(robots, topology):
         "robot_cpu_us_per_iteration_mean": 300.0,
     }
     bare = {"iterations_per_second": 200.0, "world_cpu_us_per_iteration": 250.0}
-    return {"robots": robots, "topology": topology, "bare": bare, "talkbots": run, "ratio": 0.5}
+    paced = {
+        "iterations_per_second": 99.0,
+        "world_cpu_us_per_iteration": 330.0,
+        "robot_cpu_us_per_iteration_mean": 210.0,
+    }
+    return {
+        "robots": robots,
+        "topology": topology,
+        "bare": bare,
+        "bare_at_talkbots_rate": paced,
+        "talkbots": run,
+        "ratio": 0.5,
+    }
 
 
 def test_each_population_is_measured_once_however_many_troupe_sizes(monkeypatch, tmp_path):
@@ -80,3 +92,5 @@ def test_each_population_is_measured_once_however_many_troupe_sizes(monkeypatch,
     assert [p["robots"] for p in figures["populations"]] == [4, 6]
     assert figures["callbacks"] == callbacks
     assert "250 with the caches cold" in result.output
+    held = "bare zenoh held to talkbots' rate: 99 it/s, CPU us/iteration world, robot 330, 210"
+    assert result.output.count(held) == 3
