@@ -144,14 +144,13 @@ def bench(**flags: Any) -> None:
             f"{ours['world_cpu_us_per_iteration']:,.0f}, {robot_cpu:,.0f} "
             f"({bare['world_cpu_us_per_iteration']:,.0f}, {bare_robot_cpu:,.0f})"
         )
-        paced = row.get("bare_at_talkbots_rate")
-        if paced is not None:
-            click.echo(
-                f"{'':>10}   bare zenoh held to talkbots' rate: "
-                f"{paced['iterations_per_second']:,.0f} it/s, CPU us/iteration world, robot "
-                f"{paced['world_cpu_us_per_iteration']:,.0f}, "
-                f"{paced.get('robot_cpu_us_per_iteration_mean') or 0.0:,.0f}"
-            )
+        paced = row["bare_at_talkbots_rate"]
+        click.echo(
+            f"{'':>10}   bare zenoh held to talkbots' rate: "
+            f"{paced['iterations_per_second']:,.0f} it/s, CPU us/iteration world, robot "
+            f"{paced['world_cpu_us_per_iteration']:,.0f}, "
+            f"{paced.get('robot_cpu_us_per_iteration_mean') or 0.0:,.0f}"
+        )
     for row in populations:
         click.echo(
             f"population of {row['robots']} in {row['arenas']} arenas, pair games: "
