@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.learners import Rule, TableLearner
+from agents.learners import Rule
 from agents.radio import utterance_packets
 from agents.randomness import DecisionSource, Purpose
 from agents.rules import make_rule
+from agents.table import TableLearner
 from schemas.learner_settings import STRUCTURED_LEARNERS, LearnerSettings
 from schemas.settings import GameSettings
 
@@ -81,14 +82,17 @@ def bound_word_map(
     return tuple(int(w) for w in np.argsort(draws, kind="stable")[:actions])
 
 
-def learned_choice(successes: np.ndarray, tries: np.ndarray) -> int | None:
+def learned_choice(
+    successes: np.ndarray | list[float], tries: np.ndarray | list[float]
+) -> int | None:
     """The choice a table has learned for one row: the best success rate among tried choices,
     more successes breaking ties (the first of equals); None while nothing in the row has ever
     succeeded."""
     # On plain floats, the same IEEE arithmetic: a row holds a few choices, and numpy's cost
     # per call was 50 us a row here against 4 (a population's summary measures every robot's
     # rows after every round: 13 of 17 s for 2,000 rounds of 32 robots).
-    scores, counts = successes.tolist(), tries.tolist()
+    scores = successes if isinstance(successes, list) else successes.tolist()
+    counts = tries if isinstance(tries, list) else tries.tolist()
     if not any(x > 0 for x in scores):
         return None
     rate = [x / n if n > 0 else -1.0 for x, n in zip(scores, counts, strict=True)]

@@ -10,8 +10,8 @@ from typing import Protocol
 from agents.brains import Follower, Leader
 from agents.checkpoint import CheckpointWriter, checkpoint_path, load_checkpoint, restore_into
 from agents.clock import Clock
-from agents.learners import TableLearner
 from agents.radio import RadioLink
+from agents.table import TableLearner
 from agents.throttle import Throttle
 
 

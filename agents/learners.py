@@ -9,8 +9,8 @@ Randomness arrives as uniforms in [0, 1), one block per decision; rules never dr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Literal, cast
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -200,6 +200,9 @@ class Rule:
 
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""
+    #: Whether choose_row and update_row make this rule's choices and updates for one row of
+    #: plain floats: then a robot's table keeps its counters in lists (TableLearner).
+    plays_rows: ClassVar[bool] = False
 
     def noise_width(self, choices: int) -> int:
         return 1
@@ -238,6 +241,17 @@ class Rule:
         add_to_cells(state.successes, index, choice, reinforcement)
         add_to_cells(state.tries, index, choice, 1.0)
 
+    def update_row(
+        self, successes: list[float], tries: list[float], choice: int, reinforcement: float
+    ) -> None:
+        """`update` for one row of plain floats, in place: the same IEEE arithmetic."""
+        decay = self.decay()
+        if decay != 1.0:
+            successes[:] = [x * decay for x in successes]
+            tries[:] = [n * decay for n in tries]
+        successes[choice] += reinforcement
+        tries[choice] += 1.0
+
 
 def _batch_rows(table: np.ndarray, index: Index) -> npt.NDArray[np.intp] | None:
     """For a batch's index (seed indices, rows) into a C-contiguous (seeds, rows, ...) table,
@@ -271,6 +285,7 @@ def add_to_cells(table: FloatArray, index: Index, choice: IntArray, value: Any) 
 @dataclass(frozen=True)
 class IntervalEstimation(Rule):
     name: ClassVar[str] = "ie"
+    plays_rows: ClassVar[bool] = True
     #: Whether ties go to the choice that has succeeded most (the preference, as a flag).
     wins_stay: ClassVar[bool] = False
     summary: ClassVar[str] = "Kaelbling's interval estimation, the paper's Figure 1"
@@ -347,49 +362,6 @@ class ThompsonSampling(Rule):
             1.0 + successes, 1.0 + tries - successes, noise[..., :width]
         )
         return samples
-
-
-class TableLearner:
-    """One robot's table of inputs x choices under one rule: what a robot process holds."""
-
-    def __init__(self, rule: Rule, *, rows: int, choices: int) -> None:
-        self.rule = rule
-        self.state = TableState.zeros(rows=rows, choices=choices)
-
-    @property
-    def successes(self) -> FloatArray:
-        return self.state.successes
-
-    @property
-    def tries(self) -> FloatArray:
-        return self.state.tries
-
-    @property
-    def noise_width(self) -> int:
-        return self.rule.noise_width(self.state.choices)
-
-    def choose(self, row: int, noise: FloatArray | list[float]) -> int:
-        state = self.state
-        values = noise if isinstance(noise, list) else noise.tolist()
-        chosen = self.rule.choose_row(
-            state.successes[row].tolist(), state.tries[row].tolist(), values
-        )
-        if chosen is None:
-            return int(self.rule.choose(state, (row,), np.asarray(noise, dtype=np.float64)))
-        return chosen
-
-    def update(self, row: int, choice: int, reinforcement: int) -> None:
-        # numpy scalars, not 0-d arrays: the rules' arithmetic reads one cell by basic indexing,
-        # where a 0-d array index takes numpy's fancy indexing (3.7 against 5.2 us an update).
-        self.rule.update(
-            self.state,
-            (row,),
-            cast(IntArray, np.int64(choice)),
-            cast(FloatArray, np.float64(reinforcement)),
-        )
-
-    def table_bytes(self) -> int:
-        return sum(int(getattr(self.state, f.name).nbytes) for f in fields(self.state))
 
 
 def upper_bound_scalar(successes: float, tries: float, *, z: float, formula: Formula) -> float:

@@ -4,8 +4,8 @@ life, whichever role each game gives it. Pure: no I/O, the randomness passed in.
 from __future__ import annotations
 
 from agents.brains import decode_pair, learned_choice, rule_for_robot
-from agents.learners import TableLearner
 from agents.randomness import DecisionSource, Purpose
+from agents.table import TableLearner
 from schemas.population import GameRecord
 from schemas.settings import GameSettings
 
@@ -79,11 +79,11 @@ class PopulationBrain:
         """Per cue, the (action, word) learned (greedy); None while none has succeeded."""
         said: list[tuple[int, int] | None] = []
         for cue in range(self.game.n_cues):
-            choice = learned_choice(self.speaker.successes[cue], self.speaker.tries[cue])
+            choice = learned_choice(*self.speaker.row(cue))
             said.append(None if choice is None else decode_pair(choice, self.game.n_actions))
         return said
 
     def does(self) -> list[int | None]:
         """Per word, the action learned for it (greedy); None while none has succeeded."""
-        successes, tries = self.hearer.successes, self.hearer.tries
-        return [learned_choice(successes[w], tries[w]) for w in range(self.game.n_words)]
+        hearer = self.hearer
+        return [learned_choice(*hearer.row(w)) for w in range(self.game.n_words)]

@@ -4,7 +4,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from agents.learners import (
-    TableLearner,
     TableState,
     interval_upper_bound,
     interval_upper_bound_row,
@@ -12,6 +11,7 @@ from agents.learners import (
     upper_bound_scalar,
 )
 from agents.rules import RULES, make_rule
+from agents.table import TableLearner
 
 
 @pytest.mark.parametrize(
@@ -128,3 +128,34 @@ def test_a_row_decided_in_plain_floats_is_the_choice_numpy_makes(
     assert interval_upper_bound_row(successes, tries, z=z, formula=formula) == list(
         interval_upper_bound(np.array(successes), np.array(tries), z=z, formula=formula)
     )
+
+
+updates = st.lists(
+    st.tuples(st.integers(0, 2), st.integers(0, 3), st.sampled_from([0, 1])), max_size=40
+)
+
+
+@given(steps=updates, name=st.sampled_from(["ie", "ie-stay", "ie-forget"]))
+def test_a_table_kept_in_lists_learns_what_the_arrays_learn(steps, name):
+    rule = make_rule(name, forgetting=0.7) if name == "ie-forget" else make_rule(name)
+    assert rule.plays_rows
+    in_lists = TableLearner(rule, rows=3, choices=4)
+    in_arrays = TableState.zeros(rows=3, choices=4)
+    for row, choice, reinforcement in steps:
+        in_lists.update(row, choice, reinforcement)
+        rule.update(in_arrays, (row,), np.int64(choice), np.float64(reinforcement))
+    assert np.array_equal(in_lists.successes, in_arrays.successes)
+    assert np.array_equal(in_lists.tries, in_arrays.tries)
+    assert in_lists.row(1) == (in_arrays.successes[1].tolist(), in_arrays.tries[1].tolist())
+
+
+def test_a_restored_state_replaces_the_lists_and_later_updates_reach_the_arrays():
+    learner = TableLearner(make_rule("ie"), rows=2, choices=2)
+    learner.update(0, 1, 1)
+    saved = TableState.zeros(rows=2, choices=2)
+    saved.tries[1] = [3.0, 4.0]
+    learner.state = saved
+    assert learner.row(0) == ([0.0, 0.0], [0.0, 0.0]) and learner.row(1)[1] == [3.0, 4.0]
+    learner.update(1, 0, 1)
+    assert learner.state is saved and saved.tries[1].tolist() == [4.0, 4.0]
+    assert saved.successes[1].tolist() == [1.0, 0.0]

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from agents.learners import TIE_TOLERANCE, IntervalEstimation, TableLearner
+from agents.learners import TIE_TOLERANCE, IntervalEstimation
+from agents.table import TableLearner
 from schemas.task import Task
 from world.convergence import convergence_iteration
 from world.task import task_reinforcement
