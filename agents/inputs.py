@@ -19,7 +19,9 @@ class Inputs:
 
     def forget_through(self, iteration: int) -> None:
         """Drop the inputs held for iterations up to this one: they are over."""
-        self.cue = {i: c for i, c in self.cue.items() if i > iteration}
-        self.transmission = {i: t for i, t in self.transmission.items() if i > iteration}
-        self.readings = {i: r for i, r in self.readings.items() if i > iteration}
-        self.turn_came_at = {i: t for i, t in self.turn_came_at.items() if i > iteration}
+        # In place: a robot holds an iteration or two, and this runs every iteration (four new
+        # dicts an iteration were a robot's fifth-largest cost after its messages' decoding).
+        for held in (self.cue, self.transmission, self.readings, self.turn_came_at):
+            if held:
+                for over in [i for i in held if i <= iteration]:
+                    del held[over]

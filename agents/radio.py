@@ -21,6 +21,7 @@ there the receiver's link applies the faults packet by packet, each fault a pure
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cache, lru_cache
 from math import comb
 
 from agents.randomness import DecisionSource, Purpose
@@ -36,6 +37,7 @@ DRAWS_PER_PACKET = 8
 LINK_ROBOT_BASE = 0x10000
 
 
+@cache
 def packets_per_word(words: int, alphabet: int = PACKET_VALUES) -> int:
     """k: the fewest distinct values of the alphabet whose k-subsets number at least `words`."""
     most = comb(alphabet, alphabet // 2)
@@ -85,6 +87,13 @@ def encode_utterance(words: tuple[int, ...], vocabularies: tuple[int, ...]) -> t
     return tuple(packets)
 
 
+#: Distinct transmissions a receiver keeps the decoding of: a run's air delivers a few
+#: patterns per word (whole, each loss, each duplicate), and decoding one anew was a tenth
+#: of a follower's own work an iteration.
+DECODED_PATTERNS = 4096
+
+
+@lru_cache(maxsize=DECODED_PATTERNS)
 def decode_utterance(
     packets: tuple[int, ...], vocabularies: tuple[int, ...]
 ) -> tuple[tuple[int | None, str], ...]:

@@ -88,6 +88,7 @@ class DecisionSource:
     def __init__(self, seed: int) -> None:
         self.seed = seed
         self._seed_hash = seed_hash(seed)
+        self._robot_keys: dict[int, int] = {}
 
     def uniform(self, robot: int, iteration: int, purpose: Purpose, slot: int = 0) -> float:
         bits = _mix(self._seed_hash ^ decision_key(robot, iteration, purpose, slot))
@@ -99,8 +100,15 @@ class DecisionSource:
         return np.array(self.uniform_list(robot, iteration, purpose, count), dtype=np.float64)
 
     def uniform_list(self, robot: int, iteration: int, purpose: Purpose, count: int) -> list[float]:
-        """`uniforms` as plain floats, for one robot's one-row decisions."""
-        return [self.uniform(robot, iteration, purpose, slot) for slot in range(count)]
+        """`uniforms` as plain floats, for one robot's one-row decisions: decision_key's mixes
+        of the robot (once per robot) and of the iteration and purpose (once per call) shared
+        by the slots, bit for bit `uniform`'s (a follower draws every iteration)."""
+        robot_key = self._robot_keys.get(robot)
+        if robot_key is None:
+            robot_key = self._robot_keys[robot] = _mix(robot)
+        key = _mix(_mix(robot_key ^ (iteration & _MASK64)) ^ int(purpose))
+        seed_hash = self._seed_hash
+        return [(_mix(seed_hash ^ _mix(key ^ slot)) >> 11) * _TO_UNIT for slot in range(count)]
 
 
 class RobotDraws:

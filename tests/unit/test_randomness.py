@@ -1,4 +1,6 @@
 import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
 
 from agents.randomness import BatchedDecisionSource, DecisionSource, Purpose, RobotDraws, uniform
 
@@ -40,3 +42,19 @@ def test_draws_for_many_robots_are_the_scalar_draws():
         for purpose, slot in ((Purpose.PAIRING, 0), (Purpose.MIGRATION, 0), (Purpose.MIGRATION, 1)):
             scalar = [DecisionSource(seed).uniform(r, iteration, purpose, slot) for r in robots]
             assert draws.uniforms(keys, purpose, slot).tolist() == scalar
+
+
+@given(
+    seed=st.integers(0, 2**63 - 1),
+    robot=st.integers(0, 0x20000),
+    iteration=st.integers(0, 2**40),
+    purpose=st.sampled_from(list(Purpose)),
+    count=st.integers(0, 6),
+)
+def test_a_robots_list_of_uniforms_is_its_uniforms_one_by_one(
+    seed, robot, iteration, purpose, count
+):
+    source = DecisionSource(seed)
+    expected = [uniform(seed, robot, iteration, purpose, slot) for slot in range(count)]
+    assert source.uniform_list(robot, iteration, purpose, count) == expected
+    assert source.uniform_list(robot, iteration, purpose, count) == expected  # robot key kept
