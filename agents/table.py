@@ -25,6 +25,9 @@ class TableLearner:
         self.rule = rule
         self._state = TableState.zeros(rows=rows, choices=choices)
         self._rows = _RowCounters.of(self._state) if rule.plays_rows else None
+        #: Uniforms a decision takes: asked at every decision, and the rule's answer never
+        #: changes for a table's shape (a restored state has the same shape).
+        self.noise_width = rule.noise_width(choices)
 
     @property
     def state(self) -> TableState:
@@ -45,10 +48,6 @@ class TableLearner:
     @property
     def tries(self) -> FloatArray:
         return self.state.tries
-
-    @property
-    def noise_width(self) -> int:
-        return self.rule.noise_width(self._state.choices)
 
     def row(self, row: int) -> tuple[list[float], list[float]]:
         """One row's successes and tries, as plain floats (a copy)."""
