@@ -91,13 +91,23 @@ def encode_utterance(words: tuple[int, ...], vocabularies: tuple[int, ...]) -> t
 #: patterns per word (whole, each loss, each duplicate), and decoding one anew was a tenth
 #: of a follower's own work an iteration.
 DECODED_PATTERNS = 4096
+#: The longest transmission whose decoding is kept: any word sent, every packet duplicated.
+#: A longer one (a broken or hostile sender) is decoded afresh, so the kept ones stay small.
+DECODED_PACKETS_AT_MOST = 2 * PACKET_VALUES
 
 
-@lru_cache(maxsize=DECODED_PATTERNS)
 def decode_utterance(
     packets: tuple[int, ...], vocabularies: tuple[int, ...]
 ) -> tuple[tuple[int | None, str], ...]:
     """Per position, (word, outcome) as decode_packets says."""
+    if len(packets) <= DECODED_PACKETS_AT_MOST:
+        return _decode_utterance_kept(packets, vocabularies)
+    return _decode_utterance(packets, vocabularies)
+
+
+def _decode_utterance(
+    packets: tuple[int, ...], vocabularies: tuple[int, ...]
+) -> tuple[tuple[int | None, str], ...]:
     alphabet = PACKET_VALUES // len(vocabularies)
     decoded = []
     for position, vocabulary in enumerate(vocabularies):
@@ -105,6 +115,9 @@ def decode_utterance(
         mine = tuple(p - low for p in packets if low <= p < low + alphabet)
         decoded.append(decode_packets(mine, words=vocabulary, alphabet=alphabet))
     return tuple(decoded)
+
+
+_decode_utterance_kept = lru_cache(maxsize=DECODED_PATTERNS)(_decode_utterance)
 
 
 def utterance_packets(vocabularies: tuple[int, ...]) -> int:

@@ -6,9 +6,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.radio import (
+    DECODED_PACKETS_AT_MOST,
     MAX_WORDS,
     RadioLink,
+    _decode_utterance_kept,
     decode_packets,
+    decode_utterance,
+    encode_utterance,
     encode_word,
     packets_per_word,
 )
@@ -144,3 +148,16 @@ def test_reordering_shuffles_but_keeps_the_word():
     orders = {radio.transmit((1, 2, 3), iteration=i).packets for i in range(1, 50)}
     assert len(orders) > 1
     assert all(sorted(order) == [1, 2, 3] for order in orders)
+
+
+def test_a_transmission_too_long_to_be_sent_is_decoded_but_not_kept():
+    whole = encode_utterance((3,), (5,))
+    flood = whole * (DECODED_PACKETS_AT_MOST // len(whole) + 1)
+    assert decode_utterance(whole, (5,)) == ((3, "heard"),)
+    asked = _decode_utterance_kept.cache_info()
+    assert decode_utterance(flood, (5,)) == ((3, "heard"),)
+    assert decode_utterance(flood, (5,)) == ((3, "heard"),)
+    after = _decode_utterance_kept.cache_info()
+    assert (after.hits, after.misses, after.currsize) == (asked.hits, asked.misses, asked.currsize)
+    decode_utterance(whole, (5,))
+    assert _decode_utterance_kept.cache_info().hits == asked.hits + 1
