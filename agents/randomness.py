@@ -68,12 +68,16 @@ def seed_hash(seed: int) -> int:
     return _mix(seed)
 
 
-def decision_key(robot: int, iteration: int, purpose: Purpose, slot: int) -> int:
-    """Hash of the coordinates other than the seed, shared by every seed of a batch."""
+def _call_key(robot: int, iteration: int, purpose: Purpose) -> int:
+    """decision_key before its slot: what the slots of one call share."""
     key = _mix(robot)
     key = _mix(key ^ (iteration & _MASK64))
-    key = _mix(key ^ int(purpose))
-    return _mix(key ^ slot)
+    return _mix(key ^ int(purpose))
+
+
+def decision_key(robot: int, iteration: int, purpose: Purpose, slot: int) -> int:
+    """Hash of the coordinates other than the seed, shared by every seed of a batch."""
+    return _mix(_call_key(robot, iteration, purpose) ^ slot)
 
 
 def uniform(seed: int, robot: int, iteration: int, purpose: Purpose, slot: int = 0) -> float:
@@ -88,7 +92,6 @@ class DecisionSource:
     def __init__(self, seed: int) -> None:
         self.seed = seed
         self._seed_hash = seed_hash(seed)
-        self._robot_keys: dict[int, int] = {}
 
     def uniform(self, robot: int, iteration: int, purpose: Purpose, slot: int = 0) -> float:
         bits = _mix(self._seed_hash ^ decision_key(robot, iteration, purpose, slot))
@@ -100,14 +103,10 @@ class DecisionSource:
         return np.array(self.uniform_list(robot, iteration, purpose, count), dtype=np.float64)
 
     def uniform_list(self, robot: int, iteration: int, purpose: Purpose, count: int) -> list[float]:
-        """`uniforms` as plain floats, for one robot's one-row decisions: decision_key's mixes
-        of the robot (once per robot) and of the iteration and purpose (once per call) shared
-        by the slots, bit for bit `uniform`'s (a follower draws every iteration)."""
-        robot_key = self._robot_keys.get(robot)
-        if robot_key is None:
-            robot_key = self._robot_keys[robot] = _mix(robot)
-        key = _mix(_mix(robot_key ^ (iteration & _MASK64)) ^ int(purpose))
-        seed_hash = self._seed_hash
+        """`uniforms` as plain floats, for one robot's one-row decisions: the key's mixes of
+        robot, iteration and purpose made once for all the slots, bit for bit `uniform`'s (a
+        follower draws every iteration)."""
+        key, seed_hash = _call_key(robot, iteration, purpose), self._seed_hash
         return [(_mix(seed_hash ^ _mix(key ^ slot)) >> 11) * _TO_UNIT for slot in range(count)]
 
 

@@ -51,20 +51,18 @@ class TableLearner:
 
     def row(self, row: int) -> tuple[list[float], list[float]]:
         """One row's successes and tries, as plain floats (a copy)."""
+        successes, tries = self._row_floats(row)
+        return list(successes), list(tries)
+
+    def _row_floats(self, row: int) -> tuple[list[float], list[float]]:
+        """One row's counters as plain floats: the lists themselves where the table keeps them."""
         if self._rows is not None:
-            return list(self._rows.successes[row]), list(self._rows.tries[row])
+            return self._rows.successes[row], self._rows.tries[row]
         return self._state.successes[row].tolist(), self._state.tries[row].tolist()
 
     def choose(self, row: int, noise: FloatArray | list[float]) -> int:
         values = noise if isinstance(noise, list) else noise.tolist()
-        rows = self._rows
-        if rows is not None:
-            chosen = self.rule.choose_row(rows.successes[row], rows.tries[row], values)
-        else:
-            state = self._state
-            chosen = self.rule.choose_row(
-                state.successes[row].tolist(), state.tries[row].tolist(), values
-            )
+        chosen = self.rule.choose_row(*self._row_floats(row), values)
         if chosen is None:
             return int(self.rule.choose(self.state, (row,), np.asarray(noise, dtype=np.float64)))
         return chosen

@@ -57,4 +57,4 @@ def test_a_robots_list_of_uniforms_is_its_uniforms_one_by_one(
     source = DecisionSource(seed)
     expected = [uniform(seed, robot, iteration, purpose, slot) for slot in range(count)]
     assert source.uniform_list(robot, iteration, purpose, count) == expected
-    assert source.uniform_list(robot, iteration, purpose, count) == expected  # robot key kept
+    assert source.uniform_list(robot, iteration, purpose, count) == expected  # asked again
