@@ -20,7 +20,7 @@ class Inputs:
     def forget_through(self, iteration: int) -> None:
         """Drop the inputs held for iterations up to this one: they are over."""
         # In place: a robot holds an iteration or two, and this runs every iteration (four new
-        # dicts an iteration were a robot's fifth-largest cost after its messages' decoding).
+        # dicts an iteration were among a follower's larger steps in cProfile).
         for held in (self.cue, self.transmission, self.readings, self.turn_came_at):
             if held:
                 for over in [i for i in held if i <= iteration]:

@@ -15,7 +15,7 @@ class TableLearner:
 
     Under a rule that plays rows (`Rule.plays_rows`) the counters live in plain lists, row by
     row: a robot touches one row of a few cells a decision, and numpy's machinery per call
-    cost a troupe follower more than the arithmetic (a sixth of its CPU with 32 robots,
+    cost a troupe follower more than the arithmetic (about 8% of its CPU with 32 robots,
     docs/benchmarks.md). `state` hands out the numpy arrays (brought up to date when asked:
     checkpoints, snapshots, reports) and takes new ones (a restored checkpoint); change a
     table through `update` or by setting `state`, not through the arrays handed out.
