@@ -14,12 +14,7 @@ import logging
 import threading
 from collections import Counter
 
-from agents.brains import (
-    LEADER_BRAINS,
-    Follower,
-    Leader,
-    LeaderDecision,
-)
+from agents.brains import Follower, Leader, LeaderDecision
 from agents.clock import WALL_CLOCK, Clock
 from agents.inputs import Inputs
 from agents.keeping import RobotCheckpoints
@@ -112,10 +107,6 @@ class RobotNode:
         # The air is simulated by the receivers and loses packets by the seed; the bus itself
         # must deliver every transmission, or runs would stop being reproducible.
         self._send_radio = bus.sender(keys.radio_tx(run, robot_id))
-
-    @property
-    def world_absent_since(self) -> float | None:
-        return self.presence.world_absent_since
 
     def connect(self) -> None:
         """Subscribe to this robot's inputs, then announce presence (in that order, so that
@@ -316,6 +307,10 @@ class RobotNode:
         else:
             self.counters["missed_iterations"] += 1
             self.log.warning("no decision of mine for iteration %d", iteration)
+        return self._learned(iteration)
+
+    def _learned(self, iteration: int) -> bool:
+        """The iteration is over for this robot: report, checkpoint, stop if it was the last."""
         self.awaiting = None
         self.learned_through = self.log.iteration = iteration
         self.inputs.forget_through(iteration)
@@ -350,16 +345,8 @@ class RobotNode:
         raise NotImplementedError
 
     def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
-        _, row, decided = awaiting
-        brain = self.brain
-        if isinstance(brain, LEADER_BRAINS):
-            assert isinstance(decided, LeaderDecision)
-            brain.learn(row, decided, reinforcement)
-        elif brain is not None:
-            assert isinstance(decided, int)
-            brain.learn(row, decided, reinforcement)
-        self.counters["updates"] += 1
-        self.reporter.stepped(self.settings, awaiting, reinforcement)
+        """Learn from the reinforcement of the decision awaiting it."""
+        raise NotImplementedError
 
     def flush_checkpoints(self, timeout_secs: float = CHECKPOINT_FLUSH_SECS) -> bool:
         """Wait until the checkpoints submitted so far are on disk."""

@@ -87,27 +87,10 @@ def encode_utterance(words: tuple[int, ...], vocabularies: tuple[int, ...]) -> t
     return tuple(packets)
 
 
-#: Distinct transmissions a receiver keeps the decoding of: a run's air delivers a few
-#: patterns per word (whole, each loss, each duplicate), and decoding one anew was a tenth
-#: of a follower's own work an iteration.
-DECODED_PATTERNS = 4096
-#: The longest transmission whose decoding is kept: any word sent, every packet duplicated.
-#: A longer one (a broken or hostile sender) is decoded afresh, so the kept ones stay small.
-DECODED_PACKETS_AT_MOST = 2 * PACKET_VALUES
-
-
 def decode_utterance(
     packets: tuple[int, ...], vocabularies: tuple[int, ...]
 ) -> tuple[tuple[int | None, str], ...]:
     """Per position, (word, outcome) as decode_packets says."""
-    if len(packets) <= DECODED_PACKETS_AT_MOST:
-        return _decode_utterance_kept(packets, vocabularies)
-    return _decode_utterance(packets, vocabularies)
-
-
-def _decode_utterance(
-    packets: tuple[int, ...], vocabularies: tuple[int, ...]
-) -> tuple[tuple[int | None, str], ...]:
     alphabet = PACKET_VALUES // len(vocabularies)
     decoded = []
     for position, vocabulary in enumerate(vocabularies):
@@ -117,7 +100,47 @@ def _decode_utterance(
     return tuple(decoded)
 
 
-_decode_utterance_kept = lru_cache(maxsize=DECODED_PATTERNS)(_decode_utterance)
+@dataclass(frozen=True)
+class Heard:
+    """What a receiver makes of the packets that reached it: each word of the utterance (None:
+    not heard whole), and how many of them were heard, lost and garbled."""
+
+    words: tuple[int | None, ...]
+    heard: int
+    lost: int
+    garbled: int
+
+    @classmethod
+    def of(cls, decoded: tuple[tuple[int | None, str], ...]) -> Heard:
+        outcomes = [outcome for _, outcome in decoded]
+        return cls(
+            tuple(word for word, _ in decoded),
+            outcomes.count("heard"),
+            outcomes.count("lost"),
+            outcomes.count("garbled"),
+        )
+
+
+#: Distinct transmissions a receiver keeps what it heard of: a run's air delivers a few
+#: patterns per word (whole, each loss, each duplicate), and decoding one anew was a tenth
+#: of a follower's own work an iteration.
+DECODED_PATTERNS = 4096
+#: The longest transmission whose hearing is kept: any word sent, every packet duplicated.
+#: A longer one (a broken or hostile sender) is decoded afresh, so the kept ones stay small.
+DECODED_PACKETS_AT_MOST = 2 * PACKET_VALUES
+
+
+def heard_of(packets: tuple[int, ...], vocabularies: tuple[int, ...]) -> Heard:
+    if len(packets) <= DECODED_PACKETS_AT_MOST:
+        return _heard_kept(packets, vocabularies)
+    return _heard(packets, vocabularies)
+
+
+def _heard(packets: tuple[int, ...], vocabularies: tuple[int, ...]) -> Heard:
+    return Heard.of(decode_utterance(packets, vocabularies))
+
+
+_heard_kept = lru_cache(maxsize=DECODED_PATTERNS)(_heard)
 
 
 def utterance_packets(vocabularies: tuple[int, ...]) -> int:
@@ -137,6 +160,10 @@ class Delivery:
     late: int = 0
     duplicated: int = 0
     corrupted: int = 0
+
+
+#: A delivery that lost, duplicated and corrupted nothing (its packets are the sender's).
+WHOLE = Delivery(())
 
 
 @dataclass
@@ -210,6 +237,11 @@ class RadioLink:
 
     def receive(self, packets: tuple[int, ...], *, iteration: int, words: int) -> int | None:
         """Pass a one-word transmission through the air, count it, and decode it."""
+        if self._faultless and packets:
+            # What most followers do every iteration, in the fewest calls: the air is clean.
+            heard = heard_of(packets, (words,))
+            self._count(len(packets), WHOLE, heard)
+            return heard.words[0]
         return self.receive_utterance(packets, iteration=iteration, vocabularies=(words,))[0]
 
     def receive_utterance(
@@ -218,15 +250,19 @@ class RadioLink:
         """The same for an utterance of several words: each word is heard or not. An empty
         transmission is one the bus never delivered: its packets count as sent and dropped."""
         if not packets:
-            sent = utterance_packets(vocabularies)
-            self.count(sent, Delivery((), dropped=sent), ["lost"] * len(vocabularies))
-            return (None,) * len(vocabularies)
+            sent, lost = utterance_packets(vocabularies), len(vocabularies)
+            self._count(sent, Delivery((), dropped=sent), Heard((None,) * lost, 0, lost, 0))
+            return (None,) * lost
         delivery = self.transmit(packets, iteration=iteration)
-        decoded = decode_utterance(delivery.packets, vocabularies)
-        self.count(len(packets), delivery, [outcome for _, outcome in decoded])
-        return tuple(word for word, _ in decoded)
+        heard = heard_of(delivery.packets, vocabularies)
+        self._count(len(packets), delivery, heard)
+        return heard.words
 
     def count(self, sent: int, delivery: Delivery, outcomes: list[str]) -> None:
+        """Count a transmission of `sent` packets, its delivery and each word's outcome."""
+        self._count(sent, delivery, Heard.of(tuple((None, outcome) for outcome in outcomes)))
+
+    def _count(self, sent: int, delivery: Delivery, heard: Heard) -> None:
         stats = self.stats
         stats.packets_sent += sent
         stats.packets_dropped += delivery.dropped
@@ -234,10 +270,10 @@ class RadioLink:
         stats.packets_duplicated += delivery.duplicated
         stats.packets_corrupted += delivery.corrupted
         stats.packets_late += delivery.late
-        stats.words_sent += len(outcomes)
-        stats.words_heard += outcomes.count("heard")
-        stats.words_lost += outcomes.count("lost")
-        stats.words_garbled += outcomes.count("garbled")
+        stats.words_sent += len(heard.words)
+        stats.words_heard += heard.heard
+        stats.words_lost += heard.lost
+        stats.words_garbled += heard.garbled
 
 
 def say(settings: GameSettings, word: int) -> tuple[int, ...]:

@@ -1,12 +1,25 @@
 """What the leader and a follower do their own way: the leader takes its cue and says a word;
 a follower listens to the leader's radio (acting on silence when a transmission never comes)
-and acts on what it heard."""
+and acts on what it heard.
+
+A follower that hears one word and tells no contexts apart takes its iterations in order in a
+few steps (`_turn_in_order`, `_radio_in_order`): the same arithmetic and messages as the node's
+general steps, which take everything else (a robot that came back, a stop, a late or repeated
+message). A follower's work runs with its caches cold after every wake-up, so every call it
+does not make counts: about a tenth of its CPU (docs/benchmarks.md)."""
 
 from __future__ import annotations
 
-from agents.brains import Follower, Leader, make_follower, make_leader
+from agents.brains import (
+    Follower,
+    FollowerBrain,
+    Leader,
+    LeaderDecision,
+    make_follower,
+    make_leader,
+)
 from agents.clock import WALL_CLOCK, Clock
-from agents.node import RobotNode
+from agents.node import Awaiting, RobotNode
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
 from agents.step import listen, respond, speak
@@ -23,6 +36,13 @@ class LeaderNode(RobotNode):
 
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.brain = make_leader(settings, decisions)
+
+    def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
+        _, cue, decided = awaiting
+        assert self.brain is not None and isinstance(decided, LeaderDecision)
+        self.brain.learn(cue, decided, reinforcement)
+        self.counters["updates"] += 1
+        self.reporter.stepped(self.settings, awaiting, reinforcement)
 
     def _take_turn(self, turn: Turn) -> bool:
         n_cues = None if self.settings is None else self.settings.n_cues
@@ -60,6 +80,8 @@ class LeaderNode(RobotNode):
 
 class FollowerNode(RobotNode):
     brain: Follower | None
+    #: Whether this follower's iterations in order may take the few steps (set at the start).
+    in_order_path = False
 
     def _subscribe_role_inputs(self) -> None:
         # Before the token, like every input: a subscription declared later may not have
@@ -74,17 +96,92 @@ class FollowerNode(RobotNode):
         leader = settings.leader_id
         faults = settings.radio.faults(leader, self.robot_id)
         self.link = RadioLink(faults, decisions, 0, self.index)
+        self.in_order_path = (
+            type(self.brain) is FollowerBrain
+            and settings.contexts == 1
+            and settings.composition is None
+        )
+        self._words, self._silence_row = settings.n_words, settings.silence_row
         if leader != self.options.leader_id:
             self.log.warning(
                 "the game's leader is %s, not %s: listening late", leader, self.options.leader_id
             )
             self.bus.subscribe(keys.radio_tx(self.run, leader), RadioFrame, self.on_radio)
 
+    def on_turn(self, turn: Turn) -> None:
+        if self.in_order_path and turn.run == self.run:
+            with self._lock:
+                if self._turn_in_order(turn):
+                    return
+        super().on_turn(turn)
+
+    def _turn_in_order(self, turn: Turn) -> bool:
+        """Iteration t's turn, carrying t-1's reinforcement for the decision awaiting it: learn,
+        then act if t's transmission is in. False, having done nothing, for any other case."""
+        iteration, reinforcement = turn.iteration, turn.reinforcement_before
+        awaiting = self.awaiting
+        if (
+            reinforcement is None
+            or awaiting is None
+            or awaiting[0] != iteration - 1
+            or self.learned_through != iteration - 2
+            or self.repeat_for is not None
+            or self.stop_after is not None
+            or self.stopped.is_set()
+            or turn.sensors is not None
+        ):
+            return False
+        self._learn(awaiting, reinforcement)
+        self._learned(iteration - 1)
+        inputs = self.inputs
+        inputs.turn_came_at.setdefault(iteration, self.clock.now())
+        packets = inputs.transmission.pop(iteration, None)
+        if packets is not None:
+            self._act_on(iteration, packets)
+        return True
+
+    def _radio_in_order(self, radio: RadioFrame) -> bool:
+        """The leader's transmission for the iteration after the last learned (act on it) or
+        for the one after the decision awaiting its reinforcement (keep it). False, having done
+        nothing, for any other case."""
+        assert self.settings is not None
+        iteration, inputs, awaiting = radio.iteration, self.inputs, self.awaiting
+        if (
+            radio.instance != self.presence.roster.get(self.settings.leader_id)
+            or iteration in inputs.transmission
+        ):
+            return False
+        if awaiting is None and iteration == self.learned_through + 1:
+            self._act_on(iteration, radio.packets)
+            return True
+        if awaiting is not None and awaiting[0] == iteration - 1 == self.learned_through + 1:
+            inputs.transmission[iteration] = radio.packets
+            return True
+        return False
+
+    def _act_on(self, iteration: int, packets: tuple[int, ...]) -> None:
+        """Hear one word, in no context, and act on it."""
+        assert self.link is not None and self.brain is not None
+        word = self.link.receive(packets, iteration=iteration, words=self._words)
+        row = self._silence_row if word is None else word
+        self._act(iteration, row, self.brain.decide(iteration, row), heard=word)
+
+    def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
+        _, row, decided = awaiting
+        assert self.brain is not None and isinstance(decided, int)
+        self.brain.learn(row, decided, reinforcement)
+        self.counters["updates"] += 1
+        self.reporter.stepped(self.settings, awaiting, reinforcement)
+
     def _take_turn(self, turn: Turn) -> bool:
         self.inputs.turn_came_at.setdefault(turn.iteration, self.clock.now())
         return True
 
     def on_radio(self, radio: RadioFrame) -> None:
+        if self.in_order_path and radio.run == self.run:
+            with self._lock:
+                if self._radio_in_order(radio):
+                    return
         if self._foreign(radio):
             return
         with self._lock:
@@ -114,9 +211,10 @@ class FollowerNode(RobotNode):
             now = self.clock.now()
             leader = LEADER_ID if self.settings is None else self.settings.leader_id
             leader_away = self.brain is not None and not self.presence.leader_present(leader)
+            decided = None if self.awaiting is None else self.awaiting[0]
             for iteration, started in sorted(self.inputs.turn_came_at.items()):
                 overdue = leader_away or now - started > timeout_secs
-                unheard = iteration not in self.inputs.transmission
+                unheard = iteration not in self.inputs.transmission and iteration != decided
                 if overdue and unheard and iteration > self.learned_through:
                     self.counters["transmissions_missing"] += 1
                     self.log.warning("no transmission for iteration %d", iteration)
@@ -133,14 +231,17 @@ class FollowerNode(RobotNode):
         light = None if reading is None else reading.light_level
         hearing = listen(self.link, settings, packets, iteration=iteration, light_level=light)
         response = respond(self.brain, hearing, iteration=iteration)
-        self.awaiting = (iteration, response.row, response.action)
+        self._act(iteration, response.row, response.action, heard=hearing.utterance)
+
+    def _act(self, iteration: int, row: int, decided: int, *, heard: int | None) -> None:
+        self.awaiting = (iteration, row, decided)
         action = Action(
             run=self.run,
             iteration=iteration,
             robot=self.robot_id,
             instance=self.instance,
-            action=response.action,
-            heard=hearing.utterance,
+            action=decided,
+            heard=heard,
         )
         self.sent = (None, action)
         self._send_action(action)

@@ -248,6 +248,20 @@ def test_a_follower_acts_on_silence_when_the_transmission_never_comes():
     assert follower.link.stats.packets_sent == follower.link.stats.packets_dropped == 1
 
 
+def test_a_follower_that_acted_is_not_missing_its_transmission_while_it_waits_to_learn():
+    network = FakeNetwork()
+    follower, actions = lone_follower(network)
+    FakeBus(network).sender(keys.turn(RUN, "f1"))(Turn(run=RUN, iteration=1, robot="f1"))
+    FakeBus(network).sender(keys.radio_tx(RUN, "leader"))(
+        RadioFrame(run=RUN, iteration=1, sender="leader", instance="l1", packets=(1,))
+    )
+    follower.clock.advance(61.0)  # the world is slow to reinforce, and no leader is present
+    follower.expire_silent_transmissions(timeout_secs=60.0)
+    assert [(a.iteration, a.heard) for a in actions] == [(1, 1)]
+    assert follower.counters["transmissions_missing"] == 0
+    assert follower.link.stats.words_heard == 1 and follower.link.stats.words_lost == 0
+
+
 def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_back():
     settings = GameSettings(robots=2, words=2, seed=3, iterations=5)
     network = FakeNetwork()
@@ -260,7 +274,7 @@ def test_a_robot_waits_for_a_world_that_left_and_forgets_its_absence_when_it_is_
     assert leader.world_gone(grace_secs=0.0)
     assert not leader.world_gone(grace_secs=60.0)
     leader.on_presence(world_token, True)
-    assert leader.world_absent_since is None
+    assert leader.presence.world_absent_since is None
     assert not leader.world_gone(grace_secs=0.0)
 
 

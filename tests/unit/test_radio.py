@@ -9,11 +9,12 @@ from agents.radio import (
     DECODED_PACKETS_AT_MOST,
     MAX_WORDS,
     RadioLink,
-    _decode_utterance_kept,
+    _heard_kept,
     decode_packets,
     decode_utterance,
     encode_utterance,
     encode_word,
+    heard_of,
     packets_per_word,
 )
 from agents.randomness import DecisionSource
@@ -150,14 +151,28 @@ def test_reordering_shuffles_but_keeps_the_word():
     assert all(sorted(order) == [1, 2, 3] for order in orders)
 
 
-def test_a_transmission_too_long_to_be_sent_is_decoded_but_not_kept():
+def test_a_transmission_too_long_to_be_sent_is_heard_but_not_kept():
     whole = encode_utterance((3,), (5,))
     flood = whole * (DECODED_PACKETS_AT_MOST // len(whole) + 1)
-    assert decode_utterance(whole, (5,)) == ((3, "heard"),)
-    asked = _decode_utterance_kept.cache_info()
-    assert decode_utterance(flood, (5,)) == ((3, "heard"),)
-    assert decode_utterance(flood, (5,)) == ((3, "heard"),)
-    after = _decode_utterance_kept.cache_info()
+    assert heard_of(whole, (5,)).words == (3,)
+    asked = _heard_kept.cache_info()
+    assert heard_of(flood, (5,)).words == (3,)
+    assert heard_of(flood, (5,)).words == (3,)
+    after = _heard_kept.cache_info()
     assert (after.hits, after.misses, after.currsize) == (asked.hits, asked.misses, asked.currsize)
-    decode_utterance(whole, (5,))
-    assert _decode_utterance_kept.cache_info().hits == asked.hits + 1
+    heard_of(whole, (5,))
+    assert _heard_kept.cache_info().hits == asked.hits + 1
+
+
+@given(
+    st.lists(st.integers(0, 15), max_size=40).map(tuple),
+    st.sampled_from([(2,), (16,), (120,), (4, 4), (8, 3)]),
+)
+def test_what_a_receiver_hears_is_what_the_packets_decode_to(packets, vocabularies):
+    decoded = decode_utterance(packets, vocabularies)
+    heard = heard_of(packets, vocabularies)
+    outcomes = [outcome for _, outcome in decoded]
+    assert heard.words == tuple(word for word, _ in decoded)
+    assert (heard.heard, heard.lost, heard.garbled) == tuple(
+        outcomes.count(o) for o in ("heard", "lost", "garbled")
+    )
