@@ -4,7 +4,9 @@ from tests.helpers import flags, invoke
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(600)
+# Alone it takes 240-260 s on this repository's 2-core machine; beside the distributed tests of
+# the other worker it once took more than 600.
+@pytest.mark.timeout(900)
 def test_report_rebuilds_tables_and_plots_from_nothing(tmp_path):
     out = tmp_path / "report"
     result = invoke("report", *flags(out=out, seeds=10, max_words=3, workers=1))
