@@ -270,6 +270,20 @@ class RobotNode:
                 self.inputs.readings[iteration] = turn.sensors
             self._pump()
 
+    def _learns_in_order(self, turn: Turn) -> bool:
+        """Whether the turn carries the awaited decision's reinforcement, and nothing else to
+        mind (a stop, a decision to say again, readings): the roles' few steps take it."""
+        awaiting = self.awaiting
+        return (
+            turn.reinforcement_before is not None
+            and awaiting is not None
+            and awaiting[0] == turn.iteration - 1 == self.learned_through + 1
+            and self.repeat_for is None
+            and self.stop_after is None
+            and not self.stopped.is_set()
+            and turn.sensors is None
+        )
+
     def _repeat_decision(self, iteration: int) -> None:
         if self.repeat_for != iteration or self.sent is None:
             return
@@ -324,10 +338,8 @@ class RobotNode:
     # -- decisions ------------------------------------------------------------------------------
     def _pump(self) -> None:
         """Decide for the next iteration once its inputs are in and the last was learned."""
-        iteration = self.learned_through + 1
-        if self.awaiting is not None or self.brain is None or self.settings is None:
-            return
-        self._decide(self.settings, iteration)
+        if self.awaiting is None and self.brain is not None and self.settings is not None:
+            self._decide(self.settings, self.learned_through + 1)
 
     # -- what a role does its own way (agents/roles.py) ---------------------------------------
     def _subscribe_role_inputs(self) -> None:

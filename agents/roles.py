@@ -33,6 +33,8 @@ from schemas.settings import GameSettings
 
 class LeaderNode(RobotNode):
     brain: Leader | None
+    #: Whether the iterations in order take the few steps (only tests turn them off).
+    in_order_path = True
 
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.brain = make_leader(settings, decisions)
@@ -43,6 +45,26 @@ class LeaderNode(RobotNode):
         self.brain.learn(cue, decided, reinforcement)
         self.counters["updates"] += 1
         self.reporter.stepped(self.settings, awaiting, reinforcement)
+
+    def on_turn(self, turn: Turn) -> None:
+        if self.in_order_path and turn.run == self.run and self.settings is not None:
+            with self._lock:
+                if self._turn_in_order(turn):
+                    return
+        super().on_turn(turn)
+
+    def _turn_in_order(self, turn: Turn) -> bool:
+        """Iteration t's turn, carrying t-1's reinforcement for the decision awaiting it: learn,
+        then say the word for t's cue. False, having done nothing, for any other case."""
+        assert self.settings is not None
+        cue, reinforcement, awaiting = turn.cue, turn.reinforcement_before, self.awaiting
+        if not self._learns_in_order(turn) or cue is None or cue >= self.settings.n_cues:
+            return False
+        assert awaiting is not None and reinforcement is not None
+        self._learn(awaiting, reinforcement)
+        self._learned(turn.iteration - 1)
+        self._speak(self.settings, turn.iteration, cue)
+        return True
 
     def _take_turn(self, turn: Turn) -> bool:
         n_cues = None if self.settings is None else self.settings.n_cues
@@ -56,7 +78,10 @@ class LeaderNode(RobotNode):
     def _decide(self, settings: GameSettings, iteration: int) -> None:
         if iteration not in self.inputs.cue or self.brain is None:
             return
-        cue = self.inputs.cue.pop(iteration)
+        self._speak(settings, iteration, self.inputs.cue.pop(iteration))
+
+    def _speak(self, settings: GameSettings, iteration: int, cue: int) -> None:
+        assert self.brain is not None
         speech = speak(self.brain, settings, iteration=iteration, cue=cue)
         decision = speech.decision
         self.awaiting = (iteration, cue, decision)
@@ -118,19 +143,14 @@ class FollowerNode(RobotNode):
     def _turn_in_order(self, turn: Turn) -> bool:
         """Iteration t's turn, carrying t-1's reinforcement for the decision awaiting it: learn,
         then act if t's transmission is in. False, having done nothing, for any other case."""
-        iteration, reinforcement = turn.iteration, turn.reinforcement_before
-        awaiting = self.awaiting
-        if (
-            reinforcement is None
-            or awaiting is None
-            or awaiting[0] != iteration - 1
-            or self.learned_through != iteration - 2
-            or self.repeat_for is not None
-            or self.stop_after is not None
-            or self.stopped.is_set()
-            or turn.sensors is not None
-        ):
+        iteration, reinforcement, awaiting = (
+            turn.iteration,
+            turn.reinforcement_before,
+            self.awaiting,
+        )
+        if not self._learns_in_order(turn):
             return False
+        assert awaiting is not None and reinforcement is not None
         self._learn(awaiting, reinforcement)
         self._learned(iteration - 1)
         inputs = self.inputs

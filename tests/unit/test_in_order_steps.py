@@ -1,7 +1,7 @@
-"""A follower's iterations in order take a few steps (agents/roles.py: `_turn_in_order`,
-`_radio_in_order`); the node's general steps take everything else. Both must make the same
-decisions, learn the same tables and count the same air, whatever order the turn and the
-radio come in."""
+"""A robot's iterations in order take a few steps (agents/roles.py: the roles'
+`_turn_in_order`, a follower's `_radio_in_order`); the node's general steps take everything
+else. Both must make the same decisions, learn the same tables and count the same air,
+whatever order a follower's turn and radio come in."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.clock import ManualClock
-from agents.roles import FollowerNode, robot_node
+from agents.roles import FollowerNode, LeaderNode, robot_node
 from bus import keys
 from bus.fake import FakeBus, FakeNetwork
 from schemas.learner_settings import LearnerSettings
@@ -118,3 +118,54 @@ def test_contexts_and_utterances_take_the_general_steps():
         assert isinstance(follower, FollowerNode)
         follower._start(game, {"leader": "l1", "f1": "f1-1"})
         assert follower.brain is not None and not follower.in_order_path
+
+
+#: A leader's iteration as it comes: its cue (3 is none of the game's) and the reinforcement
+#: the next turn carries.
+leader_iterations = st.lists(
+    st.tuples(st.sampled_from([0, 1, 1, 0, 3]), st.sampled_from([0, 1])), min_size=1, max_size=25
+)
+
+
+def leader_played(game: GameSettings, plays: list[tuple[int, int]], *, in_order: bool):
+    network = FakeNetwork()
+    options = RobotOptions(robot_id="leader", role="leader", run=RUN)
+    leader = robot_node(FakeBus(network), options, instance="l1", clock=ManualClock())
+    assert isinstance(leader, LeaderNode)
+    leader.connect()
+    leader._start(game, {"leader": "l1", "f1": "f1-1"})
+    leader.in_order_path = in_order
+    said: list[tuple[str, int, int | None, tuple[int, ...]]] = []
+    listener = FakeBus(network)
+    listener.subscribe(
+        keys.action(RUN, "leader"),
+        Action,
+        lambda a: said.append(("action", a.iteration, a.action, (a.word or 0,))),
+    )
+    listener.subscribe(
+        keys.radio_tx(RUN, "leader"),
+        RadioFrame,
+        lambda r: said.append(("radio", r.iteration, None, r.packets)),
+    )
+    before = None
+    for iteration, (cue, reinforcement) in enumerate(plays, start=1):
+        leader.on_turn(
+            Turn(run=RUN, iteration=iteration, robot="leader", cue=cue, reinforcement_before=before)
+        )
+        before = reinforcement
+    tables = [(t.successes.tolist(), t.tries.tolist()) for t in leader.brain.tables]
+    return said, tables, dict(leader.counters), leader.learned_through
+
+
+@settings(max_examples=40, deadline=None)
+@given(leader_iterations, st.sampled_from(["ie", "ie-stay", "ucb1"]), st.booleans())
+def test_a_leaders_in_order_steps_speak_and_learn_as_the_general_ones(plays, learner, bound):
+    game = GameSettings(
+        robots=2,
+        words=2,
+        seed=5,
+        iterations=50,
+        learner=LearnerSettings(name=learner),
+        leader="bound" if bound else "pair",
+    )
+    assert leader_played(game, plays, in_order=True) == leader_played(game, plays, in_order=False)
