@@ -2,11 +2,12 @@
 a follower listens to the leader's radio (acting on silence when a transmission never comes)
 and acts on what it heard.
 
-A follower that hears one word and tells no contexts apart takes its iterations in order in a
-few steps (`_turn_in_order`, `_radio_in_order`): the same arithmetic and messages as the node's
-general steps, which take everything else (a robot that came back, a stop, a late or repeated
-message). A follower's work runs with its caches cold after every wake-up, so every call it
-does not make counts: about a tenth of its CPU (docs/benchmarks.md)."""
+Iterations in order take a few steps (the roles' `_turn_in_order`, a follower's
+`_radio_in_order`; a follower only if it hears one word and tells no contexts apart): the same
+arithmetic and messages as the node's general steps, which take everything else (the first
+turn, a robot that came back, a stop, a late or repeated message). A robot's work runs with
+its caches cold after every wake-up, so every call it does not make counts: 6-7% of a
+follower's CPU at 32 robots (docs/benchmarks.md)."""
 
 from __future__ import annotations
 
