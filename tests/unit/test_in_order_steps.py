@@ -24,9 +24,11 @@ RUN = "in-order"
 TRANSMISSIONS = [(0,), (1,), (), (0, 1), (5,), (1, 1)]
 
 #: One iteration as it comes: (the radio before the turn?, its transmission, the
-#: reinforcement the next turn carries).
+#: reinforcement the next turn carries, the radio said twice?).
 iterations = st.lists(
-    st.tuples(st.booleans(), st.sampled_from(TRANSMISSIONS), st.sampled_from([0, 1])),
+    st.tuples(
+        st.booleans(), st.sampled_from(TRANSMISSIONS), st.sampled_from([0, 1]), st.booleans()
+    ),
     min_size=1,
     max_size=25,
 )
@@ -46,15 +48,18 @@ def started_follower(game: GameSettings, *, in_order: bool) -> tuple[FollowerNod
     return follower, actions
 
 
-def played(game: GameSettings, plays: list[tuple[bool, tuple[int, ...], int]], *, in_order: bool):
+def played(
+    game: GameSettings, plays: list[tuple[bool, tuple[int, ...], int, bool]], *, in_order: bool
+):
     follower, actions = started_follower(game, in_order=in_order)
     before = None
-    for iteration, (radio_first, packets, reinforcement) in enumerate(plays, start=1):
+    for iteration, (radio_first, packets, reinforcement, twice) in enumerate(plays, start=1):
         radio = RadioFrame(
             run=RUN, iteration=iteration, sender="leader", instance="l1", packets=packets
         )
         turn = Turn(run=RUN, iteration=iteration, robot="f1", reinforcement_before=before)
-        for message in (radio, turn) if radio_first else (turn, radio):
+        messages = [radio, turn] if radio_first else [turn, radio]
+        for message in [*messages, radio] if twice else messages:
             (follower.on_radio if isinstance(message, RadioFrame) else follower.on_turn)(message)
         before = reinforcement
     table = follower.brain.tables[0]
