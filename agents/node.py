@@ -22,7 +22,7 @@ from agents.logs import IterationLog
 from agents.presence import Presence
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
-from agents.telemetry import CHECKPOINT_FLUSH_SECS, Reporter
+from agents.telemetry import Reporter
 from agents.throttle import Throttle
 from bus import keys
 from bus.port import BusPort
@@ -271,8 +271,7 @@ class RobotNode:
             self._pump()
 
     def _learns_in_order(self, turn: Turn) -> bool:
-        """Whether the turn carries the awaited decision's reinforcement, and nothing else to
-        mind (a stop, a decision to say again, readings): the roles' few steps take it."""
+        """Whether the turn brings the awaited reinforcement and no stop, repeat or readings."""
         awaiting = self.awaiting
         return (
             turn.reinforcement_before is not None
@@ -357,12 +356,13 @@ class RobotNode:
         raise NotImplementedError
 
     def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
-        """Learn from the reinforcement of the decision awaiting it."""
-        raise NotImplementedError
+        _, row, decided = awaiting
+        self._brain_learns(row, decided, reinforcement)
+        self.counters["updates"] += 1
+        self.reporter.stepped(self.settings, awaiting, reinforcement)
 
-    def flush_checkpoints(self, timeout_secs: float = CHECKPOINT_FLUSH_SECS) -> bool:
-        """Wait until the checkpoints submitted so far are on disk."""
-        return self.checkpoints.flush(timeout_secs)
+    def _brain_learns(self, row: int, decided: int | LeaderDecision, reinforcement: int) -> None:
+        raise NotImplementedError
 
     # -- stopping -------------------------------------------------------------------------------
     def world_gone(self, *, grace_secs: float) -> bool:

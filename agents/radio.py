@@ -237,11 +237,6 @@ class RadioLink:
 
     def receive(self, packets: tuple[int, ...], *, iteration: int, words: int) -> int | None:
         """Pass a one-word transmission through the air, count it, and decode it."""
-        if self._faultless and packets:
-            # What most followers do every iteration, in the fewest calls: the air is clean.
-            heard = heard_of(packets, (words,))
-            self._count(len(packets), WHOLE, heard)
-            return heard.words[0]
         return self.receive_utterance(packets, iteration=iteration, vocabularies=(words,))[0]
 
     def receive_utterance(
@@ -253,8 +248,9 @@ class RadioLink:
             sent, lost = utterance_packets(vocabularies), len(vocabularies)
             self._count(sent, Delivery((), dropped=sent), Heard((None,) * lost, 0, lost, 0))
             return (None,) * lost
-        delivery = self.transmit(packets, iteration=iteration)
-        heard = heard_of(delivery.packets, vocabularies)
+        # A clean air (most links, every iteration) delivers the packets as they were sent.
+        delivery = WHOLE if self._faultless else self.transmit(packets, iteration=iteration)
+        heard = heard_of(packets if self._faultless else delivery.packets, vocabularies)
         self._count(len(packets), delivery, heard)
         return heard.words
 

@@ -20,7 +20,7 @@ from agents.brains import (
     make_leader,
 )
 from agents.clock import WALL_CLOCK, Clock
-from agents.node import Awaiting, RobotNode
+from agents.node import RobotNode
 from agents.radio import RadioLink
 from agents.randomness import DecisionSource
 from agents.step import listen, respond, speak
@@ -40,12 +40,9 @@ class LeaderNode(RobotNode):
     def _make_brain(self, settings: GameSettings, decisions: DecisionSource) -> None:
         self.brain = make_leader(settings, decisions)
 
-    def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
-        _, cue, decided = awaiting
+    def _brain_learns(self, cue: int, decided: int | LeaderDecision, reinforcement: int) -> None:
         assert self.brain is not None and isinstance(decided, LeaderDecision)
         self.brain.learn(cue, decided, reinforcement)
-        self.counters["updates"] += 1
-        self.reporter.stepped(self.settings, awaiting, reinforcement)
 
     def on_turn(self, turn: Turn) -> None:
         if self.in_order_path and turn.run == self.run and self.settings is not None:
@@ -127,7 +124,6 @@ class FollowerNode(RobotNode):
             and settings.contexts == 1
             and settings.composition is None
         )
-        self._words, self._silence_row = settings.n_words, settings.silence_row
         if leader != self.options.leader_id:
             self.log.warning(
                 "the game's leader is %s, not %s: listening late", leader, self.options.leader_id
@@ -182,17 +178,15 @@ class FollowerNode(RobotNode):
 
     def _act_on(self, iteration: int, packets: tuple[int, ...]) -> None:
         """Hear one word, in no context, and act on it."""
-        assert self.link is not None and self.brain is not None
-        word = self.link.receive(packets, iteration=iteration, words=self._words)
-        row = self._silence_row if word is None else word
-        self._act(iteration, row, self.brain.decide(iteration, row), heard=word)
+        settings, link, brain = self.settings, self.link, self.brain
+        assert settings is not None and link is not None and brain is not None
+        word = link.receive(packets, iteration=iteration, words=settings.n_words)
+        row = settings.follower_row(word)
+        self._act(iteration, row, brain.decide(iteration, row), heard=word)
 
-    def _learn(self, awaiting: Awaiting, reinforcement: int) -> None:
-        _, row, decided = awaiting
+    def _brain_learns(self, row: int, decided: int | LeaderDecision, reinforcement: int) -> None:
         assert self.brain is not None and isinstance(decided, int)
         self.brain.learn(row, decided, reinforcement)
-        self.counters["updates"] += 1
-        self.reporter.stepped(self.settings, awaiting, reinforcement)
 
     def _take_turn(self, turn: Turn) -> bool:
         self.inputs.turn_came_at.setdefault(turn.iteration, self.clock.now())

@@ -34,14 +34,21 @@ iterations = st.lists(
 )
 
 
+def started(robot_id: str, game: GameSettings, network: FakeNetwork) -> LeaderNode | FollowerNode:
+    """The leader (l1) or follower f1 (f1-1) of a 2-robot game, connected and started."""
+    role = "leader" if robot_id == "leader" else "follower"
+    options = RobotOptions(robot_id=robot_id, role=role, run=RUN)
+    instance = "l1" if role == "leader" else "f1-1"
+    node = robot_node(FakeBus(network), options, instance=instance, clock=ManualClock())
+    node.connect()
+    node._start(game, {"leader": "l1", "f1": "f1-1"})
+    return node
+
+
 def started_follower(game: GameSettings, *, in_order: bool) -> tuple[FollowerNode, list[Action]]:
     network = FakeNetwork()
-    options = RobotOptions(robot_id="f1", role="follower", run=RUN)
-    follower = robot_node(FakeBus(network), options, instance="f1-1", clock=ManualClock())
-    assert isinstance(follower, FollowerNode)
-    follower.connect()
-    follower._start(game, {"leader": "l1", "f1": "f1-1"})
-    assert follower.in_order_path
+    follower = started("f1", game, network)
+    assert isinstance(follower, FollowerNode) and follower.in_order_path
     follower.in_order_path = in_order
     actions: list[Action] = []
     FakeBus(network).subscribe(keys.action(RUN, "f1"), Action, actions.append)
@@ -117,11 +124,8 @@ def test_contexts_and_utterances_take_the_general_steps():
         GameSettings(robots=2, scenario="context-words", context=True, seed=1),
         GameSettings(robots=2, scenario="compositional", seed=1),
     ):
-        network = FakeNetwork()
-        options = RobotOptions(robot_id="f1", role="follower", run=RUN)
-        follower = robot_node(FakeBus(network), options, instance="f1-1", clock=ManualClock())
+        follower = started("f1", game, FakeNetwork())
         assert isinstance(follower, FollowerNode)
-        follower._start(game, {"leader": "l1", "f1": "f1-1"})
         assert follower.brain is not None and not follower.in_order_path
 
 
@@ -134,11 +138,8 @@ leader_iterations = st.lists(
 
 def leader_played(game: GameSettings, plays: list[tuple[int, int]], *, in_order: bool):
     network = FakeNetwork()
-    options = RobotOptions(robot_id="leader", role="leader", run=RUN)
-    leader = robot_node(FakeBus(network), options, instance="l1", clock=ManualClock())
+    leader = started("leader", game, network)
     assert isinstance(leader, LeaderNode)
-    leader.connect()
-    leader._start(game, {"leader": "l1", "f1": "f1-1"})
     leader.in_order_path = in_order
     said: list[tuple[str, int, int | None, tuple[int, ...]]] = []
     listener = FakeBus(network)

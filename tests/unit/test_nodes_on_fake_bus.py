@@ -299,7 +299,7 @@ def test_a_restarted_robot_takes_up_its_checkpoint_and_the_iteration_in_play(tmp
     for iteration in range(1, 13):
         world.play_iteration(iteration)
     world.send_held()
-    assert leader.flush_checkpoints(10.0)
+    assert leader.checkpoints.flush(10.0)
     assert (tmp_path / "leader.npz").exists()
     reborn = robot(network, "leader", "leader-2", checkpoint_dir=tmp_path, checkpoint_every=5)
     reborn.connect()
