@@ -21,10 +21,11 @@ $(STAMP): pyproject.toml
 bytecode: $(STAMP) world/_steering.so
 	$(BIN)/python -m compileall -q agents world bus schemas deploy
 
-# An arena interval's steps in C (world/steering.py; without it they run in Python, slower).
+# An arena interval's steps and the poses they leave, in C (world/steering.py; without it
+# they run in Python, slower).
 # -ffp-contract=off: no fused multiply-adds, so every product rounds as Python's does.
 world/_steering.so: world/steering.c world/steering.h | c-compiler
-	cc -O2 -shared -fPIC -ffp-contract=off -o $@ $<
+	cc -O2 -shared -fPIC -ffp-contract=off -o $@ $< -lm
 
 c-compiler:
 	@command -v cc >/dev/null || [ "$$(id -u)" != 0 ] || { apt-get update -qq && \

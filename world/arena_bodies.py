@@ -17,7 +17,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from agents.population import robot_coordinate
 from agents.randomness import DecisionSource, Purpose
 from schemas.population import ROBOT_PREFIX
-from world.physics import ARENA_HEIGHT_M, ARENA_WIDTH_M, ROBOT_LENGTH_M, Arena, Pose
+from world.physics import ARENA_HEIGHT_M, ARENA_WIDTH_M, ROBOT_LENGTH_M, Arena
+from world.poses import Pose
 
 #: Robots a floor of the troupe's size holds at a density the robots can move in; a larger
 #: population gets a floor scaled to hold all its robots at that density.
@@ -88,7 +89,7 @@ class ArenaBodies:
         """Where the robots held stand now (in robot order, rounded): a round's stage, once
         the motion of the round before is done."""
         poses = self.floor.poses()
-        return [list(poses[body_name(robot)].rounded()) for robot in self.held()]
+        return [list(poses.rounded_of(body_name(robot))) for robot in self.held()]
 
     def played(self, round_: int, actions: Mapping[int, int], moves: Sequence[Move]) -> None:
         """A round is over: its players' actions and the moves after it, done at `move`."""

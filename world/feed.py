@@ -10,7 +10,7 @@ from agents.clock import Clock
 from bus.port import Sender
 from schemas.messages import WorldState
 from schemas.runfiles import IterationRecord
-from world.physics import Pose
+from world.poses import PoseTable
 
 #: Iterations go to dashboards in batches at most this far apart (a viewer cannot tell).
 STATE_BATCH_SECS = 0.05
@@ -46,7 +46,7 @@ class DashboardFeed:
         return self._send.listened()
 
     def add(
-        self, record: IterationRecord, *, chosen: dict[str, int | None], poses: dict[str, Pose]
+        self, record: IterationRecord, *, chosen: dict[str, int | None], poses: PoseTable
     ) -> None:
         """One iteration, from values the world just checked (the world process always moves
         the bodies: every robot has a pose)."""
@@ -57,8 +57,7 @@ class DashboardFeed:
         columns.reinforcements.append(record.reinforcement)
         columns.actions.append(tuple(chosen[r] for r in self.robot_ids))
         columns.heard.append(record.heard)
-        at = [poses[r] for r in self.robot_ids]
-        columns.poses.append(tuple(v for p in at for v in (p.x_m, p.y_m, p.heading_rad)))
+        columns.poses.append(poses.numbers_of(self.robot_ids))
         if self.clock.now() - self._sent_at >= STATE_BATCH_SECS:
             self.flush()
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from world.physics import WHEEL_SPEED_M_PER_S, Pose
+from world.physics import WHEEL_SPEED_M_PER_S
+from world.poses import Pose
 
 #: A spin turns the robot by more than this with little travel.
 SPIN_MIN_TURN_RAD = 0.5

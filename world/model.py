@@ -23,7 +23,8 @@ from schemas.runfiles import LogEntry
 from schemas.settings import GameSettings
 from schemas.task import Task
 from world.judge import observed_action
-from world.physics import INTERVAL_SECS, Arena, Pose, column_poses, zone_named
+from world.physics import INTERVAL_SECS, Arena, column_poses, zone_named
+from world.poses import Pose, PoseTable
 from world.task import draw_cue, task_reinforcement
 
 #: bright-dark-warm: a longer interval, so one action can carry a robot into the next zone.
@@ -79,7 +80,7 @@ class WorldModel:
         )
         self.zone = "bright"
         #: Where the bodies stood when the current iteration's turns were dealt.
-        self.stage: dict[str, Pose] = {}
+        self.stage = PoseTable.of({})
         self.defers_motion = defer_motion and self.arena is not None and motion_can_wait(settings)
         #: The actions of the iteration judged last, while the bodies wait to be driven by them.
         self._deferred: dict[str, int | None] | None = None

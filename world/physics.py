@@ -17,7 +17,9 @@ import pymunk
 from pymunk._chipmunk import lib
 
 from agents.randomness import WORLD, DecisionSource, Purpose
-from world.steering import Driven, stepping
+from world import steering
+from world.poses import POSE_DECIMALS, Pose, PoseTable
+from world.steering import Driven, ReadPoses, stepping
 
 INCH_M = 0.0254
 ROBOT_LENGTH_M = 9 * INCH_M
@@ -39,8 +41,6 @@ WHEEL_TORQUE_NM = 5.0
 INTERVAL_SECS = 1.0
 TIME_STEP_SECS = 1.0 / 20.0
 WHEEL_SPEED_M_PER_S = 0.15
-#: Poses go to the logs (and to dashboards) with this many decimals.
-POSE_DECIMALS = 4
 
 #: (left, right) wheel speeds as fractions of WHEEL_SPEED_M_PER_S, by action index.
 WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
@@ -68,21 +68,6 @@ def wheel_command(action: int | None) -> tuple[float, float]:
     if action is None or action >= len(WHEEL_COMMANDS):
         return (0.0, 0.0)
     return WHEEL_COMMANDS[action]
-
-
-@dataclass(frozen=True)
-class Pose:
-    x_m: float
-    y_m: float
-    heading_rad: float
-
-    def rounded(self) -> tuple[float, float, float]:
-        """As logs and dashboards are sent it: to 0.1 mm and 0.1 mrad."""
-        return (
-            round(self.x_m, POSE_DECIMALS),
-            round(self.y_m, POSE_DECIMALS),
-            round(self.heading_rad, POSE_DECIMALS),
-        )
 
 
 @dataclass
@@ -174,6 +159,8 @@ class Arena:
         self.controls: dict[str, pymunk.Body] = {}
         #: What each robot added to the space, to take out again when it leaves.
         self._parts: dict[str, RobotParts] = {}
+        #: Reads every robot's pose in one C call; made again when the robots change.
+        self._pose_reader: tuple[dict[str, int], ReadPoses] | None = None
         self.robot_of_shape: dict[pymunk.Shape, str] = {}
         #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
         self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
@@ -219,6 +206,7 @@ class Arena:
         self.controls[robot_id] = control
         self._parts[robot_id] = (body, shape, control, pivot, gear)
         self.motion[robot_id] = Motion()
+        self._pose_reader = None
 
     def remove_robot(self, robot_id: str) -> None:
         """A robot leaves the floor: its body, and the switches its contacts pressed."""
@@ -228,14 +216,24 @@ class Arena:
         self.space.remove(body, shape, control, pivot, gear)
         del self.robot_of_shape[shape], self.bodies[robot_id]
         del self.controls[robot_id], self.motion[robot_id]
+        self._pose_reader = None
 
     def pose(self, robot_id: str) -> Pose:
         return pose_of(self.bodies[robot_id])
 
-    def poses(self) -> dict[str, Pose]:
-        """Every robot's pose (pymunk's batch read cost more than single getters at any troupe
-        size: 3 robots 14 -> 4.4 us, 32 robots 54 -> 42, in-process; docs/benchmarks.md)."""
-        return {robot_id: pose_of(body) for robot_id, body in self.bodies.items()}
+    def poses(self) -> PoseTable:
+        """Every robot's pose: in one C call where `make` built it, else through chipmunk's
+        single getters (pymunk's batch read cost more than those at any troupe size: 3 robots
+        14 -> 4.4 us, 32 robots 54 -> 42, in-process; docs/benchmarks.md)."""
+        native = steering.native_steps  # read here: tests take it away
+        if native is None:
+            return PoseTable.of({robot_id: pose_of(body) for robot_id, body in self.bodies.items()})
+        if self._pose_reader is None:
+            index = {robot_id: i for i, robot_id in enumerate(self.bodies)}
+            reader = native.pose_reader(list(self.bodies.values()), POSE_DECIMALS)
+            self._pose_reader = (index, reader)
+        index, read = self._pose_reader
+        return PoseTable(index, *read())
 
     def place(self, robot_id: str, pose: Pose) -> None:
         body = self.bodies[robot_id]

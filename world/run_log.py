@@ -10,7 +10,7 @@ from typing import IO
 from schemas.runfiles import IterationRecord, LogEntry, entry_values
 from schemas.task import Task
 from world.model import WorldModel
-from world.physics import Pose
+from world.poses import PoseTable
 
 
 class RunLog:
@@ -25,15 +25,18 @@ class RunLog:
         *,
         missing: tuple[str, ...],
         model: WorldModel,
-        poses: dict[str, Pose],
+        poses: PoseTable,
     ) -> None:
         override = model.task_override
         changed = override if override is not self.logged_override else None
         self.logged_override = override
-        rounded = {robot_id: pose.rounded() for robot_id, pose in poses.items()}
         # at: epoch seconds the iteration ended.
         values = entry_values(
-            record, missing=missing, at=round(time.time(), 4), poses=rounded, task_override=changed
+            record,
+            missing=missing,
+            at=round(time.time(), 4),
+            poses=poses.rounded(),
+            task_override=changed,
         )
         line = LogEntry.line_of(values)
         self.file.write(line + "\n")

@@ -12,6 +12,9 @@ Where `make` has built `_steering.so` (from `steering.c`), a whole run of steps 
 the loop over steps and robots was still half of a distributed world's Python at 32 robots
 (docs/benchmarks.md), and chipmunk's steps then run without the GIL, so the process's receive
 threads need not wait for them. Without it, the same loop in Python moves the bodies alike.
+
+The same library reads every robot's pose after the steps in one call, rounded there for the
+log and the dashboards as Python's round() rounds them (world/poses.py).
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ log = logging.getLogger("talkbots.world")
 Driven = tuple[pymunk.Body, pymunk.Body, float]
 #: Steps of an interval: advance(steps, dt).
 Advance = Callable[[int, float], None]
+#: Every body's pose now, as read and rounded: read() -> (x, y, angle, ...), (the same rounded).
+ReadPoses = Callable[[], tuple[list[float], list[float]]]
 
 NATIVE_LIBRARY = Path(__file__).with_name("_steering.so")
 #: Its declarations, which steering.c includes: cffi reads the same text.
@@ -47,10 +52,15 @@ class NativeSteps:
             raise OSError("chipmunk's cpVect is not two doubles")
         self.ffi = ffi = cffi.FFI()
         ffi.cdef(NATIVE_DECLARATIONS.read_text(encoding="utf-8"))
-        self.run = ffi.dlopen(str(path)).talkbots_steer_and_step
+        self.library = ffi.dlopen(str(path))
+        self.run = self.library.talkbots_steer_and_step
         self.step = self._function("cpSpaceStep", "step_fn")
         self.rotation_of = self._function("cpBodyGetRotation", "rotation_fn")
         self.set_velocity = self._function("cpBodySetVelocity", "velocity_fn")
+        self.read_poses = self.library.talkbots_read_poses
+        self.round_decimals = self.library.talkbots_round_decimals
+        self.position_of = self._function("cpBodyGetPosition", "position_fn")
+        self.angle_of = self._function("cpBodyGetAngle", "angle_fn")
 
     def _function(self, name: str, kind: str) -> Any:
         return self.ffi.cast(kind, chipmunk_ffi.addressof(lib, name))
@@ -70,6 +80,21 @@ class NativeSteps:
             run(cp_space, *chipmunk, *cells, steps, dt)
 
         return advance
+
+    def pose_reader(self, bodies: list[pymunk.Body], decimals: int) -> ReadPoses:
+        """Every body's pose in one C call, and rounded as round(value, decimals) rounds it."""
+        cells = 3 * len(bodies)
+        new = self.ffi.new
+        pointers = new("void *[]", [body._body for body in bodies] or 1)
+        poses, rounded = new("double[]", cells or 1), new("double[]", cells or 1)
+        read, unpack = self.read_poses, self.ffi.unpack
+        getters = (self.position_of, self.angle_of)
+
+        def read_poses() -> tuple[list[float], list[float]]:
+            read(*getters, pointers, len(bodies), decimals, poses, rounded)
+            return unpack(poses, cells), unpack(rounded, cells)
+
+        return read_poses
 
 
 def load_native_steps(path: Path = NATIVE_LIBRARY) -> NativeSteps | None:

@@ -11,7 +11,8 @@ from schemas.task import Task
 from world.engines.scalar import play
 from world.judge import observed_action
 from world.model import WorldModel
-from world.physics import ARENA_WIDTH_M, Arena, Pose, zone_at
+from world.physics import ARENA_WIDTH_M, Arena, zone_at
+from world.poses import Pose
 
 SPIN, STRAIGHT, TURN_LEFT, TURN_RIGHT, BACK_UP, STOP = range(6)
 
@@ -63,7 +64,7 @@ def test_a_motion_judged_task_rewards_what_happened_not_what_was_chosen(leader_x
     iteration, cue = next((i, c) for i in range(1, 50) if (c := world.begin(i)[0]) == 1)
     world.arena.place("leader", Pose(leader_x_m, 0.3, 0.0))
     world.arena.place("f1", Pose(1.5, 1.0, 0.0))
-    world.stage = {r: world.arena.pose(r) for r in ("leader", "f1")}
+    world.stage = world.arena.poses()
     assert world.conclude(iteration, cue, {"leader": STRAIGHT, "f1": STRAIGHT}) == reward
 
 

@@ -14,7 +14,7 @@ from schemas.settings import GameSettings
 from world.convergence import convergence_iteration
 from world.lexicon import Table, lexicon_from_tables
 from world.model import WorldModel, needs_physics
-from world.physics import Pose
+from world.poses import Pose
 
 
 @dataclass
