@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import pymunk
-from pymunk._chipmunk import lib
+from pymunk._chipmunk import ffi, lib
 
 from agents.randomness import WORLD, DecisionSource, Purpose
 from world import steering
@@ -42,6 +43,8 @@ INTERVAL_SECS = 1.0
 TIME_STEP_SECS = 1.0 / 20.0
 WHEEL_SPEED_M_PER_S = 0.15
 
+#: A control body's velocity before its steering sets one: chipmunk's vector, built once.
+STILL = ffi.new("cpVect *", (0.0, 0.0))[0]
 #: (left, right) wheel speeds as fractions of WHEEL_SPEED_M_PER_S, by action index.
 WHEEL_COMMANDS: tuple[tuple[float, float], ...] = (
     (-1.0, 1.0),  # spin
@@ -70,9 +73,20 @@ def wheel_command(action: int | None) -> tuple[float, float]:
     return WHEEL_COMMANDS[action]
 
 
-@dataclass
+def wheels_for(action: int | None, factor: float, steps: int) -> Wheels:
+    """An action's wheels at a speed factor, for an interval of `steps` time steps."""
+    left, right = wheel_command(action)
+    left *= WHEEL_SPEED_M_PER_S * factor
+    right *= WHEEL_SPEED_M_PER_S * factor
+    travelled = steps * TIME_STEP_SECS
+    motion = Motion(encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled)
+    return Wheels((right - left) / WHEEL_BASE_M, (left + right) / 2, motion)
+
+
+@dataclass(frozen=True)
 class Motion:
-    """What happened to one robot during the last interval."""
+    """What happened to one robot during the last interval (shared by the robots that drove
+    alike and bumped nothing: a bump makes the robot a Motion of its own)."""
 
     encoder_left_m: float = 0.0
     encoder_right_m: float = 0.0
@@ -80,6 +94,15 @@ class Motion:
     bump_rear: bool = False
     bump_left: bool = False
     bump_right: bool = False
+
+
+class Wheels(NamedTuple):
+    """An action's wheels for one interval: the control body's spin (rad/s), the forward
+    speed (m/s) it drags the body along its heading with, and the motion's wheel travel."""
+
+    spin: float
+    forward: float
+    motion: Motion
 
 
 @dataclass(frozen=True)
@@ -161,6 +184,9 @@ class Arena:
         self._parts: dict[str, RobotParts] = {}
         #: Reads every robot's pose in one C call; made again when the robots change.
         self._pose_reader: tuple[dict[str, int], ReadPoses] | None = None
+        #: Each (action, speed factor, steps) asked for so far, and its wheels: a handful, the
+        #: actions times the manners of a compositional task.
+        self._wheels: dict[tuple[int | None, float, int], Wheels] = {}
         self.robot_of_shape: dict[pymunk.Shape, str] = {}
         #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
         self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
@@ -279,19 +305,16 @@ class Arena:
         driven: list[Driven] = []
         # Chipmunk's setters, as pymunk's properties call them, without their Python around.
         set_velocity, set_spin = lib.cpBodySetVelocity, lib.cpBodySetAngularVelocity
+        motion, known = self.motion, self._wheels
         for robot_id, body in self.bodies.items():
-            left, right = wheel_command(actions.get(robot_id))
-            left *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
-            right *= WHEEL_SPEED_M_PER_S * factors.get(robot_id, 1.0)
+            asked = (actions.get(robot_id), factors.get(robot_id, 1.0), steps)
+            wheels = known.get(asked) or known.setdefault(asked, wheels_for(*asked))
             control = self.controls[robot_id]
-            set_velocity(control._body, (0.0, 0.0))
-            set_spin(control._body, (right - left) / WHEEL_BASE_M)
-            if left + right != 0:
-                driven.append((body, control, (left + right) / 2))
-            travelled = steps * TIME_STEP_SECS
-            self.motion[robot_id] = Motion(
-                encoder_left_m=abs(left) * travelled, encoder_right_m=abs(right) * travelled
-            )
+            set_velocity(control._body, STILL)
+            set_spin(control._body, wheels.spin)
+            if wheels.forward != 0:
+                driven.append((body, control, wheels.forward))
+            motion[robot_id] = wheels.motion
         pressed: set[tuple[str, str]] = set()
         with stepping(self.space, driven) as advance:
             if self.bump_switches:  # read after every BUMP_SAMPLE_STEPS steps, and the last
@@ -300,8 +323,11 @@ class Arena:
                     pressed.update(self.pressing)
             else:
                 advance(steps, TIME_STEP_SECS)
+        bumped: dict[str, dict[str, bool]] = {}
         for robot_id, side in pressed:
-            setattr(self.motion[robot_id], side, True)
+            bumped.setdefault(robot_id, {})[side] = True
+        for robot_id, sides in bumped.items():
+            motion[robot_id] = replace(motion[robot_id], **sides)
 
     def _on_touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         """A robot's switch closes when a contact begins; it stays closed until it separates."""
