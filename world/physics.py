@@ -9,6 +9,7 @@ robots its infra-red detector sees.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 from dataclasses import dataclass, replace
@@ -73,6 +74,7 @@ def wheel_command(action: int | None) -> tuple[float, float]:
     return WHEEL_COMMANDS[action]
 
 
+@functools.cache  # a handful: the actions times the manners of a compositional task
 def wheels_for(action: int | None, factor: float, steps: int) -> Wheels:
     """An action's wheels at a speed factor, for an interval of `steps` time steps."""
     left, right = wheel_command(action)
@@ -184,9 +186,6 @@ class Arena:
         self._parts: dict[str, RobotParts] = {}
         #: Reads every robot's pose in one C call; made again when the robots change.
         self._pose_reader: tuple[dict[str, int], ReadPoses] | None = None
-        #: Each (action, speed factor, steps) asked for so far, and its wheels: a handful, the
-        #: actions times the manners of a compositional task.
-        self._wheels: dict[tuple[int | None, float, int], Wheels] = {}
         self.robot_of_shape: dict[pymunk.Shape, str] = {}
         #: Contacts now touching a robot: the (robot, switch) pairs each one presses.
         self.touching: dict[tuple[pymunk.Shape, pymunk.Shape], list[tuple[str, str]]] = {}
@@ -305,10 +304,9 @@ class Arena:
         driven: list[Driven] = []
         # Chipmunk's setters, as pymunk's properties call them, without their Python around.
         set_velocity, set_spin = lib.cpBodySetVelocity, lib.cpBodySetAngularVelocity
-        motion, known = self.motion, self._wheels
+        motion = self.motion
         for robot_id, body in self.bodies.items():
-            asked = (actions.get(robot_id), factors.get(robot_id, 1.0), steps)
-            wheels = known.get(asked) or known.setdefault(asked, wheels_for(*asked))
+            wheels = wheels_for(actions.get(robot_id), factors.get(robot_id, 1.0), steps)
             control = self.controls[robot_id]
             set_velocity(control._body, STILL)
             set_spin(control._body, wheels.spin)

@@ -29,9 +29,9 @@ class Pose:
 
 class PoseTable(Mapping[str, Pose]):
     """Every robot's pose at one moment, kept as the numbers read (x, y, heading per robot, in
-    the order of `names`) and those rounded as `Pose.rounded` rounds them: a Pose is built only
-    for a robot asked for. Building one per robot and rounding each was a sixth of the world's
-    Python at 32 robots, every iteration (docs/benchmarks.md)."""
+    the order of the index) and those rounded as `Pose.rounded` rounds them: a Pose is built
+    only for a robot asked for. Building one per robot and rounding each was a fifth of the
+    world's Python at 32 robots, every iteration (docs/benchmarks.md)."""
 
     def __init__(self, index: Mapping[str, int], numbers: list[float], rounded: list[float]):
         self._index, self._numbers, self._rounded = index, numbers, rounded
